@@ -1,0 +1,153 @@
+//! Typed errors of the engine.
+
+use crate::run::Report;
+
+/// Why a lattice, template or simulator could not be built.
+///
+/// Every variant names the offending values, so that a message alone tells the caller what
+/// to fix.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CoreError {
+    /// Two arrays that must cover the same lattice have different shapes.
+    #[error("shape mismatch for {what}: the lattice is {expected:?} but {what} is {found:?}")]
+    ShapeMismatch {
+        /// What was being matched against the lattice (for example "input u").
+        what: &'static str,
+        /// The lattice shape.
+        expected: Vec<usize>,
+        /// The shape that was supplied.
+        found: Vec<usize>,
+    },
+    /// An offset, template or array has the wrong number of axes.
+    #[error("dimension mismatch for {what}: expected {expected} axes, found {found}")]
+    DimensionMismatch {
+        /// What was being matched.
+        what: &'static str,
+        /// The number of axes of the lattice.
+        expected: usize,
+        /// The number of axes that was supplied.
+        found: usize,
+    },
+    /// A lattice or array has no cells.
+    #[error("empty lattice: shape {shape:?} has no cells")]
+    EmptyLattice {
+        /// The shape with a zero extent.
+        shape: Vec<usize>,
+    },
+    /// The product of the extents does not fit in memory addressing.
+    #[error("lattice shape {shape:?} is too large to address")]
+    TooLarge {
+        /// The shape that overflowed.
+        shape: Vec<usize>,
+    },
+    /// A dense template has an even extent, so it has no centre.
+    #[error("template of shape {shape:?} has an even side; every side must be odd (2r+1)")]
+    EvenTemplate {
+        /// The template shape.
+        shape: Vec<usize>,
+    },
+    /// A template or neighbourhood has no taps at all.
+    #[error("template or neighbourhood has no taps")]
+    EmptyTemplate,
+    /// The number of weights does not match the number of neighbourhood offsets.
+    #[error("{found} weights were given for a neighbourhood of {expected} offsets")]
+    WeightCount {
+        /// The number of offsets.
+        expected: usize,
+        /// The number of weights.
+        found: usize,
+    },
+    /// A weight is NaN or infinite (other than the semiring's zero, which means "no link").
+    #[error("weight {value} of tap {tap} (offset {offset:?}) is not finite")]
+    NonFiniteWeight {
+        /// Index of the tap.
+        tap: usize,
+        /// Offset of the tap.
+        offset: Vec<isize>,
+        /// The weight, as f64.
+        value: f64,
+    },
+    /// A value (bias, input, initial state) is NaN or infinite.
+    #[error("{what} holds the non-finite value {value} at cell {cell:?}")]
+    NonFiniteValue {
+        /// Which array.
+        what: &'static str,
+        /// Coordinates of the cell.
+        cell: Vec<usize>,
+        /// The value, as f64.
+        value: f64,
+    },
+    /// A neighbourhood does not fit on a periodic axis: it would see a cell twice.
+    #[error(
+        "neighbourhood of width {width} is wider than the periodic lattice's extent {extent} on axis {axis}"
+    )]
+    NeighbourhoodTooWide {
+        /// The axis.
+        axis: usize,
+        /// The neighbourhood width on that axis, 2r+1.
+        width: usize,
+        /// The lattice extent on that axis.
+        extent: usize,
+    },
+    /// A time step that is zero, negative or not finite.
+    #[error("time step dt = {dt} must be finite and > 0")]
+    InvalidTimeStep {
+        /// The rejected step.
+        dt: f64,
+    },
+    /// A tolerance that is negative or NaN.
+    #[error("{what} = {value} must be finite and >= 0")]
+    InvalidTolerance {
+        /// Which setting.
+        what: &'static str,
+        /// The rejected value.
+        value: f64,
+    },
+    /// A layer index that does not exist.
+    #[error("layer {index} does not exist; the network has {layers} layers")]
+    NoSuchLayer {
+        /// The requested layer.
+        index: usize,
+        /// How many layers there are.
+        layers: usize,
+    },
+    /// A cell index outside the lattice.
+    #[error("cell {cell:?} is outside the lattice of shape {shape:?}")]
+    OutOfBounds {
+        /// The requested coordinates.
+        cell: Vec<usize>,
+        /// The lattice shape.
+        shape: Vec<usize>,
+    },
+}
+
+/// Why a run until stable did not end in a settled state.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RunError {
+    /// The state became NaN or infinite.
+    #[error("diverged at step {step}: layer {layer}, cell {cell:?} became {value}")]
+    Diverged {
+        /// The step (1-based) whose result was not finite.
+        step: usize,
+        /// The layer of the offending cell (0 for single-layer simulators).
+        layer: usize,
+        /// Coordinates of the first offending cell.
+        cell: Vec<usize>,
+        /// Its value, as f64.
+        value: f64,
+    },
+    /// The step limit was reached before the residual fell to the tolerance.
+    #[error(
+        "did not settle within {} steps: residual {} > tolerance {tolerance}",
+        report.steps,
+        report.residual
+    )]
+    NotSettled {
+        /// Where the run stopped.
+        report: Report,
+        /// The tolerance that was not met.
+        tolerance: f64,
+    },
+}

@@ -1,0 +1,430 @@
+//! Lattice geometry and the padded ("halo") buffers that make boundary handling free in the
+//! hot loops.
+//!
+//! A halo buffer is the lattice grown by `r_a` virtual cells on both sides of every axis a.
+//! The boundary condition is applied once, when the ghost cells are filled, so a correlation
+//! reads every neighbour at a fixed linear offset with no bounds checks or branches.
+
+use crate::boundary::Boundary;
+use crate::error::CoreError;
+use crate::execution::Execution;
+use crate::neighbourhood::Offsets;
+use rayon::prelude::*;
+
+/// Checks that a shape is non-empty and addressable, and returns its number of cells.
+pub(crate) fn cell_count(shape: &[usize]) -> Result<usize, CoreError> {
+    if shape.is_empty() || shape.contains(&0) {
+        return Err(CoreError::EmptyLattice {
+            shape: shape.to_vec(),
+        });
+    }
+    shape
+        .iter()
+        .try_fold(1usize, |acc, &n| acc.checked_mul(n))
+        .filter(|&n| isize::try_from(n).is_ok())
+        .ok_or_else(|| CoreError::TooLarge {
+            shape: shape.to_vec(),
+        })
+}
+
+/// The coordinates of flat C-order index `flat` in a lattice of shape `shape`.
+pub(crate) fn unravel(mut flat: usize, shape: &[usize]) -> Vec<usize> {
+    let mut out = vec![0; shape.len()];
+    for (o, &n) in out.iter_mut().zip(shape).rev() {
+        *o = flat % n.max(1);
+        flat /= n.max(1);
+    }
+    out
+}
+
+/// C-order strides of a shape.
+fn strides(shape: &[usize]) -> Vec<usize> {
+    let mut s = vec![1; shape.len()];
+    for a in (0..shape.len().saturating_sub(1)).rev() {
+        s[a] = s[a + 1] * shape[a + 1];
+    }
+    s
+}
+
+/// Up to three ranges of padded coordinates on one axis.
+type Mirrors = [(usize, usize); 3];
+
+/// The shape of a lattice, the shape of its halo buffer, and how one indexes the other.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Geometry {
+    pub shape: Vec<usize>,
+    pub radius: Vec<usize>,
+    pub padded: Vec<usize>,
+    pub pstride: Vec<usize>,
+    pub lstride: Vec<usize>,
+    /// Cells in the lattice.
+    pub len: usize,
+    /// Extent of the last axis: the length of one row.
+    pub cols: usize,
+    /// Number of lattice rows.
+    pub rows: usize,
+    /// Cells per axis-0 slab of the lattice, and of the halo buffer.
+    lslab: usize,
+    pslab: usize,
+    /// Padded index of the first interior slab.
+    pstart: usize,
+    /// For each row within a slab: (lattice offset, padded offset) relative to the slab start.
+    inner: Vec<(usize, usize)>,
+}
+
+impl Geometry {
+    pub fn new(shape: &[usize], radius: &[usize]) -> Result<Self, CoreError> {
+        let len = cell_count(shape)?;
+        if radius.len() != shape.len() {
+            return Err(CoreError::DimensionMismatch {
+                what: "neighbourhood",
+                expected: shape.len(),
+                found: radius.len(),
+            });
+        }
+        let padded: Vec<usize> = shape
+            .iter()
+            .zip(radius)
+            .map(|(&n, &r)| r.checked_mul(2).and_then(|w| w.checked_add(n)))
+            .collect::<Option<_>>()
+            .ok_or_else(|| CoreError::TooLarge {
+                shape: shape.to_vec(),
+            })?;
+        cell_count(&padded)?;
+        let d = shape.len();
+        let pstride = strides(&padded);
+        let lstride = strides(shape);
+        let cols = shape[d - 1];
+        let (lslab, pslab, pstart, inner) = if d == 1 {
+            (len, padded[0], 0, vec![(0, radius[0])])
+        } else {
+            let inner_shape = &shape[1..d - 1];
+            let count: usize = inner_shape.iter().product();
+            let inner = (0..count)
+                .map(|j| {
+                    let mut rest = j;
+                    let mut poff = radius[d - 1];
+                    for a in (1..d - 1).rev() {
+                        let c = rest % shape[a];
+                        rest /= shape[a];
+                        poff += (c + radius[a]) * pstride[a];
+                    }
+                    (j * cols, poff)
+                })
+                .collect();
+            (lstride[0], pstride[0], radius[0] * pstride[0], inner)
+        };
+        Ok(Geometry {
+            shape: shape.to_vec(),
+            radius: radius.to_vec(),
+            padded,
+            pstride,
+            lstride,
+            len,
+            cols,
+            rows: len / cols,
+            lslab,
+            pslab,
+            pstart,
+            inner,
+        })
+    }
+
+    /// Padded index of the first cell of lattice row `row`.
+    #[inline]
+    pub fn row_base(&self, row: usize) -> usize {
+        let per_slab = self.inner.len();
+        self.pstart + (row / per_slab) * self.pslab + self.inner[row % per_slab].1
+    }
+
+    /// Padded index of lattice cell `cell`.
+    #[inline]
+    pub fn padded_index(&self, cell: usize) -> usize {
+        self.row_base(cell / self.cols) + cell % self.cols
+    }
+
+    /// Linear offset in the halo buffer of a tap offset.
+    pub fn tap_offset(&self, offset: &[isize]) -> isize {
+        offset
+            .iter()
+            .zip(&self.pstride)
+            .map(|(&o, &s)| o * s as isize)
+            .sum()
+    }
+
+    /// Linear offset in the lattice of a tap offset (valid only away from the border).
+    pub fn lattice_offset(&self, offset: &[isize]) -> isize {
+        offset
+            .iter()
+            .zip(&self.lstride)
+            .map(|(&o, &s)| o * s as isize)
+            .sum()
+    }
+
+    /// Coordinates of a flat lattice index, written into `out`.
+    pub fn unravel(&self, mut cell: usize, out: &mut [usize]) {
+        for a in (0..self.shape.len()).rev() {
+            out[a] = cell % self.shape[a];
+            cell /= self.shape[a];
+        }
+    }
+
+    /// The padded coordinates on axis `a` that hold (copies of) lattice coordinate `q`.
+    fn mirrors<T>(&self, a: usize, q: usize, boundary: &Boundary<T>) -> Mirrors {
+        let (n, r) = (self.shape[a], self.radius[a]);
+        let main = (q + r, q + r + 1);
+        let mut m = [main, (0, 0), (0, 0)];
+        match boundary {
+            Boundary::Fixed(_) => {}
+            Boundary::ZeroFlux => {
+                if q == 0 {
+                    m[1] = (0, r);
+                }
+                if q == n - 1 {
+                    m[2] = (n + r, n + 2 * r);
+                }
+            }
+            Boundary::Periodic => {
+                if q < r {
+                    m[1] = (q + r + n, q + r + n + 1);
+                }
+                if q + r >= n {
+                    m[2] = (q + r - n, q + r - n + 1);
+                }
+            }
+        }
+        m
+    }
+}
+
+/// A halo buffer: the values a template reads, with the ghost cells filled from a boundary.
+#[derive(Debug, Clone)]
+pub(crate) struct Halo<T> {
+    pub geom: Geometry,
+    pub data: Vec<T>,
+    pub boundary: Boundary<T>,
+}
+
+impl<T: crate::Cell> Halo<T> {
+    /// A halo of radius `radius` around a lattice of shape `shape`, all cells set to `fill`.
+    ///
+    /// # Errors
+    /// When the shape is empty or too large, or when a periodic axis is narrower than the
+    /// neighbourhood.
+    pub fn new(
+        shape: &[usize],
+        radius: &[usize],
+        boundary: Boundary<T>,
+        fill: T,
+    ) -> Result<Self, CoreError> {
+        let geom = Geometry::new(shape, radius)?;
+        if matches!(boundary, Boundary::Periodic) {
+            for (axis, (&n, &r)) in shape.iter().zip(radius).enumerate() {
+                if 2 * r + 1 > n {
+                    return Err(CoreError::NeighbourhoodTooWide {
+                        axis,
+                        width: 2 * r + 1,
+                        extent: n,
+                    });
+                }
+            }
+        }
+        let plen = geom.padded.iter().product();
+        Ok(Halo {
+            geom,
+            data: vec![fill; plen],
+            boundary,
+        })
+    }
+
+    /// Writes `f(src)` into the interior and refills the ghost cells.
+    pub fn fill_from(&mut self, src: &[T], f: impl Fn(T) -> T + Sync, exec: Execution) {
+        let g = &self.geom;
+        let (cols, inner) = (g.cols, &g.inner);
+        let fill_slab = |slab: &mut [T], src: &[T]| {
+            for &(lo, po) in inner {
+                for (d, &s) in slab[po..po + cols].iter_mut().zip(&src[lo..lo + cols]) {
+                    *d = f(s);
+                }
+            }
+        };
+        let end = g.pstart + g.pslab * (g.len / g.lslab);
+        let region = &mut self.data[g.pstart..end];
+        match exec {
+            Execution::Serial => region
+                .chunks_mut(g.pslab)
+                .zip(src.chunks(g.lslab))
+                .for_each(|(slab, s)| fill_slab(slab, s)),
+            Execution::Parallel => region
+                .par_chunks_mut(g.pslab)
+                .zip(src.par_chunks(g.lslab))
+                .for_each(|(slab, s)| fill_slab(slab, s)),
+        }
+        self.fill_ghosts();
+    }
+
+    /// Refills every ghost cell from the interior, according to the boundary.
+    pub fn fill_ghosts(&mut self) {
+        let g = &self.geom;
+        let d = g.shape.len();
+        let plast = g.padded[d - 1];
+        let (n_last, r_last) = (g.shape[d - 1], g.radius[d - 1]);
+        let prows: usize = g.padded[..d - 1].iter().product();
+        let fixed = match self.boundary {
+            Boundary::Fixed(v) => Some(v),
+            _ => None,
+        };
+        // Classify each padded row: interior, a copy of an interior row, or all fixed.
+        let source_row = |p: usize| -> Option<usize> {
+            let mut rest = p;
+            let mut src = 0;
+            for a in (0..d - 1).rev() {
+                let c = rest % g.padded[a];
+                rest /= g.padded[a];
+                let q = self
+                    .boundary
+                    .resolve(c as isize - g.radius[a] as isize, g.shape[a])?;
+                src += (q + g.radius[a]) * g.pstride[a];
+            }
+            Some(src / plast)
+        };
+        // Pass 1: the side ghosts of interior rows.
+        if r_last > 0 {
+            for p in 0..prows {
+                if source_row(p) != Some(p) {
+                    continue;
+                }
+                let row = p * plast;
+                for c in (0..r_last).chain(n_last + r_last..plast) {
+                    let v = match self.boundary.resolve(c as isize - r_last as isize, n_last) {
+                        Some(q) => self.data[row + r_last + q],
+                        None => fixed.unwrap_or(self.data[row + c]),
+                    };
+                    self.data[row + c] = v;
+                }
+            }
+        }
+        // Pass 2: ghost rows, copied whole from the interior row they mirror.
+        for p in 0..prows {
+            match source_row(p) {
+                Some(s) if s == p => {}
+                Some(s) => self.data.copy_within(s * plast..(s + 1) * plast, p * plast),
+                None => {
+                    if let Some(v) = fixed {
+                        self.data[p * plast..(p + 1) * plast].fill(v);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Whether `coords` lies at least `r_a` cells away from every edge, so that neither the
+    /// cell nor any cell reading it touches the ghost region.
+    fn is_deep(&self, coords: &[usize]) -> bool {
+        let g = &self.geom;
+        coords
+            .iter()
+            .zip(g.shape.iter().zip(&g.radius))
+            .all(|(&q, (&n, &r))| q >= r && q + r < n)
+    }
+
+    /// Sets the value of one lattice cell and of every ghost cell that mirrors it.
+    pub fn set(&mut self, cell: usize, value: T, scratch: &mut Scratch) {
+        let g = &self.geom;
+        scratch.coords.resize(g.shape.len(), 0);
+        g.unravel(cell, &mut scratch.coords);
+        if matches!(self.boundary, Boundary::Fixed(_)) || self.is_deep(&scratch.coords) {
+            let p = g.padded_index(cell);
+            self.data[p] = value;
+            return;
+        }
+        scratch.mirrors.clear();
+        scratch.mirrors.extend(
+            scratch
+                .coords
+                .iter()
+                .enumerate()
+                .map(|(a, &q)| g.mirrors(a, q, &self.boundary)),
+        );
+        let data = &mut self.data;
+        visit_product(&scratch.mirrors, &g.pstride, 0, 0, &mut |p| data[p] = value);
+    }
+
+    /// Calls `f` on every lattice cell whose window reads `cell` through one of `offsets`
+    /// (`loffsets` are the same offsets as flat lattice offsets). A cell may be reported more
+    /// than once.
+    pub fn for_each_reader(
+        &self,
+        cell: usize,
+        offsets: &Offsets,
+        loffsets: &[isize],
+        scratch: &mut Scratch,
+        f: &mut impl FnMut(usize),
+    ) {
+        let g = &self.geom;
+        let d = g.shape.len();
+        scratch.coords.resize(d, 0);
+        g.unravel(cell, &mut scratch.coords);
+        if self.is_deep(&scratch.coords) {
+            for &lo in loffsets {
+                f((cell as isize - lo) as usize);
+            }
+            return;
+        }
+        // Near the border: a reader q satisfies, on every axis, q_a + r_a + o_a ∈ mirrors_a.
+        scratch.mirrors.clear();
+        scratch.mirrors.extend(
+            scratch
+                .coords
+                .iter()
+                .enumerate()
+                .map(|(a, &q)| g.mirrors(a, q, &self.boundary)),
+        );
+        scratch.ranges.resize(d, [(0, 0); 3]);
+        for o in offsets.iter() {
+            for (a, (ranges, mirrors)) in
+                scratch.ranges.iter_mut().zip(&scratch.mirrors).enumerate()
+            {
+                let (n, r) = (g.shape[a] as isize, g.radius[a] as isize);
+                for (range, &(s, e)) in ranges.iter_mut().zip(mirrors) {
+                    // Readers on this axis: q = p − r − o for p in s..e, clipped to 0..n.
+                    let lo = (s as isize - r - o[a]).clamp(0, n);
+                    let hi = (e as isize - r - o[a]).clamp(0, n);
+                    *range = if s < e {
+                        (lo as usize, hi as usize)
+                    } else {
+                        (0, 0)
+                    };
+                }
+            }
+            visit_product(&scratch.ranges, &g.lstride, 0, 0, f);
+        }
+    }
+}
+
+/// Reusable buffers for the per-cell border paths, so that they never allocate.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Scratch {
+    coords: Vec<usize>,
+    mirrors: Vec<Mirrors>,
+    ranges: Vec<Mirrors>,
+}
+
+/// Calls `f` with `Σ_a c_a·stride_a` for every coordinate tuple in the product of the ranges.
+fn visit_product(
+    ranges: &[Mirrors],
+    stride: &[usize],
+    axis: usize,
+    base: usize,
+    f: &mut impl FnMut(usize),
+) {
+    if axis == ranges.len() {
+        f(base);
+        return;
+    }
+    for &(s, e) in &ranges[axis] {
+        for c in s..e {
+            visit_product(ranges, stride, axis + 1, base + c * stride[axis], f);
+        }
+    }
+}

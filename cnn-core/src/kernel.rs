@@ -1,0 +1,127 @@
+//! Templates compiled for one lattice: validated weights laid out for the hot loops.
+
+use crate::cell::Cell;
+use crate::error::CoreError;
+use crate::neighbourhood::Offsets;
+use crate::semiring::{Semiring, is_zero};
+use crate::template::{Template, Weights};
+use crate::window::{RowWindow, Window};
+
+/// The weight of one compiled tap.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum TapWeight<T> {
+    Scalar(T),
+    /// One weight per lattice cell, in C order.
+    Map(Vec<T>),
+}
+
+/// A template compiled against a lattice shape and a semiring: taps whose weight is the
+/// semiring's zero everywhere are dropped, and every other weight has been checked.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Kernel<T> {
+    pub offsets: Offsets,
+    pub weights: Vec<TapWeight<T>>,
+}
+
+impl<T: Cell> Kernel<T> {
+    /// Compiles `template` for a lattice of shape `shape` under semiring `S`.
+    ///
+    /// A template whose every weight is the semiring zero keeps one (zero) centre tap, so
+    /// that the compiled kernel is never empty.
+    pub fn compile<S: Semiring<T>>(
+        template: &impl Template<T>,
+        shape: &[usize],
+    ) -> Result<Self, CoreError> {
+        let offsets = template.offsets();
+        if offsets.ndim() != shape.len() {
+            return Err(CoreError::DimensionMismatch {
+                what: "template",
+                expected: shape.len(),
+                found: offsets.ndim(),
+            });
+        }
+        let mut kept = Vec::new();
+        let mut weights = Vec::new();
+        for (k, offset) in offsets.iter().enumerate() {
+            let check = |w: T| {
+                if w.is_finite() || is_zero::<T, S>(w) {
+                    Ok(())
+                } else {
+                    Err(CoreError::NonFiniteWeight {
+                        tap: k,
+                        offset: offset.to_vec(),
+                        value: w.to_f64(),
+                    })
+                }
+            };
+            match template.weights(k) {
+                Weights::Cloning(w) => {
+                    check(w)?;
+                    if !is_zero::<T, S>(w) {
+                        kept.push(offset.to_vec());
+                        weights.push(TapWeight::Scalar(w));
+                    }
+                }
+                Weights::SpaceVariant(map) => {
+                    if map.shape() != shape {
+                        return Err(CoreError::ShapeMismatch {
+                            what: "space-variant weights",
+                            expected: shape.to_vec(),
+                            found: map.shape().to_vec(),
+                        });
+                    }
+                    map.iter().try_for_each(|&w| check(w))?;
+                    if !map.iter().all(|&w| is_zero::<T, S>(w)) {
+                        kept.push(offset.to_vec());
+                        weights.push(TapWeight::Map(map.iter().copied().collect()));
+                    }
+                }
+            }
+        }
+        if kept.is_empty() {
+            kept.push(vec![0; shape.len()]);
+            weights.push(TapWeight::Scalar(S::zero()));
+        }
+        Ok(Kernel {
+            offsets: Offsets::new(shape.len(), kept)?,
+            weights,
+        })
+    }
+
+    /// `acc[j] ⊕= ⊕_k w_k ⊗ tap_k[j]` over a row, taps in order. The window's taps must be this
+    /// kernel's offsets.
+    #[inline]
+    pub fn accumulate_row<S: Semiring<T>>(&self, acc: &mut [T], win: &RowWindow<'_, T>) {
+        let first = win.first_cell;
+        for (k, weight) in self.weights.iter().enumerate() {
+            let src = win.tap(k);
+            match weight {
+                TapWeight::Scalar(w) => {
+                    let w = *w;
+                    for (a, &s) in acc.iter_mut().zip(src) {
+                        *a = S::add(*a, S::mul(w, s));
+                    }
+                }
+                TapWeight::Map(map) => {
+                    let map = &map[first..first + acc.len()];
+                    for ((a, &s), &w) in acc.iter_mut().zip(src).zip(map) {
+                        *a = S::add(*a, S::mul(w, s));
+                    }
+                }
+            }
+        }
+    }
+
+    /// The same as [`Kernel::accumulate_row`] for one cell, with the same arithmetic.
+    #[inline]
+    pub fn accumulate_cell<S: Semiring<T>>(&self, mut acc: T, win: &Window<'_, T>) -> T {
+        for (k, weight) in self.weights.iter().enumerate() {
+            let w = match weight {
+                TapWeight::Scalar(w) => *w,
+                TapWeight::Map(map) => map[win.cell],
+            };
+            acc = S::add(acc, S::mul(w, win.get(k)));
+        }
+        acc
+    }
+}

@@ -1,0 +1,39 @@
+#![doc = include_str!("../README.md")]
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+#![deny(clippy::unwrap_used, clippy::expect_used)]
+
+mod boundary;
+mod cell;
+mod correlate;
+mod error;
+mod execution;
+mod grid;
+mod kernel;
+mod neighbourhood;
+mod network;
+mod output;
+mod rule;
+mod run;
+mod schedule;
+mod semiring;
+mod template;
+mod window;
+
+pub use boundary::{Boundaries, Boundary};
+pub use cell::{Cell, Real};
+pub use correlate::{bias_map, correlate};
+pub use error::{CoreError, RunError};
+pub use execution::Execution;
+pub use neighbourhood::{Custom, Moore, Neighbourhood, Offsets, VonNeumann};
+pub use network::{ChuaYang, Continuous, Discrete, Integrator, Network, NetworkBuilder};
+pub use output::Output;
+pub use rule::{DtCnnRule, FnRule, LocalRule, MaxPlusRule};
+pub use run::{Report, Stepper, StepperExt, Stop};
+pub use schedule::{ActiveSet, Synchronous};
+pub use semiring::{MaxPlus, Semiring, SumProduct};
+pub use template::{CloningTemplate, SpaceVariantTemplate, Template, Weights};
+pub use window::{RowWindow, Window};
+
+/// Re-exported so that users name the same ndarray version as the engine.
+pub use ndarray;

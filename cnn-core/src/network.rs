@@ -1,0 +1,597 @@
+//! Chua–Yang networks, single- and multi-layer, in continuous and discrete time.
+
+use crate::boundary::{Boundaries, Boundary};
+use crate::cell::{Real, real};
+use crate::correlate::bias_map;
+use crate::error::CoreError;
+use crate::execution::{Execution, for_each_row, max_residual};
+use crate::grid::{Halo, cell_count};
+use crate::kernel::Kernel;
+use crate::output::Output;
+use crate::rule::per_cell;
+use crate::run::Stepper;
+use crate::semiring::SumProduct;
+use crate::template::{CloningTemplate, Template};
+use crate::window::RowWindow;
+use ndarray::{Array, ArrayView, Dimension};
+
+/// A feedback link: layer `to` reads `f(x_from)` through a compiled template.
+#[derive(Debug, Clone)]
+struct Link<T> {
+    from: usize,
+    kernel: Kernel<T>,
+    taps: Vec<isize>,
+}
+
+#[derive(Debug, Clone)]
+struct Layer<T> {
+    links: Vec<Link<T>>,
+    bias: Vec<T>,
+    output: Output,
+    boundary: Boundary<T>,
+    fixed: Option<Vec<bool>>,
+    initial: Vec<T>,
+}
+
+/// Whether an evaluation returns `dx/dt` or the next discrete state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Continuous,
+    Discrete,
+}
+
+/// A (multi-layer) Chua–Yang CNN. Layer k obeys
+///
+/// `dx_k/dt = −x_k + Σ_m A_km ⊛ f_m(x_m) + w_k` (continuous time, paper.md eq. 1), or
+/// `x_k(t+1) = Σ_m A_km ⊛ f_m(x_m) + w_k` (discrete time, paper.md eq. 2),
+///
+/// where `w_k = Σ B_k ⊛ u + z_k` is the layer's bias map, computed once. Cells in a layer's
+/// fixed-state mask never change. Build one with [`NetworkBuilder`] or [`ChuaYang::network`],
+/// then step it with [`Network::continuous`] or [`Network::discrete`].
+#[derive(Debug, Clone)]
+pub struct Network<T, D> {
+    dim: D,
+    n: usize,
+    layers: Vec<Layer<T>>,
+    halos: Vec<Halo<T>>,
+    exec: Execution,
+}
+
+impl<T: Real, D: Dimension> Network<T, D> {
+    /// The number of layers.
+    pub fn layers(&self) -> usize {
+        self.layers.len()
+    }
+
+    /// A continuous-time simulator integrating with `integrator` and step `dt`.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidTimeStep`] when `dt` is not finite and positive.
+    pub fn continuous(
+        self,
+        integrator: Integrator,
+        dt: f64,
+    ) -> Result<Continuous<T, D>, CoreError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(CoreError::InvalidTimeStep { dt });
+        }
+        let x: Vec<T> = self
+            .layers
+            .iter()
+            .flat_map(|l| l.initial.iter().copied())
+            .collect();
+        let len = x.len();
+        let stages = match integrator {
+            Integrator::Euler => 1,
+            Integrator::Rk4 => 4,
+        };
+        Ok(Continuous {
+            net: self,
+            x,
+            k: (0..stages).map(|_| vec![T::zero(); len]).collect(),
+            tmp: if stages > 1 {
+                vec![T::zero(); len]
+            } else {
+                Vec::new()
+            },
+            integrator,
+            dt: real(dt),
+            dt_f64: dt,
+            steps: 0,
+        })
+    }
+
+    /// A discrete-time simulator (DT-CNN).
+    pub fn discrete(self) -> Discrete<T, D> {
+        let x: Vec<T> = self
+            .layers
+            .iter()
+            .flat_map(|l| l.initial.iter().copied())
+            .collect();
+        let next = x.clone();
+        Discrete {
+            net: self,
+            x,
+            next,
+            steps: 0,
+        }
+    }
+
+    /// `out = dx/dt` (continuous) or `x(t+1)` (discrete) for the state `x`, all layers.
+    fn evaluate(&mut self, x: &[T], out: &mut [T], mode: Mode) {
+        let (n, exec) = (self.n, self.exec);
+        for (m, halo) in self.halos.iter_mut().enumerate() {
+            let output = self.layers[m].output;
+            halo.fill_from(&x[m * n..(m + 1) * n], |v| output.apply(v), exec);
+        }
+        let halos = &self.halos;
+        for (k, layer) in self.layers.iter().enumerate() {
+            let xk = &x[k * n..(k + 1) * n];
+            let cols = halos[k].geom.cols;
+            for_each_row(exec, &mut out[k * n..(k + 1) * n], cols, |row, acc| {
+                let first = row * cols;
+                acc.copy_from_slice(&layer.bias[first..first + cols]);
+                for link in &layer.links {
+                    let halo = &halos[link.from];
+                    let window = RowWindow {
+                        halo: &halo.data,
+                        taps: &link.taps,
+                        base: halo.geom.row_base(row),
+                        first_cell: first,
+                        len: cols,
+                    };
+                    link.kernel.accumulate_row::<SumProduct>(acc, &window);
+                }
+                let xr = &xk[first..first + cols];
+                if mode == Mode::Continuous {
+                    for (a, &xv) in acc.iter_mut().zip(xr) {
+                        *a = *a - xv;
+                    }
+                }
+                if let Some(fixed) = &layer.fixed {
+                    for ((a, &xv), &f) in acc.iter_mut().zip(xr).zip(&fixed[first..]) {
+                        if f {
+                            *a = if mode == Mode::Continuous {
+                                T::zero()
+                            } else {
+                                xv
+                            };
+                        }
+                    }
+                }
+                0.0
+            });
+        }
+    }
+
+    fn shape(&self) -> &[usize] {
+        self.dim.slice()
+    }
+
+    fn layer_view<'a>(&self, x: &'a [T], layer: usize) -> Option<ArrayView<'a, T, D>> {
+        let slice = x.get(layer * self.n..(layer + 1) * self.n)?;
+        ArrayView::from_shape(self.dim.clone(), slice).ok()
+    }
+}
+
+/// Builds a [`Network`] layer by layer.
+///
+/// ```
+/// use cnn_core::{Boundary, CloningTemplate, Execution, Integrator, NetworkBuilder, Output, Stepper, StepperExt, Stop};
+/// use ndarray::Array2;
+/// // One uncoupled layer: dx/dt = −x + 0.5, so x → 0.5.
+/// let mut b = NetworkBuilder::new(ndarray::Ix2(4, 4), Execution::Serial)?;
+/// let l = b.layer(Array2::zeros((4, 4)), Output::Saturation, Boundary::Fixed(0.0))?;
+/// b.bias(l, 0.5)?;
+/// let mut sim = b.build()?.continuous(Integrator::Rk4, 0.1)?;
+/// sim.run_until_stable(&Stop::new(1e-9, 10_000)?)?;
+/// assert!((sim.state(0).unwrap()[(2, 2)] - 0.5f64).abs() < 1e-8);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct NetworkBuilder<T, D> {
+    dim: D,
+    n: usize,
+    layers: Vec<Layer<T>>,
+    /// (to, from, compiled kernel) until the halo radii are known.
+    pending: Vec<(usize, usize, Kernel<T>)>,
+    exec: Execution,
+}
+
+impl<T: Real, D: Dimension> NetworkBuilder<T, D> {
+    /// Starts a network on a lattice of shape `dim`.
+    ///
+    /// # Errors
+    /// [`CoreError::EmptyLattice`] or [`CoreError::TooLarge`].
+    pub fn new(dim: D, exec: Execution) -> Result<Self, CoreError> {
+        let n = cell_count(dim.slice())?;
+        Ok(NetworkBuilder {
+            dim,
+            n,
+            layers: Vec::new(),
+            pending: Vec::new(),
+            exec,
+        })
+    }
+
+    /// Adds a layer with initial state `initial`, output function `output` and state/output
+    /// boundary `boundary`, and returns its index. Its bias starts at 0.
+    ///
+    /// # Errors
+    /// [`CoreError::ShapeMismatch`] or [`CoreError::NonFiniteValue`] for `initial`.
+    pub fn layer(
+        &mut self,
+        initial: Array<T, D>,
+        output: Output,
+        boundary: Boundary<T>,
+    ) -> Result<usize, CoreError> {
+        let initial = per_cell("initial state", self.dim.slice(), initial.view())?;
+        self.layers.push(Layer {
+            links: Vec::new(),
+            bias: vec![T::zero(); self.n],
+            output,
+            boundary,
+            fixed: None,
+            initial,
+        });
+        Ok(self.layers.len() - 1)
+    }
+
+    fn check_layer(&self, index: usize) -> Result<(), CoreError> {
+        if index < self.layers.len() {
+            Ok(())
+        } else {
+            Err(CoreError::NoSuchLayer {
+                index,
+                layers: self.layers.len(),
+            })
+        }
+    }
+
+    /// Feedback from layer `from` into layer `to` through template `a`: adds `A ⊛ f(x_from)`.
+    ///
+    /// # Errors
+    /// [`CoreError::NoSuchLayer`], or the template's errors.
+    pub fn feedback(
+        &mut self,
+        to: usize,
+        from: usize,
+        a: &impl Template<T>,
+    ) -> Result<&mut Self, CoreError> {
+        self.check_layer(to)?;
+        self.check_layer(from)?;
+        let kernel = Kernel::compile::<SumProduct>(a, self.dim.slice())?;
+        self.pending.push((to, from, kernel));
+        Ok(self)
+    }
+
+    /// Control of layer `to` by input `u` through template `b`, reading `input_boundary` beyond
+    /// the edge: adds `B ⊛ u` to the layer's bias map, once.
+    ///
+    /// # Errors
+    /// [`CoreError::NoSuchLayer`], shape errors, or the template's errors.
+    pub fn control(
+        &mut self,
+        to: usize,
+        b: &impl Template<T>,
+        u: ArrayView<'_, T, D>,
+        input_boundary: Boundary<T>,
+    ) -> Result<&mut Self, CoreError> {
+        self.check_layer(to)?;
+        if u.shape() != self.dim.slice() {
+            return Err(CoreError::ShapeMismatch {
+                what: "input u",
+                expected: self.dim.slice().to_vec(),
+                found: u.shape().to_vec(),
+            });
+        }
+        let w = bias_map(b, u, T::zero(), input_boundary, self.exec)?;
+        for (acc, &v) in self.layers[to].bias.iter_mut().zip(w.iter()) {
+            *acc = *acc + v;
+        }
+        Ok(self)
+    }
+
+    /// Adds the constant bias `z` (the current I) to layer `to`.
+    ///
+    /// # Errors
+    /// [`CoreError::NoSuchLayer`], or [`CoreError::NonFiniteValue`] for a NaN or infinite `z`.
+    pub fn bias(&mut self, to: usize, z: T) -> Result<&mut Self, CoreError> {
+        self.check_layer(to)?;
+        if !crate::Cell::is_finite(z) {
+            return Err(CoreError::NonFiniteValue {
+                what: "bias z",
+                cell: Vec::new(),
+                value: z.to_f64(),
+            });
+        }
+        self.layers[to].bias.iter_mut().for_each(|b| *b = *b + z);
+        Ok(self)
+    }
+
+    /// Adds a whole bias map to layer `to`.
+    ///
+    /// # Errors
+    /// [`CoreError::NoSuchLayer`], shape or non-finite errors.
+    pub fn bias_map(&mut self, to: usize, w: ArrayView<'_, T, D>) -> Result<&mut Self, CoreError> {
+        self.check_layer(to)?;
+        let w = per_cell("bias map", self.dim.slice(), w)?;
+        for (acc, v) in self.layers[to].bias.iter_mut().zip(w) {
+            *acc = *acc + v;
+        }
+        Ok(self)
+    }
+
+    /// The fixed-state mask of layer `to`: cells where it is `true` keep their initial state.
+    ///
+    /// # Errors
+    /// [`CoreError::NoSuchLayer`] or a shape error.
+    pub fn fixed(
+        &mut self,
+        to: usize,
+        mask: ArrayView<'_, bool, D>,
+    ) -> Result<&mut Self, CoreError> {
+        self.check_layer(to)?;
+        self.layers[to].fixed = Some(per_cell("fixed mask", self.dim.slice(), mask)?);
+        Ok(self)
+    }
+
+    /// Finishes the network.
+    ///
+    /// # Errors
+    /// [`CoreError::EmptyTemplate`] with no layers; [`CoreError::NeighbourhoodTooWide`] when a
+    /// periodic layer is narrower than a template that reads it.
+    pub fn build(self) -> Result<Network<T, D>, CoreError> {
+        if self.layers.is_empty() {
+            return Err(CoreError::EmptyTemplate);
+        }
+        let shape = self.dim.slice();
+        let mut layers = self.layers;
+        let mut radius = vec![vec![0; shape.len()]; layers.len()];
+        for (_, from, kernel) in &self.pending {
+            for (r, need) in radius[*from].iter_mut().zip(kernel.offsets.radius()) {
+                *r = (*r).max(need);
+            }
+        }
+        let halos = layers
+            .iter()
+            .zip(&radius)
+            .map(|(l, r)| Halo::new(shape, r, l.boundary, T::zero()))
+            .collect::<Result<Vec<_>, _>>()?;
+        for (to, from, kernel) in self.pending {
+            let taps = kernel
+                .offsets
+                .iter()
+                .map(|o| halos[from].geom.tap_offset(o))
+                .collect();
+            layers[to].links.push(Link { from, kernel, taps });
+        }
+        Ok(Network {
+            dim: self.dim,
+            n: self.n,
+            layers,
+            halos,
+            exec: self.exec,
+        })
+    }
+}
+
+/// A single-layer Chua–Yang template: feedback A, control B and bias z.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChuaYang<T> {
+    /// The feedback template A.
+    pub a: CloningTemplate<T>,
+    /// The control template B.
+    pub b: CloningTemplate<T>,
+    /// The bias (current) z.
+    pub z: T,
+}
+
+impl<T: Real> ChuaYang<T> {
+    /// The single-layer network of this template with input `u` and initial state `initial`.
+    ///
+    /// # Errors
+    /// Shape, template and boundary errors.
+    pub fn network<D: Dimension>(
+        &self,
+        u: ArrayView<'_, T, D>,
+        initial: Array<T, D>,
+        boundaries: Boundaries<T>,
+        output: Output,
+        exec: Execution,
+    ) -> Result<Network<T, D>, CoreError> {
+        let mut builder = NetworkBuilder::new(initial.raw_dim(), exec)?;
+        let layer = builder.layer(initial, output, boundaries.state)?;
+        builder
+            .feedback(layer, layer, &self.a)?
+            .control(layer, &self.b, u, boundaries.input)?
+            .bias(layer, self.z)?;
+        builder.build()
+    }
+}
+
+/// A fixed-step integrator for continuous time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[non_exhaustive]
+pub enum Integrator {
+    /// Forward Euler: first order, one evaluation per step.
+    Euler,
+    /// The classical fourth-order Runge–Kutta method: four evaluations per step.
+    #[default]
+    Rk4,
+}
+
+/// A network integrated in continuous time. Its buffers are allocated once, here, and reused
+/// by every step.
+#[derive(Debug, Clone)]
+pub struct Continuous<T, D> {
+    net: Network<T, D>,
+    x: Vec<T>,
+    k: Vec<Vec<T>>,
+    tmp: Vec<T>,
+    integrator: Integrator,
+    dt: T,
+    dt_f64: f64,
+    steps: usize,
+}
+
+impl<T: Real, D: Dimension> Continuous<T, D> {
+    /// The state of one layer, or `None` if there is no such layer.
+    pub fn state(&self, layer: usize) -> Option<ArrayView<'_, T, D>> {
+        self.net.layer_view(&self.x, layer)
+    }
+
+    /// The output `y = f(x)` of one layer.
+    pub fn output(&self, layer: usize) -> Option<Array<T, D>> {
+        let f = self.net.layers.get(layer)?.output;
+        Some(self.state(layer)?.mapv(|v| f.apply(v)))
+    }
+
+    /// The simulated time, `steps · dt`.
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * self.dt_f64
+    }
+
+    /// The time step.
+    pub fn dt(&self) -> f64 {
+        self.dt_f64
+    }
+
+    /// The network.
+    pub fn network(&self) -> &Network<T, D> {
+        &self.net
+    }
+}
+
+/// `x_new = x + dt·Σ c_i k_i` row by row; returns `max |x_new − x| / dt`.
+fn advance<T: Real>(
+    exec: Execution,
+    x: &mut [T],
+    cols: usize,
+    dt: T,
+    new: impl Fn(usize, T) -> T + Sync + Send,
+) -> f64 {
+    let inv_dt = 1.0 / dt.to_f64();
+    for_each_row(exec, x, cols, |row, xr| {
+        let first = row * cols;
+        xr.iter_mut().enumerate().fold(0.0, |m, (j, xv)| {
+            let updated = new(first + j, *xv);
+            let r = xv.distance(updated) * inv_dt;
+            *xv = updated;
+            max_residual(m, r)
+        })
+    })
+}
+
+impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
+    type Cell = T;
+
+    fn step(&mut self) -> f64 {
+        let (dt, exec) = (self.dt, self.net.exec);
+        let cols = *self.net.shape().last().unwrap_or(&1);
+        let residual = match self.integrator {
+            Integrator::Euler => {
+                self.net.evaluate(&self.x, &mut self.k[0], Mode::Continuous);
+                let k1 = &self.k[0];
+                advance(exec, &mut self.x, cols, dt, |i, xv| xv + dt * k1[i])
+            }
+            Integrator::Rk4 => {
+                let half = dt / (T::one() + T::one());
+                let six = real::<T>(6.0);
+                let two = T::one() + T::one();
+                let (k1, rest) = self.k.split_at_mut(1);
+                let (k2, rest) = rest.split_at_mut(1);
+                let (k3, k4) = rest.split_at_mut(1);
+                let (k1, k2, k3, k4) = (&mut k1[0], &mut k2[0], &mut k3[0], &mut k4[0]);
+                let x = &self.x;
+                let tmp = &mut self.tmp;
+                self.net.evaluate(x, k1, Mode::Continuous);
+                stage(exec, tmp, x, k1, half, cols);
+                self.net.evaluate(tmp, k2, Mode::Continuous);
+                stage(exec, tmp, x, k2, half, cols);
+                self.net.evaluate(tmp, k3, Mode::Continuous);
+                stage(exec, tmp, x, k3, dt, cols);
+                self.net.evaluate(tmp, k4, Mode::Continuous);
+                let (k1, k2, k3, k4) = (&*k1, &*k2, &*k3, &*k4);
+                advance(exec, &mut self.x, cols, dt, |i, xv| {
+                    xv + dt / six * (k1[i] + two * k2[i] + two * k3[i] + k4[i])
+                })
+            }
+        };
+        self.steps += 1;
+        residual
+    }
+
+    fn steps(&self) -> usize {
+        self.steps
+    }
+
+    fn cells(&self) -> &[T] {
+        &self.x
+    }
+
+    fn shape(&self) -> &[usize] {
+        self.net.shape()
+    }
+}
+
+/// `tmp = x + h·k`.
+fn stage<T: Real>(exec: Execution, tmp: &mut [T], x: &[T], k: &[T], h: T, cols: usize) {
+    for_each_row(exec, tmp, cols, |row, t| {
+        let first = row * cols;
+        for ((t, &xv), &kv) in t.iter_mut().zip(&x[first..]).zip(&k[first..]) {
+            *t = xv + h * kv;
+        }
+        0.0
+    });
+}
+
+/// A network stepped in discrete time (a DT-CNN, single- or multi-layer).
+#[derive(Debug, Clone)]
+pub struct Discrete<T, D> {
+    net: Network<T, D>,
+    x: Vec<T>,
+    next: Vec<T>,
+    steps: usize,
+}
+
+impl<T: Real, D: Dimension> Discrete<T, D> {
+    /// The state of one layer, or `None` if there is no such layer.
+    pub fn state(&self, layer: usize) -> Option<ArrayView<'_, T, D>> {
+        self.net.layer_view(&self.x, layer)
+    }
+
+    /// The output `y = f(x)` of one layer.
+    pub fn output(&self, layer: usize) -> Option<Array<T, D>> {
+        let f = self.net.layers.get(layer)?.output;
+        Some(self.state(layer)?.mapv(|v| f.apply(v)))
+    }
+}
+
+impl<T: Real, D: Dimension> Stepper for Discrete<T, D> {
+    type Cell = T;
+
+    fn step(&mut self) -> f64 {
+        self.net.evaluate(&self.x, &mut self.next, Mode::Discrete);
+        let residual = self
+            .x
+            .iter()
+            .zip(&self.next)
+            .fold(0.0, |m, (&a, &b)| max_residual(m, a.distance(b)));
+        std::mem::swap(&mut self.x, &mut self.next);
+        self.steps += 1;
+        residual
+    }
+
+    fn steps(&self) -> usize {
+        self.steps
+    }
+
+    fn cells(&self) -> &[T] {
+        &self.x
+    }
+
+    fn shape(&self) -> &[usize] {
+        self.net.shape()
+    }
+}

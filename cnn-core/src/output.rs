@@ -1,0 +1,89 @@
+//! Output functions `y = f(x)`.
+
+use crate::cell::{Real, real};
+
+/// The output nonlinearity of a cell.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[non_exhaustive]
+pub enum Output {
+    /// The standard piecewise-linear saturation `f(x) = ½(|x+1| − |x−1|)`: x clamped to [−1, 1].
+    #[default]
+    Saturation,
+    /// `f(x) = x`.
+    Identity,
+    /// `f(x) = |x|`, as in paper.md eq. 10.
+    Abs,
+    /// The hard limiter: +1 for `x > 0`, −1 for `x < 0`, and 0 at 0.
+    Sign,
+    /// The hard limiter with `f(0) = +1`, as DT-CNNs such as CANDY's `LIFE_DT` assume.
+    Step,
+    /// The logistic sigmoid rescaled to (−1, 1): `2/(1 + e^(−gain·x)) − 1`.
+    Sigmoid {
+        /// The slope parameter (1 gives slope ½ at 0).
+        gain: f64,
+    },
+    /// `tanh(gain·x)`.
+    Tanh {
+        /// The slope at 0.
+        gain: f64,
+    },
+}
+
+impl Output {
+    /// Applies the output function to one value.
+    #[inline]
+    pub fn apply<T: Real>(self, x: T) -> T {
+        let one = T::one();
+        match self {
+            Output::Saturation => {
+                // clamp without branches on NaN semantics: NaN stays NaN.
+                if x > one {
+                    one
+                } else if x < -one {
+                    -one
+                } else {
+                    x
+                }
+            }
+            Output::Identity => x,
+            Output::Abs => x.abs(),
+            Output::Sign => {
+                if x > T::zero() {
+                    one
+                } else if x < T::zero() {
+                    -one
+                } else {
+                    x
+                }
+            }
+            Output::Step => {
+                if x >= T::zero() {
+                    one
+                } else if x < T::zero() {
+                    -one
+                } else {
+                    x
+                }
+            }
+            Output::Sigmoid { gain } => {
+                let two = one + one;
+                two / (one + (-real::<T>(gain) * x).exp()) - one
+            }
+            Output::Tanh { gain } => (real::<T>(gain) * x).tanh(),
+        }
+    }
+
+    /// Applies the output function to a whole slice, `out[i] = f(x[i])`.
+    ///
+    /// The loop is specialised per variant so that it vectorises.
+    pub fn apply_slice<T: Real>(self, x: &[T], out: &mut [T]) {
+        match self {
+            Output::Identity => out.copy_from_slice(x),
+            _ => {
+                for (o, &v) in out.iter_mut().zip(x) {
+                    *o = self.apply(v);
+                }
+            }
+        }
+    }
+}

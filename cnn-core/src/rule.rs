@@ -1,0 +1,405 @@
+//! Discrete-time local rules: `x(t+1) = rule(neighbourhood of x(t))`.
+
+use crate::cell::{Cell, Real};
+use crate::error::CoreError;
+use crate::kernel::Kernel;
+use crate::neighbourhood::{Neighbourhood, Offsets};
+use crate::output::Output;
+use crate::semiring::{MaxPlus, Semiring, SumProduct};
+use crate::template::Template;
+use crate::window::{RowWindow, Window};
+use ndarray::{ArrayView, Dimension};
+
+/// A synchronous local rule: the new value of a cell from the values around it.
+///
+/// Required: [`LocalRule::neighbourhood`] and [`LocalRule::next`]. A rule that vectorises
+/// overrides [`LocalRule::next_row`], which must compute exactly what `next` computes, with the
+/// same arithmetic in the same order: the dense schedule calls `next_row` and the active-set
+/// schedule calls `next`, and the two are promised to agree bit for bit.
+///
+/// The rule sees `source(x)` of its neighbours (for example `|x|` in paper.md eq. 10) and its
+/// own current state `x`.
+pub trait LocalRule<T: Cell>: Sync {
+    /// The offsets the rule reads, in the order of the window's taps.
+    fn neighbourhood(&self) -> &Offsets;
+
+    /// The next value of one cell.
+    fn next(&self, current: T, window: &Window<'_, T>) -> T;
+
+    /// The next values of a whole row: `out[j] = next(current[j], window.cell(j))`.
+    fn next_row(&self, current: &[T], window: &RowWindow<'_, T>, out: &mut [T]) {
+        for (j, (o, &c)) in out.iter_mut().zip(current).enumerate() {
+            *o = self.next(c, &window.cell(j));
+        }
+    }
+
+    /// The value neighbours read for a state `x`. Defaults to `x` itself.
+    fn source(&self, x: T) -> T {
+        x
+    }
+
+    /// Checks that the rule's per-cell data fits a lattice of this shape.
+    ///
+    /// # Errors
+    /// [`CoreError::ShapeMismatch`] naming both shapes.
+    fn check_shape(&self, shape: &[usize]) -> Result<(), CoreError> {
+        let _ = shape;
+        Ok(())
+    }
+}
+
+impl<T: Cell, R: LocalRule<T> + ?Sized> LocalRule<T> for &R {
+    fn neighbourhood(&self) -> &Offsets {
+        (**self).neighbourhood()
+    }
+    fn next(&self, current: T, window: &Window<'_, T>) -> T {
+        (**self).next(current, window)
+    }
+    fn next_row(&self, current: &[T], window: &RowWindow<'_, T>, out: &mut [T]) {
+        (**self).next_row(current, window, out)
+    }
+    fn source(&self, x: T) -> T {
+        (**self).source(x)
+    }
+    fn check_shape(&self, shape: &[usize]) -> Result<(), CoreError> {
+        (**self).check_shape(shape)
+    }
+}
+
+/// A local rule given by a closure: the general finite-state automaton.
+///
+/// ```
+/// use cnn_core::{FnRule, Moore};
+/// // Conway's Life on booleans; tap 4 of the 3×3 Moore neighbourhood is the centre.
+/// let life = FnRule::new(Moore(1), 2, |alive: bool, w: &cnn_core::Window<'_, bool>| {
+///     let n = w.iter().filter(|&b| b).count() - usize::from(alive);
+///     n == 3 || (alive && n == 2)
+/// })?;
+/// # Ok::<(), cnn_core::CoreError>(())
+/// ```
+#[derive(Clone)]
+pub struct FnRule<F> {
+    offsets: Offsets,
+    f: F,
+}
+
+impl<F> FnRule<F> {
+    /// A rule over `neighbourhood` on `ndim` axes.
+    ///
+    /// # Errors
+    /// The neighbourhood's error.
+    pub fn new(neighbourhood: impl Neighbourhood, ndim: usize, f: F) -> Result<Self, CoreError> {
+        Ok(FnRule {
+            offsets: neighbourhood.offsets(ndim)?,
+            f,
+        })
+    }
+}
+
+impl<F> std::fmt::Debug for FnRule<F> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FnRule")
+            .field("offsets", &self.offsets)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<T: Cell, F: Fn(T, &Window<'_, T>) -> T + Sync> LocalRule<T> for FnRule<F> {
+    fn neighbourhood(&self) -> &Offsets {
+        &self.offsets
+    }
+    fn next(&self, current: T, window: &Window<'_, T>) -> T {
+        (self.f)(current, window)
+    }
+}
+
+/// Flattens a per-cell array into C order after checking its shape and values.
+pub(crate) fn per_cell<T: Cell, D: Dimension>(
+    what: &'static str,
+    shape: &[usize],
+    values: ArrayView<'_, T, D>,
+) -> Result<Vec<T>, CoreError> {
+    if values.shape() != shape {
+        return Err(CoreError::ShapeMismatch {
+            what,
+            expected: shape.to_vec(),
+            found: values.shape().to_vec(),
+        });
+    }
+    if let Some((flat, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(CoreError::NonFiniteValue {
+            what,
+            cell: crate::grid::unravel(flat, shape),
+            value: v.to_f64(),
+        });
+    }
+    Ok(values.iter().copied().collect())
+}
+
+/// The (max, +) diffusion rule of the paper, with its inputs:
+///
+/// `x_ij(t+1) = u_ij · max(v_ij, max_kl (w_kl + f(x_kl)))`, except on fixed cells, which keep
+/// their value.
+///
+/// - With `f` = identity, `w = −dist` (paper.md eq. 3), `u ∈ {0, 1}`, no `v` and the goal fixed
+///   at G, this is eq. 6.
+/// - With `f = |·|` ([`Output::Abs`]), `u ∈ {1, 0, −1}` and `v = G` at the goal, it is eq. 10.
+///
+/// Without a gain `u` is 1 everywhere; without a floor `v` is −∞. A cell whose gain is 0 is 0.
+///
+/// ```
+/// use cnn_core::{CloningTemplate, MaxPlusRule, Moore, Synchronous, Stepper, StepperExt, Stop, Execution};
+/// use ndarray::Array1;
+/// // A 1-D corridor: unit steps, the goal held at 10 in cell 0.
+/// let a = CloningTemplate::from_fn(Moore(1), 1, |o| if o[0] == 0 { 0.0 } else { -1.0 })?;
+/// let mut fixed = Array1::from_elem(5, false);
+/// fixed[0] = true;
+/// let rule = MaxPlusRule::new(&a, ndarray::Ix1(5))?.with_fixed(fixed.view())?;
+/// let mut x0 = Array1::<f64>::zeros(5);
+/// x0[0] = 10.0;
+/// let mut sim = Synchronous::new(rule, x0, cnn_core::Boundary::Fixed(0.0), Execution::Serial)?;
+/// sim.run_until_stable(&Stop::new(0.0, 100)?)?;
+/// assert_eq!(sim.state().to_vec(), vec![10.0, 9.0, 8.0, 7.0, 6.0]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaxPlusRule<T> {
+    kernel: Kernel<T>,
+    shape: Vec<usize>,
+    output: Output,
+    gain: Option<Vec<T>>,
+    floor: Option<Vec<T>>,
+    fixed: Option<Vec<bool>>,
+}
+
+impl<T: Real> MaxPlusRule<T> {
+    /// The rule for `template` on a lattice of shape `shape`, with `f` = identity, `u = 1`,
+    /// no floor and no fixed cells. Weights of −∞ mean "no link".
+    ///
+    /// # Errors
+    /// Shape, dimension or non-finite weight errors.
+    pub fn new<D: Dimension>(template: &impl Template<T>, shape: D) -> Result<Self, CoreError> {
+        let shape = shape.slice().to_vec();
+        crate::grid::cell_count(&shape)?;
+        Ok(MaxPlusRule {
+            kernel: Kernel::compile::<MaxPlus>(template, &shape)?,
+            shape,
+            output: Output::Identity,
+            gain: None,
+            floor: None,
+            fixed: None,
+        })
+    }
+
+    /// The output function `f` applied to the neighbours' states.
+    pub fn with_output(mut self, output: Output) -> Self {
+        self.output = output;
+        self
+    }
+
+    /// The gain `u` (paper.md eqs. 5, 9, 12, 14).
+    ///
+    /// # Errors
+    /// [`CoreError::ShapeMismatch`] or [`CoreError::NonFiniteValue`].
+    pub fn with_gain<D: Dimension>(mut self, u: ArrayView<'_, T, D>) -> Result<Self, CoreError> {
+        self.gain = Some(per_cell("gain u", &self.shape, u)?);
+        Ok(self)
+    }
+
+    /// The floor `v` (paper.md eqs. 8, 11, 13, 15).
+    ///
+    /// # Errors
+    /// [`CoreError::ShapeMismatch`] or [`CoreError::NonFiniteValue`].
+    pub fn with_floor<D: Dimension>(mut self, v: ArrayView<'_, T, D>) -> Result<Self, CoreError> {
+        self.floor = Some(per_cell("floor v", &self.shape, v)?);
+        Ok(self)
+    }
+
+    /// The fixed-state mask: cells where it is `true` keep their value.
+    ///
+    /// # Errors
+    /// [`CoreError::ShapeMismatch`].
+    pub fn with_fixed<D: Dimension>(
+        mut self,
+        mask: ArrayView<'_, bool, D>,
+    ) -> Result<Self, CoreError> {
+        self.fixed = Some(per_cell("fixed mask", &self.shape, mask)?);
+        Ok(self)
+    }
+
+    /// The gain of every cell in C order, for editing in a dynamic world (created as all ones
+    /// if there was none). After editing, tell an active-set schedule which cells changed.
+    pub fn gain_mut(&mut self) -> &mut [T] {
+        let n = self.kernel_len();
+        self.gain.get_or_insert_with(|| vec![T::one(); n])
+    }
+
+    /// The floor of every cell in C order, for editing (created as all −∞ if there was none).
+    pub fn floor_mut(&mut self) -> &mut [T] {
+        let n = self.kernel_len();
+        self.floor.get_or_insert_with(|| vec![T::neg_infinity(); n])
+    }
+
+    /// The fixed-state mask in C order, for editing (created as all `false` if there was none).
+    pub fn fixed_mut(&mut self) -> &mut [bool] {
+        let n = self.kernel_len();
+        self.fixed.get_or_insert_with(|| vec![false; n])
+    }
+
+    /// The output function applied to the neighbours.
+    pub fn output(&self) -> Output {
+        self.output
+    }
+
+    /// The lattice shape the rule was built for.
+    pub fn shape(&self) -> &[usize] {
+        &self.shape
+    }
+
+    fn kernel_len(&self) -> usize {
+        self.shape.iter().product()
+    }
+
+    #[inline(always)]
+    fn finish(&self, cell: usize, current: T, acc: T) -> T {
+        let m = match &self.floor {
+            Some(v) => <MaxPlus as Semiring<T>>::add(v[cell], acc),
+            None => acc,
+        };
+        let y = match &self.gain {
+            Some(u) => {
+                let u = u[cell];
+                if u == T::zero() { T::zero() } else { u * m }
+            }
+            None => m,
+        };
+        match &self.fixed {
+            Some(f) if f[cell] => current,
+            _ => y,
+        }
+    }
+}
+
+impl<T: Real> LocalRule<T> for MaxPlusRule<T> {
+    fn neighbourhood(&self) -> &Offsets {
+        &self.kernel.offsets
+    }
+
+    #[inline]
+    fn next(&self, current: T, window: &Window<'_, T>) -> T {
+        let acc = self
+            .kernel
+            .accumulate_cell::<MaxPlus>(T::neg_infinity(), window);
+        self.finish(window.cell, current, acc)
+    }
+
+    fn next_row(&self, current: &[T], window: &RowWindow<'_, T>, out: &mut [T]) {
+        out.fill(T::neg_infinity());
+        self.kernel.accumulate_row::<MaxPlus>(out, window);
+        let first = window.first_cell;
+        for (j, (o, &c)) in out.iter_mut().zip(current).enumerate() {
+            *o = self.finish(first + j, c, *o);
+        }
+    }
+
+    fn source(&self, x: T) -> T {
+        self.output.apply(x)
+    }
+
+    fn check_shape(&self, shape: &[usize]) -> Result<(), CoreError> {
+        check_same(shape, &self.shape)
+    }
+}
+
+fn check_same(lattice: &[usize], rule: &[usize]) -> Result<(), CoreError> {
+    if lattice == rule {
+        Ok(())
+    } else {
+        Err(CoreError::ShapeMismatch {
+            what: "rule",
+            expected: lattice.to_vec(),
+            found: rule.to_vec(),
+        })
+    }
+}
+
+/// A single-layer discrete-time CNN: `x(t+1) = Σ_kl a_kl·f(x_kl) + w`, where `w = B⊛u + z`
+/// is a bias map (see [`crate::bias_map`]). Fixed cells keep their value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DtCnnRule<T> {
+    kernel: Kernel<T>,
+    shape: Vec<usize>,
+    output: Output,
+    bias: Vec<T>,
+    fixed: Option<Vec<bool>>,
+}
+
+impl<T: Real> DtCnnRule<T> {
+    /// The rule for feedback template `a` and bias map `w` (whose shape is the lattice's).
+    ///
+    /// # Errors
+    /// Shape, dimension or non-finite errors.
+    pub fn new<D: Dimension>(
+        a: &impl Template<T>,
+        bias: ArrayView<'_, T, D>,
+        output: Output,
+    ) -> Result<Self, CoreError> {
+        let shape = bias.shape().to_vec();
+        crate::grid::cell_count(&shape)?;
+        Ok(DtCnnRule {
+            kernel: Kernel::compile::<SumProduct>(a, &shape)?,
+            bias: per_cell("bias map", &shape, bias)?,
+            shape,
+            output,
+            fixed: None,
+        })
+    }
+
+    /// The fixed-state mask: cells where it is `true` keep their value.
+    ///
+    /// # Errors
+    /// [`CoreError::ShapeMismatch`].
+    pub fn with_fixed<D: Dimension>(
+        mut self,
+        mask: ArrayView<'_, bool, D>,
+    ) -> Result<Self, CoreError> {
+        self.fixed = Some(per_cell("fixed mask", &self.shape, mask)?);
+        Ok(self)
+    }
+}
+
+impl<T: Real> LocalRule<T> for DtCnnRule<T> {
+    fn neighbourhood(&self) -> &Offsets {
+        &self.kernel.offsets
+    }
+
+    #[inline]
+    fn next(&self, current: T, window: &Window<'_, T>) -> T {
+        if self.fixed.as_ref().is_some_and(|f| f[window.cell]) {
+            return current;
+        }
+        self.kernel
+            .accumulate_cell::<SumProduct>(self.bias[window.cell], window)
+    }
+
+    fn next_row(&self, current: &[T], window: &RowWindow<'_, T>, out: &mut [T]) {
+        let first = window.first_cell;
+        out.copy_from_slice(&self.bias[first..first + out.len()]);
+        self.kernel.accumulate_row::<SumProduct>(out, window);
+        if let Some(f) = &self.fixed {
+            for ((o, &c), &fixed) in out.iter_mut().zip(current).zip(&f[first..]) {
+                if fixed {
+                    *o = c;
+                }
+            }
+        }
+    }
+
+    fn source(&self, x: T) -> T {
+        self.output.apply(x)
+    }
+
+    fn check_shape(&self, shape: &[usize]) -> Result<(), CoreError> {
+        check_same(shape, &self.shape)
+    }
+}

@@ -1,0 +1,180 @@
+//! Run control: stepping until stable, with stop rules, reports and observers.
+
+use crate::cell::Cell;
+use crate::error::{CoreError, RunError};
+use std::ops::ControlFlow;
+
+/// Anything that advances a lattice state in steps.
+///
+/// Required: [`Stepper::step`], [`Stepper::steps`], [`Stepper::cells`] and [`Stepper::shape`].
+/// Run control ([`StepperExt`]) comes for free.
+pub trait Stepper {
+    /// The cell type of the state.
+    type Cell: Cell;
+
+    /// Advances one step and returns its residual: the largest [`Cell::distance`] between a
+    /// cell's old and new value (divided by `dt` for continuous time, so that it estimates
+    /// `max |dx/dt|`). A NaN or infinite residual means the state diverged.
+    fn step(&mut self) -> f64;
+
+    /// How many steps have been taken.
+    fn steps(&self) -> usize;
+
+    /// The whole state as a flat slice: layer after layer, each in C order.
+    fn cells(&self) -> &[Self::Cell];
+
+    /// The shape of one layer.
+    fn shape(&self) -> &[usize];
+}
+
+impl<S: Stepper + ?Sized> Stepper for &mut S {
+    type Cell = S::Cell;
+    fn step(&mut self) -> f64 {
+        (**self).step()
+    }
+    fn steps(&self) -> usize {
+        (**self).steps()
+    }
+    fn cells(&self) -> &[S::Cell] {
+        (**self).cells()
+    }
+    fn shape(&self) -> &[usize] {
+        (**self).shape()
+    }
+}
+
+/// When a run stops: once a step's residual is at most `tolerance`, or after `max_steps`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stop {
+    tolerance: f64,
+    max_steps: usize,
+}
+
+impl Stop {
+    /// A stop rule. A tolerance of 0 asks for an exact fixed point (paper.md eq. 7).
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidTolerance`] for a negative or NaN tolerance.
+    pub fn new(tolerance: f64, max_steps: usize) -> Result<Self, CoreError> {
+        if tolerance.is_nan() || tolerance < 0.0 {
+            return Err(CoreError::InvalidTolerance {
+                what: "tolerance",
+                value: tolerance,
+            });
+        }
+        Ok(Stop {
+            tolerance,
+            max_steps,
+        })
+    }
+
+    /// The tolerance on the residual.
+    pub fn tolerance(&self) -> f64 {
+        self.tolerance
+    }
+
+    /// The step limit.
+    pub fn max_steps(&self) -> usize {
+        self.max_steps
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Report {
+    /// Steps taken by this run.
+    pub steps: usize,
+    /// The residual of the last step (`f64::INFINITY` if no step was taken).
+    pub residual: f64,
+    /// Whether the residual reached the tolerance.
+    pub converged: bool,
+}
+
+/// Run control for every [`Stepper`].
+pub trait StepperExt: Stepper {
+    /// Steps until the residual is at most the tolerance.
+    ///
+    /// # Errors
+    /// [`RunError::Diverged`] when the state becomes NaN or infinite, naming the step and the
+    /// cell; [`RunError::NotSettled`], carrying the report, when the step limit is reached.
+    fn run_until_stable(&mut self, stop: &Stop) -> Result<Report, RunError> {
+        self.run_observed(stop, |_, _| ControlFlow::Continue(()))
+    }
+
+    /// Like [`StepperExt::run_until_stable`], calling `observer(self, residual)` after every
+    /// step. The observer can record frames or report progress, and can end the run early with
+    /// `ControlFlow::Break(())`, which returns the report so far (not converged).
+    ///
+    /// # Errors
+    /// As for [`StepperExt::run_until_stable`].
+    fn run_observed(
+        &mut self,
+        stop: &Stop,
+        mut observer: impl FnMut(&Self, f64) -> ControlFlow<()>,
+    ) -> Result<Report, RunError> {
+        let mut residual = f64::INFINITY;
+        for taken in 1..=stop.max_steps {
+            residual = self.step();
+            if !residual.is_finite() {
+                return Err(self.divergence());
+            }
+            let flow = observer(self, residual);
+            if residual <= stop.tolerance {
+                return Ok(Report {
+                    steps: taken,
+                    residual,
+                    converged: true,
+                });
+            }
+            if flow.is_break() {
+                return Ok(Report {
+                    steps: taken,
+                    residual,
+                    converged: false,
+                });
+            }
+        }
+        Err(RunError::NotSettled {
+            report: Report {
+                steps: stop.max_steps,
+                residual,
+                converged: false,
+            },
+            tolerance: stop.tolerance,
+        })
+    }
+
+    /// Takes exactly `n` steps, calling `observer` after each, and returns the largest residual.
+    ///
+    /// # Errors
+    /// [`RunError::Diverged`] when the state becomes NaN or infinite.
+    fn run_for(&mut self, n: usize, mut observer: impl FnMut(&Self, f64)) -> Result<f64, RunError> {
+        let mut worst: f64 = 0.0;
+        for _ in 0..n {
+            let residual = self.step();
+            if !residual.is_finite() {
+                return Err(self.divergence());
+            }
+            worst = worst.max(residual);
+            observer(self, residual);
+        }
+        Ok(worst)
+    }
+
+    /// The divergence error for the current state: the first non-finite cell. Used after a
+    /// step reported a non-finite residual.
+    fn divergence(&self) -> RunError {
+        let cells = self.cells();
+        let per_layer: usize = self.shape().iter().product::<usize>().max(1);
+        let bad = cells.iter().position(|c| !c.is_finite()).unwrap_or(0);
+        let cell = crate::grid::unravel(bad % per_layer, self.shape());
+        RunError::Diverged {
+            step: self.steps(),
+            layer: bad / per_layer,
+            cell,
+            value: cells.get(bad).map_or(f64::NAN, |c| c.to_f64()),
+        }
+    }
+}
+
+impl<S: Stepper + ?Sized> StepperExt for S {}

@@ -1,0 +1,246 @@
+//! Templates: weights over a neighbourhood.
+
+use crate::error::CoreError;
+use crate::neighbourhood::{Neighbourhood, Offsets};
+use ndarray::{Array, ArrayView, ArrayViewD, Dimension};
+
+/// The weights of one tap.
+#[derive(Debug, Clone)]
+pub enum Weights<'a, T> {
+    /// The same weight at every cell (a cloning template).
+    Cloning(T),
+    /// One weight per cell, as an array over the lattice.
+    SpaceVariant(ArrayViewD<'a, T>),
+}
+
+/// Weights over a neighbourhood.
+///
+/// Required: [`Template::offsets`] and [`Template::weights`]. Tap `k` weighs the neighbour at
+/// `cell + offsets().get(k)`: templates are *correlations*, not convolutions, so a 3×3 matrix
+/// `a[k][l]` weighs the cell at `(i + k − 1, j + l − 1)`, and asymmetric templates are never
+/// flipped.
+pub trait Template<T> {
+    /// The offsets of the taps.
+    fn offsets(&self) -> &Offsets;
+
+    /// The weights of tap `k`, for `k < self.offsets().len()`.
+    fn weights(&self, k: usize) -> Weights<'_, T>;
+
+    /// The number of taps.
+    fn len(&self) -> usize {
+        self.offsets().len()
+    }
+
+    /// Always `false`: a template has at least one tap.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+impl<T, P: Template<T> + ?Sized> Template<T> for &P {
+    fn offsets(&self) -> &Offsets {
+        (**self).offsets()
+    }
+    fn weights(&self, k: usize) -> Weights<'_, T> {
+        (**self).weights(k)
+    }
+}
+
+/// A space-invariant (cloning) template: one weight per offset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CloningTemplate<T> {
+    offsets: Offsets,
+    weights: Vec<T>,
+}
+
+impl<T: Copy> CloningTemplate<T> {
+    /// Weights listed in the order of the neighbourhood's offsets.
+    ///
+    /// # Errors
+    /// [`CoreError::WeightCount`] when the counts differ, or the neighbourhood's own error.
+    pub fn new(
+        neighbourhood: impl Neighbourhood,
+        ndim: usize,
+        weights: Vec<T>,
+    ) -> Result<Self, CoreError> {
+        let offsets = neighbourhood.offsets(ndim)?;
+        if offsets.len() != weights.len() {
+            return Err(CoreError::WeightCount {
+                expected: offsets.len(),
+                found: weights.len(),
+            });
+        }
+        Ok(CloningTemplate { offsets, weights })
+    }
+
+    /// One weight per offset, computed from the offset.
+    ///
+    /// # Errors
+    /// The neighbourhood's error.
+    pub fn from_fn(
+        neighbourhood: impl Neighbourhood,
+        ndim: usize,
+        mut weight: impl FnMut(&[isize]) -> T,
+    ) -> Result<Self, CoreError> {
+        let offsets = neighbourhood.offsets(ndim)?;
+        let weights = offsets.iter().map(&mut weight).collect();
+        Ok(CloningTemplate { offsets, weights })
+    }
+
+    /// A dense template: an array whose every side is odd, `2r + 1`, centred on the cell.
+    ///
+    /// ```
+    /// use cnn_core::{CloningTemplate, Template};
+    /// use ndarray::arr2;
+    /// // The classic SHADOW feedback: the centre and the east neighbour.
+    /// let a = CloningTemplate::from_dense(arr2(&[[0.0, 0.0, 0.0], [0.0, 2.0, 2.0], [0.0, 0.0, 0.0]]).view())?;
+    /// assert_eq!(a.weight_at(&[0, 1]), Some(2.0));
+    /// assert_eq!(a.len(), 9);
+    /// # Ok::<(), cnn_core::CoreError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`CoreError::EmptyTemplate`] for an empty array, [`CoreError::EvenTemplate`] for an even
+    /// side.
+    pub fn from_dense<D: Dimension>(dense: ArrayView<'_, T, D>) -> Result<Self, CoreError> {
+        let shape = dense.shape().to_vec();
+        if dense.is_empty() || shape.is_empty() {
+            return Err(CoreError::EmptyTemplate);
+        }
+        if shape.iter().any(|&n| n % 2 == 0) {
+            return Err(CoreError::EvenTemplate { shape });
+        }
+        let ndim = shape.len();
+        let mut offsets = Vec::with_capacity(dense.len());
+        let mut weights = Vec::with_capacity(dense.len());
+        for (flat, &w) in dense.iter().enumerate() {
+            let index = crate::grid::unravel(flat, &shape);
+            offsets.push(
+                index
+                    .iter()
+                    .zip(&shape)
+                    .map(|(&i, &n)| i as isize - (n / 2) as isize)
+                    .collect::<Vec<_>>(),
+            );
+            weights.push(w);
+        }
+        Ok(CloningTemplate {
+            offsets: Offsets::new(ndim, offsets)?,
+            weights,
+        })
+    }
+
+    /// A template with the single weight `w` on the centre: `a_00 = w`.
+    ///
+    /// # Errors
+    /// [`CoreError::EmptyTemplate`] when `ndim` is 0.
+    pub fn centre(ndim: usize, w: T) -> Result<Self, CoreError> {
+        Ok(CloningTemplate {
+            offsets: Offsets::new(ndim, [vec![0; ndim]])?,
+            weights: vec![w],
+        })
+    }
+
+    /// The weights, in the order of the offsets.
+    pub fn weight_values(&self) -> &[T] {
+        &self.weights
+    }
+
+    /// The weight at an offset, if the template has that tap.
+    pub fn weight_at(&self, offset: &[isize]) -> Option<T> {
+        self.offsets
+            .iter()
+            .position(|o| o == offset)
+            .map(|k| self.weights[k])
+    }
+}
+
+impl<T: Copy> Template<T> for CloningTemplate<T> {
+    fn offsets(&self) -> &Offsets {
+        &self.offsets
+    }
+    fn weights(&self, k: usize) -> Weights<'_, T> {
+        Weights::Cloning(self.weights[k])
+    }
+}
+
+/// A space-variant template: one weight map over the lattice per offset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpaceVariantTemplate<T, D: Dimension> {
+    offsets: Offsets,
+    maps: Vec<Array<T, D>>,
+}
+
+impl<T: Copy, D: Dimension> SpaceVariantTemplate<T, D> {
+    /// Builds the weight of every tap at every cell from `weight(offset, cell)`.
+    ///
+    /// # Errors
+    /// The neighbourhood's error, or [`CoreError::EmptyLattice`].
+    pub fn from_fn(
+        neighbourhood: impl Neighbourhood,
+        shape: D,
+        mut weight: impl FnMut(&[isize], D::Pattern) -> T,
+    ) -> Result<Self, CoreError> {
+        crate::grid::cell_count(shape.slice())?;
+        let offsets = neighbourhood.offsets(shape.ndim())?;
+        let maps = offsets
+            .iter()
+            .map(|o| Array::from_shape_fn(shape.clone(), |cell| weight(o, cell)))
+            .collect();
+        Ok(SpaceVariantTemplate { offsets, maps })
+    }
+
+    /// One map per offset, in the neighbourhood's order.
+    ///
+    /// # Errors
+    /// [`CoreError::WeightCount`] or [`CoreError::ShapeMismatch`] (naming both shapes).
+    pub fn from_maps(
+        neighbourhood: impl Neighbourhood,
+        maps: Vec<Array<T, D>>,
+    ) -> Result<Self, CoreError> {
+        let first = maps.first().ok_or(CoreError::EmptyTemplate)?;
+        let ndim = first.ndim();
+        let offsets = neighbourhood.offsets(ndim)?;
+        if offsets.len() != maps.len() {
+            return Err(CoreError::WeightCount {
+                expected: offsets.len(),
+                found: maps.len(),
+            });
+        }
+        for m in &maps {
+            if m.shape() != first.shape() {
+                return Err(CoreError::ShapeMismatch {
+                    what: "weight map",
+                    expected: first.shape().to_vec(),
+                    found: m.shape().to_vec(),
+                });
+            }
+        }
+        Ok(SpaceVariantTemplate { offsets, maps })
+    }
+
+    /// The weight map of tap `k`, for editing.
+    ///
+    /// # Panics
+    /// When `k` is not a tap index.
+    pub fn map_mut(&mut self, k: usize) -> &mut Array<T, D> {
+        &mut self.maps[k]
+    }
+
+    /// The weight map of tap `k`.
+    ///
+    /// # Panics
+    /// When `k` is not a tap index.
+    pub fn map(&self, k: usize) -> &Array<T, D> {
+        &self.maps[k]
+    }
+}
+
+impl<T: Copy, D: Dimension> Template<T> for SpaceVariantTemplate<T, D> {
+    fn offsets(&self) -> &Offsets {
+        &self.offsets
+    }
+    fn weights(&self, k: usize) -> Weights<'_, T> {
+        Weights::SpaceVariant(self.maps[k].view().into_dyn())
+    }
+}

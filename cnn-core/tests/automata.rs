@@ -1,0 +1,117 @@
+//! Cellular automata on the engine: known facts of Life and of elementary rule 90.
+
+use cnn_core::{
+    ActiveSet, Boundary, Execution, FnRule, LocalRule, Moore, Stepper, Synchronous, Window,
+};
+use ndarray::{Array1, Array2, s};
+
+/// Conway's Life (B3/S23) as a closure rule; tap 4 of the 3×3 Moore window is the centre.
+fn life() -> impl LocalRule<bool> + Clone {
+    FnRule::new(Moore(1), 2, |alive: bool, w: &Window<'_, bool>| {
+        let n = w.iter().filter(|&b| b).count() - usize::from(alive);
+        n == 3 || (alive && n == 2)
+    })
+    .unwrap()
+}
+
+fn board(rows: usize, cols: usize, live: &[(usize, usize)]) -> Array2<bool> {
+    let mut b = Array2::from_elem((rows, cols), false);
+    for &c in live {
+        b[c] = true;
+    }
+    b
+}
+
+#[test]
+fn blinker_has_period_two() {
+    let start = board(5, 5, &[(2, 1), (2, 2), (2, 3)]);
+    let mut sim = Synchronous::new(
+        life(),
+        start.clone(),
+        Boundary::Fixed(false),
+        Execution::Serial,
+    )
+    .unwrap();
+    sim.step();
+    assert_eq!(sim.state(), board(5, 5, &[(1, 2), (2, 2), (3, 2)]).view());
+    sim.step();
+    assert_eq!(sim.state(), start.view());
+}
+
+#[test]
+fn block_is_still() {
+    let start = board(4, 4, &[(1, 1), (1, 2), (2, 1), (2, 2)]);
+    let mut sim = ActiveSet::new(life(), start.clone(), Boundary::Fixed(false)).unwrap();
+    assert_eq!(sim.step(), 0.0);
+    assert_eq!(sim.state(), start.view());
+}
+
+#[test]
+fn glider_moves_one_one_every_four_generations_on_a_torus() {
+    // The glider that travels south-east.
+    let glider = [(0, 1), (1, 2), (2, 0), (2, 1), (2, 2)];
+    let start = board(8, 8, &glider);
+    for exec in [Execution::Serial, Execution::Parallel] {
+        let mut sim = Synchronous::new(life(), start.clone(), Boundary::Periodic, exec).unwrap();
+        for lap in 1..=8 {
+            for _ in 0..4 {
+                sim.step();
+            }
+            let moved: Vec<_> = glider
+                .iter()
+                .map(|&(i, j)| ((i + lap) % 8, (j + lap) % 8))
+                .collect();
+            assert_eq!(
+                sim.state(),
+                board(8, 8, &moved).view(),
+                "after {} generations",
+                4 * lap
+            );
+        }
+        // Eight laps of (1, 1) bring it home on an 8×8 torus.
+        assert_eq!(sim.state(), start.view());
+    }
+}
+
+/// An elementary automaton by Wolfram number, over the 1-D window (left, centre, right).
+fn elementary(number: u8) -> impl LocalRule<bool> + Clone {
+    FnRule::new(Moore(1), 1, move |_: bool, w: &Window<'_, bool>| {
+        let index = (u8::from(w.get(0)) << 2) | (u8::from(w.get(1)) << 1) | u8::from(w.get(2));
+        (number >> index) & 1 == 1
+    })
+    .unwrap()
+}
+
+#[test]
+fn rule_90_from_one_cell_has_two_to_the_popcount_live_cells() {
+    let generations = 100;
+    let width = 2 * generations + 3;
+    let mut start = Array1::from_elem(width, false);
+    start[width / 2] = true;
+    let mut sim = ActiveSet::new(elementary(90), start, Boundary::Fixed(false)).unwrap();
+    for n in 1..=generations {
+        sim.step();
+        let population = sim.state().iter().filter(|&&b| b).count();
+        assert_eq!(population, 1 << (n as u32).count_ones(), "generation {n}");
+    }
+    // Sierpiński: generation 2^k is exactly two cells, 2^k away from the seed on each side.
+    let mut sim = Synchronous::new(
+        elementary(90),
+        Array1::from_iter((0..width).map(|i| i == width / 2)),
+        Boundary::Fixed(false),
+        Execution::Serial,
+    )
+    .unwrap();
+    for _ in 0..64 {
+        sim.step();
+    }
+    let live: Vec<usize> = sim
+        .state()
+        .iter()
+        .enumerate()
+        .filter(|p| *p.1)
+        .map(|p| p.0)
+        .collect();
+    assert_eq!(live, vec![width / 2 - 64, width / 2 + 64]);
+    assert!(sim.state().slice(s![..width / 2 - 64]).iter().all(|&b| !b));
+}

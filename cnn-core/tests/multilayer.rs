@@ -1,0 +1,75 @@
+//! A multi-layer DT-CNN: the 3-layer Game of Life of CANDY's `LIFE_DT.tem` (its template values
+//! are restated here) agrees with a B3/S23 automaton generation by generation.
+
+use cnn_core::{
+    Boundary, CloningTemplate, Execution, FnRule, Moore, NetworkBuilder, Output, Stepper,
+    Synchronous, Window,
+};
+use ndarray::{Array2, arr2};
+use proptest::prelude::*;
+
+fn life_network(board: &Array2<bool>, exec: Execution) -> cnn_core::Discrete<f64, ndarray::Ix2> {
+    let dim = board.raw_dim();
+    let dead = Boundary::Fixed(-1.0);
+    let mut b = NetworkBuilder::new(dim, exec).unwrap();
+    let l1 = b
+        .layer(Array2::from_elem(dim, -1.0), Output::Sign, dead)
+        .unwrap();
+    let l2 = b
+        .layer(Array2::from_elem(dim, -1.0), Output::Sign, dead)
+        .unwrap();
+    let l3 = b
+        .layer(
+            board.mapv(|a| if a { 1.0 } else { -1.0 }),
+            Output::Sign,
+            dead,
+        )
+        .unwrap();
+    let all = |v: f64| CloningTemplate::new(Moore(1), 2, vec![v; 9]).unwrap();
+    let mut ring = vec![-0.6; 9];
+    ring[4] = 0.0;
+    let centre = CloningTemplate::from_dense(
+        arr2(&[[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]).view(),
+    )
+    .unwrap();
+    b.feedback(l1, l3, &all(0.3))
+        .unwrap()
+        .bias(l1, 1.0)
+        .unwrap();
+    b.feedback(l2, l3, &CloningTemplate::new(Moore(1), 2, ring).unwrap())
+        .unwrap()
+        .bias(l2, -0.8)
+        .unwrap();
+    b.feedback(l3, l1, &centre)
+        .unwrap()
+        .feedback(l3, l2, &centre)
+        .unwrap()
+        .bias(l3, -1.5)
+        .unwrap();
+    b.build().unwrap().discrete()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+    #[test]
+    fn three_layer_dt_cnn_plays_life(
+        (rows, cols, cells) in (3usize..20, 3usize..20).prop_flat_map(|(r, c)| (Just(r), Just(c), prop::collection::vec(prop::bool::weighted(0.35), r * c))),
+        parallel in any::<bool>(),
+    ) {
+        let board = Array2::from_shape_vec((rows, cols), cells).unwrap();
+        let exec = if parallel { Execution::Parallel } else { Execution::Serial };
+        let mut cnn = life_network(&board, exec);
+        let life = FnRule::new(Moore(1), 2, |alive: bool, w: &Window<'_, bool>| {
+            let n = w.iter().filter(|&b| b).count() - usize::from(alive);
+            n == 3 || (alive && n == 2)
+        }).unwrap();
+        let mut automaton = Synchronous::new(life, board, Boundary::Fixed(false), Execution::Serial).unwrap();
+        for generation in 1..=12 {
+            cnn.step();
+            cnn.step();
+            automaton.step();
+            let cnn_board = cnn.output(2).unwrap().mapv(|y| y > 0.0);
+            prop_assert_eq!(cnn_board.view(), automaton.state(), "generation {}", generation);
+        }
+    }
+}

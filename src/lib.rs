@@ -1,0 +1,20 @@
+//! Cellular Neural Networks and cellular automata, and the multi-robot motion planner of
+//! "Coordinating the motion of mobile robots using Cellular Neural Network" built on them.
+//!
+//! This facade re-exports the workspace's crates:
+//!
+//! - [`engine`] (`cnn-core`): lattices, neighbourhoods, boundaries, templates, continuous and
+//!   discrete stepping, schedules and run control. Its items are also re-exported at the root.
+//! - [`templates`] (`cnn-templates`): template data, such as the paper's distance weights.
+//! - [`planning`] (`cnn-planning`): the paper's robot behaviours as CNN configurations.
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub use cnn_core as engine;
+pub use cnn_core::*;
+pub use cnn_planning as planning;
+pub use cnn_templates as templates;
+
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;
