@@ -112,6 +112,14 @@ pub enum CoreError {
         /// How many layers there are.
         layers: usize,
     },
+    /// A (max, +) rule that the ordered exact schedule cannot solve, because values could fall.
+    #[error("rule is not monotone: {what} = {value}")]
+    NotMonotone {
+        /// The offending setting.
+        what: &'static str,
+        /// Its value (NaN when it has none).
+        value: f64,
+    },
     /// A cell index outside the lattice.
     #[error("cell {cell:?} is outside the lattice of shape {shape:?}")]
     OutOfBounds {

@@ -350,24 +350,24 @@ impl<T: crate::Cell> Halo<T> {
         visit_product(&scratch.mirrors, &g.pstride, 0, 0, &mut |p| data[p] = value);
     }
 
-    /// Calls `f` on every lattice cell whose window reads `cell` through one of `offsets`
-    /// (`loffsets` are the same offsets as flat lattice offsets). A cell may be reported more
-    /// than once.
+    /// Calls `f(reader, tap)` for every lattice cell whose window reads `cell` through tap
+    /// `tap` of `offsets` (`loffsets` are the same offsets as flat lattice offsets). A reader
+    /// may be reported more than once.
     pub fn for_each_reader(
         &self,
         cell: usize,
         offsets: &Offsets,
         loffsets: &[isize],
         scratch: &mut Scratch,
-        f: &mut impl FnMut(usize),
+        f: &mut impl FnMut(usize, usize),
     ) {
         let g = &self.geom;
         let d = g.shape.len();
         scratch.coords.resize(d, 0);
         g.unravel(cell, &mut scratch.coords);
         if self.is_deep(&scratch.coords) {
-            for &lo in loffsets {
-                f((cell as isize - lo) as usize);
+            for (k, &lo) in loffsets.iter().enumerate() {
+                f((cell as isize - lo) as usize, k);
             }
             return;
         }
@@ -381,7 +381,7 @@ impl<T: crate::Cell> Halo<T> {
                 .map(|(a, &q)| g.mirrors(a, q, &self.boundary)),
         );
         scratch.ranges.resize(d, [(0, 0); 3]);
-        for o in offsets.iter() {
+        for (k, o) in offsets.iter().enumerate() {
             for (a, (ranges, mirrors)) in
                 scratch.ranges.iter_mut().zip(&scratch.mirrors).enumerate()
             {
@@ -397,7 +397,7 @@ impl<T: crate::Cell> Halo<T> {
                     };
                 }
             }
-            visit_product(&scratch.ranges, &g.lstride, 0, 0, f);
+            visit_product(&scratch.ranges, &g.lstride, 0, 0, &mut |q| f(q, k));
         }
     }
 }

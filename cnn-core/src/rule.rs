@@ -164,12 +164,12 @@ pub(crate) fn per_cell<T: Cell, D: Dimension>(
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct MaxPlusRule<T> {
-    kernel: Kernel<T>,
+    pub(crate) kernel: Kernel<T>,
     shape: Vec<usize>,
     output: Output,
-    gain: Option<Vec<T>>,
+    pub(crate) gain: Option<Vec<T>>,
     floor: Option<Vec<T>>,
-    fixed: Option<Vec<bool>>,
+    pub(crate) fixed: Option<Vec<bool>>,
 }
 
 impl<T: Real> MaxPlusRule<T> {

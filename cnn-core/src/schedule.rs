@@ -3,7 +3,7 @@
 use crate::boundary::Boundary;
 use crate::cell::Cell;
 use crate::error::CoreError;
-use crate::execution::{Execution, for_each_row};
+use crate::execution::{Execution, for_each_row, max_residual};
 use crate::grid::{Halo, Scratch};
 use crate::rule::LocalRule;
 use crate::run::Stepper;
@@ -12,18 +12,18 @@ use ndarray::{Array, ArrayView, Dimension};
 
 /// Everything both discrete schedules share: the state, its halo and the compiled taps.
 #[derive(Debug, Clone)]
-struct Lattice<T, D, R> {
-    rule: R,
-    dim: D,
-    state: Vec<T>,
-    halo: Halo<T>,
-    taps: Vec<isize>,
-    exec: Execution,
-    steps: usize,
+pub(crate) struct Lattice<T, D, R> {
+    pub rule: R,
+    pub dim: D,
+    pub state: Vec<T>,
+    pub halo: Halo<T>,
+    pub taps: Vec<isize>,
+    pub exec: Execution,
+    pub steps: usize,
 }
 
 impl<T: Cell, D: Dimension, R: LocalRule<T>> Lattice<T, D, R> {
-    fn new(
+    pub(crate) fn new(
         rule: R,
         initial: Array<T, D>,
         boundary: Boundary<T>,
@@ -56,9 +56,44 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Lattice<T, D, R> {
         })
     }
 
-    fn view(&self) -> ArrayView<'_, T, D> {
+    pub(crate) fn view(&self) -> ArrayView<'_, T, D> {
         ArrayView::from_shape(self.dim.clone(), &self.state)
             .unwrap_or_else(|_| unreachable!("shape fixed at construction"))
+    }
+
+    /// One dense synchronous step, using `next` as the buffer for the new state.
+    pub(crate) fn dense_step(&mut self, next: &mut Vec<T>) -> f64 {
+        let Lattice {
+            rule,
+            state,
+            halo,
+            taps,
+            exec,
+            ..
+        } = self;
+        let geom = &halo.geom;
+        let cols = geom.cols;
+        let (halo_data, state_ref, taps_ref, rule_ref) = (&halo.data, &*state, &*taps, &*rule);
+        let residual = for_each_row(*exec, next, cols, |row, out| {
+            let first = row * cols;
+            let window = RowWindow {
+                halo: halo_data,
+                taps: taps_ref,
+                base: geom.row_base(row),
+                first_cell: first,
+                len: cols,
+            };
+            let current = &state_ref[first..first + cols];
+            rule_ref.next_row(current, &window, out);
+            current
+                .iter()
+                .zip(out.iter())
+                .fold(0.0, |m, (&a, &b)| max_residual(m, a.distance(b)))
+        });
+        std::mem::swap(state, next);
+        halo.fill_from(state, |x| rule.source(x), *exec);
+        self.steps += 1;
+        residual
     }
 
     fn window(&self, cell: usize) -> Window<'_, T> {
@@ -141,36 +176,7 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Stepper for Synchronous<T, D, R> {
     type Cell = T;
 
     fn step(&mut self) -> f64 {
-        let Lattice {
-            rule,
-            state,
-            halo,
-            taps,
-            exec,
-            ..
-        } = &mut self.lat;
-        let geom = &halo.geom;
-        let cols = geom.cols;
-        let (halo_data, state_ref, taps_ref, rule_ref) = (&halo.data, &*state, &*taps, &*rule);
-        let residual = for_each_row(*exec, &mut self.next, cols, |row, out| {
-            let first = row * cols;
-            let window = RowWindow {
-                halo: halo_data,
-                taps: taps_ref,
-                base: geom.row_base(row),
-                first_cell: first,
-                len: cols,
-            };
-            let current = &state_ref[first..first + cols];
-            rule_ref.next_row(current, &window, out);
-            current.iter().zip(out.iter()).fold(0.0, |m, (&a, &b)| {
-                crate::execution::max_residual(m, a.distance(b))
-            })
-        });
-        std::mem::swap(state, &mut self.next);
-        halo.fill_from(state, |x| rule.source(x), *exec);
-        self.lat.steps += 1;
-        residual
+        self.lat.dense_step(&mut self.next)
     }
 
     fn steps(&self) -> usize {
@@ -292,14 +298,18 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
     fn schedule_readers(&mut self, cell: usize) {
         let (stamp, frontier, epoch) = (&mut self.stamp, &mut self.frontier, self.epoch);
         let offsets = self.lat.rule.neighbourhood();
-        self.lat
-            .halo
-            .for_each_reader(cell, offsets, &self.loffsets, &mut self.scratch, &mut |q| {
+        self.lat.halo.for_each_reader(
+            cell,
+            offsets,
+            &self.loffsets,
+            &mut self.scratch,
+            &mut |q, _| {
                 if stamp[q] != epoch {
                     stamp[q] = epoch;
                     frontier.push(q);
                 }
-            });
+            },
+        );
     }
 }
 
@@ -313,7 +323,7 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Stepper for ActiveSet<T, D, R> {
             let current = self.lat.state[cell];
             let new = self.lat.rule.next(current, &self.lat.window(cell));
             if new != current || !new.is_finite() {
-                residual = crate::execution::max_residual(residual, current.distance(new));
+                residual = max_residual(residual, current.distance(new));
                 self.changes.push((cell, new));
             }
         }
