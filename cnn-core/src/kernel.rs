@@ -13,6 +13,16 @@ pub(crate) enum TapWeight<T> {
     Scalar(T),
     /// One weight per lattice cell, in C order.
     Map(Vec<T>),
+    /// One weight where bit `cell` of `bits` is set, the semiring zero elsewhere.
+    Gated {
+        weight: T,
+        bits: Vec<u64>,
+    },
+}
+
+#[inline(always)]
+pub(crate) fn bit(bits: &[u64], i: usize) -> bool {
+    (bits[i / 64] >> (i % 64)) & 1 == 1
 }
 
 /// A template compiled against a lattice shape and a semiring: taps whose weight is the
@@ -40,6 +50,17 @@ impl<T: Cell> Kernel<T> {
                 found: offsets.ndim(),
             });
         }
+        let check_shape = |found: &[usize]| {
+            if found == shape {
+                Ok(())
+            } else {
+                Err(CoreError::ShapeMismatch {
+                    what: "space-variant weights",
+                    expected: shape.to_vec(),
+                    found: found.to_vec(),
+                })
+            }
+        };
         let mut kept = Vec::new();
         let mut weights = Vec::new();
         for (k, offset) in offsets.iter().enumerate() {
@@ -63,17 +84,23 @@ impl<T: Cell> Kernel<T> {
                     }
                 }
                 Weights::SpaceVariant(map) => {
-                    if map.shape() != shape {
-                        return Err(CoreError::ShapeMismatch {
-                            what: "space-variant weights",
-                            expected: shape.to_vec(),
-                            found: map.shape().to_vec(),
-                        });
-                    }
+                    check_shape(map.shape())?;
                     map.iter().try_for_each(|&w| check(w))?;
                     if !map.iter().all(|&w| is_zero::<T, S>(w)) {
                         kept.push(offset.to_vec());
                         weights.push(TapWeight::Map(map.iter().copied().collect()));
+                    }
+                }
+                Weights::Gated { weight, gate } => {
+                    check_shape(gate.shape())?;
+                    check(weight)?;
+                    if !is_zero::<T, S>(weight) && gate.iter().any(|&g| g) {
+                        let mut bits = vec![0u64; gate.len().div_ceil(64)];
+                        for (i, _) in gate.iter().enumerate().filter(|(_, g)| **g) {
+                            bits[i / 64] |= 1 << (i % 64);
+                        }
+                        kept.push(offset.to_vec());
+                        weights.push(TapWeight::Gated { weight, bits });
                     }
                 }
             }
@@ -108,7 +135,41 @@ impl<T: Cell> Kernel<T> {
                         *a = S::add(*a, S::mul(w, s));
                     }
                 }
+                TapWeight::Gated { weight, bits } => {
+                    let w = *weight;
+                    for (j, (a, &s)) in acc.iter_mut().zip(src).enumerate() {
+                        if bit(bits, first + j) {
+                            *a = S::add(*a, S::mul(w, s));
+                        }
+                    }
+                }
             }
+        }
+    }
+
+    /// The weight of tap `k` at `cell`, the semiring zero where the tap is gated off.
+    #[inline]
+    pub fn weight_at<S: Semiring<T>>(&self, k: usize, cell: usize) -> T {
+        match &self.weights[k] {
+            TapWeight::Scalar(w) => *w,
+            TapWeight::Map(map) => map[cell],
+            TapWeight::Gated { weight, bits } => {
+                if bit(bits, cell) {
+                    *weight
+                } else {
+                    S::zero()
+                }
+            }
+        }
+    }
+
+    /// Every weight of tap `k` that occurs somewhere (gated-off cells excluded).
+    pub fn tap_values(&self, k: usize) -> Box<dyn Iterator<Item = T> + '_> {
+        match &self.weights[k] {
+            TapWeight::Scalar(w) | TapWeight::Gated { weight: w, .. } => {
+                Box::new(std::iter::once(*w))
+            }
+            TapWeight::Map(map) => Box::new(map.iter().copied()),
         }
     }
 
@@ -119,6 +180,12 @@ impl<T: Cell> Kernel<T> {
             let w = match weight {
                 TapWeight::Scalar(w) => *w,
                 TapWeight::Map(map) => map[win.cell],
+                TapWeight::Gated { weight, bits } => {
+                    if !bit(bits, win.cell) {
+                        continue;
+                    }
+                    *weight
+                }
             };
             acc = S::add(acc, S::mul(w, win.get(k)));
         }

@@ -34,7 +34,7 @@ pub use rule::{DtCnnRule, FnRule, LocalRule, MaxPlusRule};
 pub use run::{Report, Stepper, StepperExt, Stop};
 pub use schedule::{ActiveSet, Synchronous};
 pub use semiring::{MaxPlus, Semiring, SumProduct};
-pub use template::{CloningTemplate, SpaceVariantTemplate, Template, Weights};
+pub use template::{CloningTemplate, GatedTemplate, SpaceVariantTemplate, Template, Weights};
 pub use window::{RowWindow, Window};
 
 /// Re-exported so that users name the same ndarray version as the engine.

@@ -11,6 +11,7 @@ use crate::output::Output;
 use crate::rule::{LocalRule, MaxPlusRule};
 use crate::run::Stepper;
 use crate::schedule::Lattice;
+use crate::semiring::MaxPlus;
 use ndarray::{Array, ArrayView, Dimension};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -251,10 +252,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 if !Self::open(rule, q) {
                     return;
                 }
-                let w = match &rule.kernel.weights[k] {
-                    TapWeight::Scalar(w) => *w,
-                    TapWeight::Map(m) => m[q],
-                };
+                let w = rule.kernel.weight_at::<MaxPlus>(k, q);
                 let candidate = w + yc;
                 if candidate > state[q] {
                     state[q] = candidate;
@@ -338,14 +336,11 @@ fn cost_range<T: Real>(rule: &MaxPlusRule<T>) -> (f64, f64) {
             }
         }
     };
-    for (k, weight) in rule.kernel.weights.iter().enumerate() {
+    for k in 0..rule.kernel.weights.len() {
         if rule.kernel.offsets.get(k).iter().all(|&o| o == 0) {
             continue;
         }
-        match weight {
-            TapWeight::Scalar(w) => see(*w),
-            TapWeight::Map(m) => m.iter().copied().for_each(&mut see),
-        }
+        rule.kernel.tap_values(k).for_each(&mut see);
     }
     (lo, hi)
 }
@@ -377,7 +372,7 @@ fn check_monotone<T: Real>(rule: &MaxPlusRule<T>) -> Result<(), CoreError> {
         .offsets
         .centre()
         .ok_or_else(|| not_monotone("centre tap (missing)", f64::NAN))?;
-    for (k, weight) in rule.kernel.weights.iter().enumerate() {
+    for k in 0..rule.kernel.weights.len() {
         let check = |w: T| {
             if k == centre {
                 if w != T::zero() {
@@ -394,10 +389,11 @@ fn check_monotone<T: Real>(rule: &MaxPlusRule<T>) -> Result<(), CoreError> {
             }
             Ok(())
         };
-        match weight {
-            TapWeight::Scalar(w) => check(*w)?,
-            TapWeight::Map(m) => m.iter().try_for_each(|&w| check(w))?,
+        // A gated-off centre is a centre of weight −∞: values could fall there.
+        if k == centre && matches!(rule.kernel.weights[k], TapWeight::Gated { .. }) {
+            return Err(not_monotone("centre tap (gated)", f64::NAN));
         }
+        rule.kernel.tap_values(k).try_for_each(check)?;
     }
     Ok(())
 }

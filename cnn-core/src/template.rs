@@ -11,6 +11,14 @@ pub enum Weights<'a, T> {
     Cloning(T),
     /// One weight per cell, as an array over the lattice.
     SpaceVariant(ArrayViewD<'a, T>),
+    /// One weight, switched on or off per cell: `weight` where `gate` is `true`, and the
+    /// semiring's zero ("no link") where it is `false`. One bit per cell once compiled.
+    Gated {
+        /// The weight where the link exists.
+        weight: T,
+        /// Where the link exists, as an array over the lattice.
+        gate: ArrayViewD<'a, bool>,
+    },
 }
 
 /// Weights over a neighbourhood.
@@ -242,5 +250,86 @@ impl<T: Copy, D: Dimension> Template<T> for SpaceVariantTemplate<T, D> {
     }
     fn weights(&self, k: usize) -> Weights<'_, T> {
         Weights::SpaceVariant(self.maps[k].view().into_dyn())
+    }
+}
+
+/// A cloning template whose taps can be switched off cell by cell: a space-variant template
+/// that costs one bit per cell and gated tap once compiled.
+///
+/// This is how the planner forbids corner cutting (the Moving AI rule): a diagonal tap exists
+/// at a cell only when both orthogonal cells beside it are free, a gate computed from u.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GatedTemplate<T, D: Dimension> {
+    base: CloningTemplate<T>,
+    gates: Vec<Option<Array<bool, D>>>,
+}
+
+impl<T: Copy, D: Dimension> GatedTemplate<T, D> {
+    /// `base` with every tap open everywhere.
+    pub fn new(base: CloningTemplate<T>) -> Self {
+        let gates = vec![None; base.len()];
+        GatedTemplate { base, gates }
+    }
+
+    /// `base` with tap `k` open at `cell` where `open(offset, cell)` holds. Taps open at every
+    /// cell keep no gate at all.
+    ///
+    /// # Errors
+    /// [`CoreError::EmptyLattice`] or [`CoreError::DimensionMismatch`].
+    pub fn from_fn(
+        base: CloningTemplate<T>,
+        shape: D,
+        mut open: impl FnMut(&[isize], D::Pattern) -> bool,
+    ) -> Result<Self, CoreError> {
+        crate::grid::cell_count(shape.slice())?;
+        if base.offsets().ndim() != shape.ndim() {
+            return Err(CoreError::DimensionMismatch {
+                what: "gated template",
+                expected: shape.ndim(),
+                found: base.offsets().ndim(),
+            });
+        }
+        let gates = base
+            .offsets()
+            .iter()
+            .map(|o| {
+                let gate = Array::from_shape_fn(shape.clone(), |cell| open(o, cell));
+                if gate.iter().all(|&g| g) {
+                    None
+                } else {
+                    Some(gate)
+                }
+            })
+            .collect();
+        Ok(GatedTemplate { base, gates })
+    }
+
+    /// The underlying cloning template.
+    pub fn base(&self) -> &CloningTemplate<T> {
+        &self.base
+    }
+
+    /// The gate of tap `k`, if it has one.
+    ///
+    /// # Panics
+    /// When `k` is not a tap index.
+    pub fn gate(&self, k: usize) -> Option<&Array<bool, D>> {
+        self.gates[k].as_ref()
+    }
+}
+
+impl<T: Copy, D: Dimension> Template<T> for GatedTemplate<T, D> {
+    fn offsets(&self) -> &Offsets {
+        self.base.offsets()
+    }
+    fn weights(&self, k: usize) -> Weights<'_, T> {
+        let weight = self.base.weight_values()[k];
+        match &self.gates[k] {
+            None => Weights::Cloning(weight),
+            Some(gate) => Weights::Gated {
+                weight,
+                gate: gate.view().into_dyn(),
+            },
+        }
     }
 }

@@ -4,8 +4,8 @@
 mod common;
 
 use cnn_core::{
-    ActiveSet, Boundary, CloningTemplate, Execution, MaxPlusRule, Moore, SpaceVariantTemplate,
-    Stepper, StepperExt, Stop, Synchronous,
+    ActiveSet, Boundary, CloningTemplate, Execution, GatedTemplate, MaxPlusRule, Moore,
+    SpaceVariantTemplate, Stepper, StepperExt, Stop, Synchronous,
 };
 use ndarray::Array2;
 use proptest::prelude::*;
@@ -17,7 +17,12 @@ fn distance_weight(o: &[isize]) -> f64 {
     -((o[0] * o[0] + o[1] * o[1]) as f64).sqrt()
 }
 
-fn rule_for(free: &Array2<bool>, goal: (usize, usize), corner_cutting: bool) -> MaxPlusRule<f64> {
+fn rule_for(
+    free: &Array2<bool>,
+    goal: (usize, usize),
+    corner_cutting: bool,
+    gated: bool,
+) -> MaxPlusRule<f64> {
     let dim = free.raw_dim();
     let blocked = |i: isize, j: isize| {
         i < 0
@@ -36,17 +41,26 @@ fn rule_for(free: &Array2<bool>, goal: (usize, usize), corner_cutting: bool) -> 
         )
     } else {
         // The Moving AI rule: a diagonal link exists only when both orthogonal cells beside it
-        // are free: a space-variant template gated by u.
-        let t = SpaceVariantTemplate::from_fn(Moore(1), dim, |o, (i, j)| {
+        // are free: a template gated by u, either as weight maps or as one bit per cell.
+        let cut = |o: &[isize], i: usize, j: usize| {
             let (i, j) = (i as isize, j as isize);
-            if o[0] != 0 && o[1] != 0 && (blocked(i + o[0], j) || blocked(i, j + o[1])) {
-                f64::NEG_INFINITY
-            } else {
-                distance_weight(o)
-            }
-        })
-        .unwrap();
-        MaxPlusRule::new(&t, dim)
+            o[0] != 0 && o[1] != 0 && (blocked(i + o[0], j) || blocked(i, j + o[1]))
+        };
+        if gated {
+            let base = CloningTemplate::from_fn(Moore(1), 2, distance_weight).unwrap();
+            let t = GatedTemplate::from_fn(base, dim, |o, (i, j)| !cut(o, i, j)).unwrap();
+            MaxPlusRule::new(&t, dim)
+        } else {
+            let t = SpaceVariantTemplate::from_fn(Moore(1), dim, |o, (i, j)| {
+                if cut(o, i, j) {
+                    f64::NEG_INFINITY
+                } else {
+                    distance_weight(o)
+                }
+            })
+            .unwrap();
+            MaxPlusRule::new(&t, dim)
+        }
     };
     rule.unwrap()
         .with_gain(u.view())
@@ -89,12 +103,13 @@ proptest! {
     fn fixed_point_equals_dijkstra(
         (free, pick) in (common::arbitrary_map(16, 16), any::<prop::sample::Index>()),
         corner_cutting in any::<bool>(),
+        gated in any::<bool>(),
         active in any::<bool>(),
     ) {
         let free_cells: Vec<_> = free.indexed_iter().filter(|c| *c.1).map(|c| c.0).collect();
         prop_assume!(!free_cells.is_empty());
         let goal = free_cells[pick.index(free_cells.len())];
-        let rule = rule_for(&free, goal, corner_cutting);
+        let rule = rule_for(&free, goal, corner_cutting, gated);
         let stop = Stop::new(0.0, 10_000).unwrap();
         let x = if active {
             let mut sim = ActiveSet::new(rule, initial(&free, goal), Boundary::Fixed(0.0)).unwrap();
@@ -116,7 +131,7 @@ fn the_two_diagonal_rules_differ_where_a_corner_would_be_cut() {
     let free = ndarray::arr2(&[[true, false], [false, true]]);
     for corner_cutting in [true, false] {
         let mut sim = Synchronous::new(
-            rule_for(&free, (0, 0), corner_cutting),
+            rule_for(&free, (0, 0), corner_cutting, true),
             initial(&free, (0, 0)),
             Boundary::Fixed(0.0),
             Execution::Serial,
@@ -139,7 +154,7 @@ fn steps_to_converge_track_the_longest_path() {
     // wave and one to observe that nothing changed (paper.md eq. 7).
     let free = Array2::from_elem((1, 30), true);
     let mut sim = Synchronous::new(
-        rule_for(&free, (0, 0), true),
+        rule_for(&free, (0, 0), true, false),
         initial(&free, (0, 0)),
         Boundary::Fixed(0.0),
         Execution::Serial,

@@ -3,8 +3,8 @@
 mod common;
 
 use cnn_core::{
-    Boundary, CloningTemplate, CoreError, Execution, MaxPlusRule, Moore, Ordered, Output,
-    SpaceVariantTemplate, Stepper, StepperExt, Stop, Synchronous, VonNeumann,
+    Boundary, CloningTemplate, CoreError, Execution, GatedTemplate, MaxPlusRule, Moore, Ordered,
+    Output, SpaceVariantTemplate, Stepper, StepperExt, Stop, Synchronous, VonNeumann,
 };
 use ndarray::{ArrayD, IxDyn};
 use proptest::prelude::*;
@@ -131,6 +131,29 @@ proptest! {
             -c.cost_maps[k % c.cost_maps.len()]
         }).unwrap();
         let _ = shape;
+        let rule = MaxPlusRule::new(&template, c.x0.raw_dim()).unwrap()
+            .with_output(Output::Abs)
+            .with_gain(c.u.view()).unwrap()
+            .with_fixed(c.fixed.view()).unwrap();
+        compare(rule, c.x0, boundary)?;
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    #[test]
+    fn exact_equals_synchronous_with_gated_links(
+        c in case(true),
+        gates in prop::collection::vec(prop::bool::weighted(0.8), 997),
+        boundary in boundary_strategy(),
+    ) {
+        let ndim = c.x0.ndim();
+        let base = CloningTemplate::from_fn(Moore(1), ndim, |o| -(o.iter().map(|q| q * q).sum::<isize>() as f64).sqrt()).unwrap();
+        let mut k = 0;
+        let template = GatedTemplate::from_fn(base, c.x0.raw_dim(), |o, _| {
+            k += 1;
+            o.iter().all(|&q| q == 0) || gates[k % gates.len()]
+        }).unwrap();
         let rule = MaxPlusRule::new(&template, c.x0.raw_dim()).unwrap()
             .with_output(Output::Abs)
             .with_gain(c.u.view()).unwrap()

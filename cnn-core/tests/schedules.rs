@@ -96,7 +96,13 @@ proptest! {
         let neighbourhood: Box<dyn Neighbourhood> = if von_neumann { Box::new(VonNeumann(2)) } else { Box::new(Moore(1)) };
         let mut k = 0;
         let template = CloningTemplate::from_fn(&*neighbourhood, ndim, |_| { k += 1; weights[k % weights.len()] }).unwrap();
-        let mut rule = MaxPlusRule::new(&template, x.raw_dim()).unwrap()
+        let mut j = 0;
+        let gated = cnn_core::GatedTemplate::from_fn(template, x.raw_dim(), |_, _| {
+            j += 7;
+            weights[j % weights.len()] > -2.5
+        })
+        .unwrap();
+        let mut rule = MaxPlusRule::new(&gated, x.raw_dim()).unwrap()
             .with_output(if abs { Output::Abs } else { Output::Identity })
             .with_gain(u.view()).unwrap()
             .with_fixed(fixed.view()).unwrap();
