@@ -162,7 +162,14 @@ impl Geometry {
     }
 
     /// Coordinates of a flat lattice index, written into `out`.
+    #[inline]
     pub fn unravel(&self, mut cell: usize, out: &mut [usize]) {
+        if let ([rows_out, cols_out], [_, cols]) = (&mut *out, self.shape.as_slice()) {
+            // The common case, with one division.
+            *rows_out = cell / cols;
+            *cols_out = cell - *rows_out * cols;
+            return;
+        }
         for a in (0..self.shape.len()).rev() {
             out[a] = cell % self.shape[a];
             cell /= self.shape[a];

@@ -58,6 +58,8 @@ pub struct Ordered<T, D> {
     scratch: Scratch,
     /// The value each cell had when it was last expanded is current: one bit per cell.
     expanded: Vec<u64>,
+    /// Cells that accept propagation (not fixed, gain ≠ 0): one bit per cell.
+    open: Vec<u64>,
     buckets: Vec<Vec<u32>>,
     heap: BinaryHeap<Entry<T>>,
     solved: bool,
@@ -122,6 +124,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             loffsets,
             scratch: Scratch::default(),
             expanded: vec![0; words],
+            open: vec![0; words],
             buckets: Vec::new(),
             heap: BinaryHeap::new(),
             solved: false,
@@ -172,13 +175,20 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         drop(next);
         let abs = self.lat.rule.output() == Output::Abs;
         // y = f(x): the values neighbours read. Work in place in the halo-free state vector.
-        let y: &mut Vec<T> = &mut self.lat.state;
         if abs {
-            y.iter_mut().for_each(|v| *v = v.abs());
+            self.lat.state.iter_mut().for_each(|v| *v = v.abs());
         }
         self.expanded.iter_mut().for_each(|w| *w = 0);
+        self.open.iter_mut().for_each(|w| *w = 0);
+        for q in 0..self.lat.state.len() {
+            if Self::accepts(&self.lat.rule, q) {
+                self.open[q / 64] |= 1 << (q % 64);
+            }
+        }
         let (min_cost, max_cost) = cost_range(&self.lat.rule);
-        let top = y
+        let top = self
+            .lat
+            .state
             .iter()
             .copied()
             .fold(T::neg_infinity(), |m, v| if v > m { v } else { m });
@@ -222,7 +232,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
 
     /// Whether cell `q` accepts propagation: not fixed and with a non-zero gain.
     #[inline]
-    fn open(rule: &MaxPlusRule<T>, q: usize) -> bool {
+    fn accepts(rule: &MaxPlusRule<T>, q: usize) -> bool {
         !rule.fixed.as_ref().is_some_and(|f| f[q])
             && rule.gain.as_ref().is_none_or(|g| g[q] != T::zero())
     }
@@ -240,6 +250,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             loffsets,
             scratch,
             expanded,
+            open,
             buckets,
             heap,
             ..
@@ -249,7 +260,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         let offsets = rule.neighbourhood();
         lat.halo
             .for_each_reader(c, offsets, loffsets, scratch, &mut |q, k| {
-                if !Self::open(rule, q) {
+                if !crate::kernel::bit(open, q) {
                     return;
                 }
                 let w = rule.kernel.weight_at::<MaxPlus>(k, q);
@@ -262,6 +273,34 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             });
     }
 
+    /// Cells at or below this value cannot improve any reader with their first-step value:
+    /// every value is at least the smallest one, `L`, and a link adds at most the largest
+    /// non-centre weight, so a cell below `L − w_max` only matters once it has improved, when
+    /// it is queued anyway.
+    fn seed_threshold(&self) -> T {
+        let low = self
+            .lat
+            .state
+            .iter()
+            .copied()
+            .fold(T::infinity(), |m, v| if v < m { v } else { m });
+        let (min_cost, _) = cost_range(&self.lat.rule);
+        let w_max = if min_cost.is_finite() {
+            crate::cell::real::<T>(-min_cost)
+        } else {
+            T::zero()
+        };
+        let zero_links = has_zero_cost(&self.lat.rule);
+        let w_max = if zero_links { T::zero() } else { w_max };
+        // Rounding in `low − w_max` must never make the threshold too high: step one ulp down.
+        let t = low - w_max;
+        if crate::Cell::is_finite(t) {
+            t - t.abs() * T::epsilon() - T::min_positive_value()
+        } else {
+            T::neg_infinity()
+        }
+    }
+
     #[inline]
     fn take(&mut self, c: usize) -> bool {
         let (word, bit) = (c / 64, 1u64 << (c % 64));
@@ -271,21 +310,25 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     }
 
     fn run_buckets(&mut self, top: T, count: usize, width: f64) {
+        // A power of two, so that the circular index is a mask.
+        let count = count.next_power_of_two();
+        let mask = count as u64 - 1;
         let inv = 1.0 / width;
         let top = crate::Cell::to_f64(top);
         let index = move |v: T| -> u64 { ((top - crate::Cell::to_f64(v)) * inv).max(0.0) as u64 };
         self.buckets.resize_with(count, Vec::new);
         self.buckets.iter_mut().for_each(Vec::clear);
         let mut live = 0usize;
+        let seed = self.seed_threshold();
         for (c, &v) in self.lat.state.iter().enumerate() {
-            if v > T::neg_infinity() {
-                self.buckets[(index(v) % count as u64) as usize].push(c as u32);
+            if v > seed {
+                self.buckets[(index(v) & mask) as usize].push(c as u32);
                 live += 1;
             }
         }
         let mut current = 0u64;
         while live > 0 {
-            let slot = (current % count as u64) as usize;
+            let slot = (current & mask) as usize;
             while let Some(c) = self.buckets[slot].pop() {
                 live -= 1;
                 let c = c as usize;
@@ -297,7 +340,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                     // A child never lands before the current bucket; rounding or a zero cost
                     // can put it in the current one, which is still being drained.
                     let b = index(v).max(current);
-                    buckets[(b % count as u64) as usize].push(q as u32);
+                    buckets[(b & mask) as usize].push(q as u32);
                     pushed += 1;
                 });
                 live += pushed;
@@ -308,8 +351,9 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
 
     fn run_heap(&mut self) {
         self.heap.clear();
+        let seed = self.seed_threshold();
         for (c, &v) in self.lat.state.iter().enumerate() {
-            if v > T::neg_infinity() {
+            if v > seed {
                 self.heap.push(Entry(v, c as u32));
             }
         }
@@ -343,6 +387,14 @@ fn cost_range<T: Real>(rule: &MaxPlusRule<T>) -> (f64, f64) {
         rule.kernel.tap_values(k).for_each(&mut see);
     }
     (lo, hi)
+}
+
+/// Whether some non-centre tap has weight exactly 0 somewhere.
+fn has_zero_cost<T: Real>(rule: &MaxPlusRule<T>) -> bool {
+    (0..rule.kernel.weights.len()).any(|k| {
+        !rule.kernel.offsets.get(k).iter().all(|&o| o == 0)
+            && rule.kernel.tap_values(k).any(|w| w == T::zero())
+    })
 }
 
 fn check_monotone<T: Real>(rule: &MaxPlusRule<T>) -> Result<(), CoreError> {

@@ -1,7 +1,18 @@
-//! The multi-robot planner of "Coordinating the motion of mobile robots using Cellular Neural
-//! Network", expressed as template and input configurations of `cnn-core`.
-//!
-//! Work in progress: the behaviours land with the planning issue. Until then the diffusion
-//! field of paper.md §3 can be built directly on `cnn-core`, as `examples/diffuse.rs` shows.
+#![doc = include_str!("../README.md")]
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
+#![deny(clippy::unwrap_used, clippy::expect_used)]
+
+mod error;
+mod field;
+mod formation;
+mod map;
+mod sim;
+
+pub use error::{Cell, MapError, PlanningError};
+pub use field::{ContinualField, Diagonals, Diffusion, Field, FieldMode, dilate};
+pub use formation::{Formation, assignment_error, check_epsilon};
+pub use map::{AsciiMap, GridMap, MAX_CELLS, ScenarioRow, parse_scenarios};
+pub use sim::{
+    Behaviour, Fields, GoalMotion, RobotReport, RunReport, SimConfig, Simulator, count_collisions,
+};

@@ -1,0 +1,523 @@
+//! The diffusion field of paper.md §3–5, as a (max, +) configuration of `cnn-core`.
+
+use crate::error::{Cell, PlanningError};
+use crate::map::GridMap;
+use cnn_core::{
+    ActiveSet, Boundary, Execution, GatedTemplate, MaxPlusRule, Ordered, Output, Stepper,
+    StepperExt, Stop, Template,
+};
+use cnn_templates::DistanceTemplate;
+use ndarray::{Array2, Ix2};
+
+/// Which diagonal moves (and links of the diffusion) are allowed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Diagonals {
+    /// Every diagonal, as the paper's 8-neighbour rule: a path may slip between two blocked
+    /// cells that touch at a corner.
+    #[default]
+    All,
+    /// The Moving AI rule: a diagonal step needs both orthogonal cells beside it free (more
+    /// generally, the whole rectangle spanned by the step). Built as a template gated by u.
+    NoCornerCutting,
+}
+
+/// How the field follows a changing world.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum FieldMode {
+    /// Solve to the fixed point (paper.md eq. 7) before every move, with the exact ordered
+    /// schedule of `cnn-core`.
+    #[default]
+    Converge,
+    /// The paper's dynamic environment: the diffusion runs continually, this many synchronous
+    /// steps per robot move (active-set schedule).
+    Continual {
+        /// Diffusion steps per move.
+        steps_per_move: usize,
+    },
+}
+
+/// The diffusion of one map: the distance template of eq. 3 laid over the free cells.
+///
+/// Every behaviour of the paper is a choice of inputs for it: the gain u (eqs. 5, 9, 12, 14),
+/// the floor v (eqs. 8, 11, 13, 15) and, for eq. 6, the goal held at G.
+#[derive(Debug, Clone)]
+pub struct Diffusion {
+    map: GridMap,
+    distances: DistanceTemplate,
+    diagonals: Diagonals,
+    g: f64,
+    /// With the centre tap (weight 0): monotone, for the exact schedule.
+    steady: GatedTemplate<f64, Ix2>,
+    /// Without the centre tap: stale values decay, for the continual mode.
+    decaying: GatedTemplate<f64, Ix2>,
+    /// Eq. 6 on this map with no goal yet: compiled once, cloned per goal.
+    single_rule: MaxPlusRule<f64>,
+    exec: Execution,
+}
+
+impl Diffusion {
+    /// The diffusion of `map` with the template `distances` under `diagonals`, and a G larger
+    /// than any path on the map.
+    ///
+    /// # Errors
+    /// A template error.
+    pub fn new(
+        map: &GridMap,
+        distances: DistanceTemplate,
+        diagonals: Diagonals,
+    ) -> Result<Self, PlanningError> {
+        let free = map.free();
+        let (rows, cols) = free.dim();
+        let blocked = |i: isize, j: isize| {
+            i < 0
+                || j < 0
+                || i as usize >= rows
+                || j as usize >= cols
+                || !free[(i as usize, j as usize)]
+        };
+        let open = |o: &[isize], (i, j): (usize, usize)| {
+            if diagonals == Diagonals::All || o[0] == 0 || o[1] == 0 {
+                return true;
+            }
+            // Every cell of the rectangle spanned by the step must be free.
+            let (i, j) = (i as isize, j as isize);
+            let rows = if o[0] > 0 { 0..=o[0] } else { o[0]..=0 };
+            rows.clone().all(|di| {
+                let cols = if o[1] > 0 { 0..=o[1] } else { o[1]..=0 };
+                cols.into_iter().all(|dj| !blocked(i + di, j + dj))
+            })
+        };
+        let steady_base = distances.max_plus::<f64>()?;
+        let steady = GatedTemplate::from_fn(steady_base, free.raw_dim(), open)?;
+        let offsets: Vec<Vec<isize>> = distances
+            .offsets()
+            .iter()
+            .filter(|o| o.iter().any(|&c| c != 0))
+            .map(<[isize]>::to_vec)
+            .collect();
+        let costs: Vec<f64> = distances
+            .offsets()
+            .iter()
+            .zip(distances.distances())
+            .filter(|(o, _)| o.iter().any(|&c| c != 0))
+            .map(|(_, &d)| -d)
+            .collect();
+        let decaying_base =
+            cnn_core::CloningTemplate::new(cnn_core::Offsets::new(2, offsets)?, 2, costs)?;
+        let decaying = GatedTemplate::from_fn(decaying_base, free.raw_dim(), open)?;
+        let longest = distances.distances().iter().copied().fold(0.0, f64::max);
+        let g = 2.0 * (map.free_count() as f64 + 1.0) * longest.max(1.0) + 1.0;
+        let gain = map.free().mapv(|f| if f { 1.0 } else { 0.0 });
+        let single_rule = MaxPlusRule::new(&steady, free.raw_dim())?.with_gain(gain.view())?;
+        Ok(Diffusion {
+            map: map.clone(),
+            distances,
+            diagonals,
+            g,
+            steady,
+            decaying,
+            single_rule,
+            exec: Execution::Parallel,
+        })
+    }
+
+    /// Sets G. It must exceed every path length on the map, or far cells read 0.
+    ///
+    /// # Errors
+    /// [`PlanningError::Setting`] unless G is finite and positive.
+    pub fn with_g(mut self, g: f64) -> Result<Self, PlanningError> {
+        if !(g.is_finite() && g > 0.0) {
+            return Err(PlanningError::Setting {
+                what: "G",
+                value: g,
+                why: "G must be finite and > 0",
+            });
+        }
+        self.g = g;
+        Ok(self)
+    }
+
+    /// Serial or parallel execution of the dense steps.
+    pub fn with_execution(mut self, exec: Execution) -> Self {
+        self.exec = exec;
+        self
+    }
+
+    /// G, the goal's value.
+    pub fn g(&self) -> f64 {
+        self.g
+    }
+
+    /// The map.
+    pub fn map(&self) -> &GridMap {
+        &self.map
+    }
+
+    /// The distance template (eq. 3).
+    pub fn distances(&self) -> &DistanceTemplate {
+        &self.distances
+    }
+
+    /// The diagonal rule.
+    pub fn diagonals(&self) -> Diagonals {
+        self.diagonals
+    }
+
+    /// u of eq. 5: 1 where the map is free, 0 where it is occupied.
+    pub fn free_gain(&self) -> Array2<f64> {
+        self.map.free().mapv(|f| if f { 1.0 } else { 0.0 })
+    }
+
+    /// The field of paper.md §3 for one goal: x(0) = G at the goal (held), 0 elsewhere
+    /// (eq. 4), u from the map (eq. 5), updated by eq. 6 until stable (eq. 7).
+    ///
+    /// ```
+    /// use cnn_core::Moore;
+    /// use cnn_planning::{AsciiMap, Diagonals, Diffusion};
+    /// use cnn_templates::{CellSize, DistanceTemplate, Metric};
+    /// let world = AsciiMap::parse(".#G\n...")?;
+    /// let a = DistanceTemplate::new(Moore(1), Metric::Euclidean, CellSize::UNIT)?;
+    /// // The Moving AI rule goes around the wall; the paper's rule slips past its corner.
+    /// let strict = Diffusion::new(&world.map, a.clone(), Diagonals::NoCornerCutting)?.single((0, 2))?;
+    /// assert_eq!(strict.path_length((0, 0)), Some(4.0));
+    /// let paper = Diffusion::new(&world.map, a, Diagonals::All)?.single((0, 2))?;
+    /// assert!((paper.path_length((0, 0)).unwrap() - 2.0 * 2f64.sqrt()).abs() < 1e-9);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`PlanningError::OutsideMap`] or [`PlanningError::OnObstacle`] for a bad goal.
+    pub fn single(&self, goal: Cell) -> Result<Field, PlanningError> {
+        self.check_cell("goal", goal)?;
+        let dim = self.map.free().raw_dim();
+        let mut x0 = Array2::zeros(dim);
+        x0[goal] = self.g;
+        let mut rule = self.single_rule.clone();
+        rule.fixed_mut()[goal.0 * self.map.cols() + goal.1] = true;
+        let mut solver = Ordered::new(rule, x0, Boundary::Fixed(0.0), self.exec)?;
+        solver.step();
+        Ok(Field {
+            x: solver.state().to_owned(),
+            v: None,
+            g: self.g,
+        })
+    }
+
+    /// The field of eq. 10, `x = u · max(v, max_kl(|x_kl| − a_kl))`, solved to its fixed point.
+    ///
+    /// # Errors
+    /// Shape errors, or gains outside {−1, 0, 1}.
+    pub fn solve(&self, u: &Array2<f64>, v: &Array2<f64>) -> Result<Field, PlanningError> {
+        let rule = self.rule(&self.steady, u, v)?;
+        let mut solver = Ordered::new(
+            rule,
+            Array2::zeros(u.raw_dim()),
+            Boundary::Fixed(0.0),
+            self.exec,
+        )?;
+        solver.step();
+        Ok(Field {
+            x: solver.state().to_owned(),
+            v: Some(v.clone()),
+            g: self.g,
+        })
+    }
+
+    /// A field of eq. 10 that runs continually, for a dynamic world: it starts from 0 and
+    /// takes steps only when asked.
+    ///
+    /// # Errors
+    /// Shape errors.
+    pub fn continual(
+        &self,
+        u: &Array2<f64>,
+        v: &Array2<f64>,
+    ) -> Result<ContinualField, PlanningError> {
+        let rule = self.rule(&self.decaying, u, v)?;
+        let sim = ActiveSet::new(rule, Array2::zeros(u.raw_dim()), Boundary::Fixed(0.0))?;
+        Ok(ContinualField {
+            sim,
+            u: u.clone(),
+            v: v.clone(),
+            g: self.g,
+        })
+    }
+
+    fn rule(
+        &self,
+        template: &GatedTemplate<f64, Ix2>,
+        u: &Array2<f64>,
+        v: &Array2<f64>,
+    ) -> Result<MaxPlusRule<f64>, PlanningError> {
+        Ok(MaxPlusRule::new(template, u.raw_dim())?
+            .with_output(Output::Abs)
+            .with_gain(u.view())?
+            .with_floor(v.view())?)
+    }
+
+    /// Checks that `cell` is inside the map and free.
+    ///
+    /// # Errors
+    /// [`PlanningError::OutsideMap`] or [`PlanningError::OnObstacle`].
+    pub fn check_cell(&self, what: &str, cell: Cell) -> Result<(), PlanningError> {
+        if !self.map.contains(cell) {
+            return Err(PlanningError::OutsideMap {
+                what: what.to_string(),
+                cell,
+                rows: self.map.rows(),
+                cols: self.map.cols(),
+            });
+        }
+        if !self.map.is_free(cell) {
+            return Err(PlanningError::OnObstacle {
+                what: what.to_string(),
+                cell,
+            });
+        }
+        Ok(())
+    }
+
+    /// The moves a robot at `from` may make: `(target, cost)` for every tap of the template
+    /// that is open at `from` and lands on a free cell. The order is the template's.
+    pub fn moves(&self, from: Cell) -> impl Iterator<Item = (Cell, f64)> + '_ {
+        let base = self.steady.base();
+        let (rows, cols) = (self.map.rows(), self.map.cols());
+        let flat = from.0 * cols + from.1;
+        base.offsets().iter().enumerate().filter_map(move |(k, o)| {
+            if o[0] == 0 && o[1] == 0 {
+                return None;
+            }
+            if let Some(gate) = self.steady.gate(k) {
+                if !gate.as_slice().is_some_and(|g| g[flat]) {
+                    return None;
+                }
+            }
+            let (i, j) = (from.0 as isize + o[0], from.1 as isize + o[1]);
+            if i < 0 || j < 0 || i as usize >= rows || j as usize >= cols {
+                return None;
+            }
+            let to = (i as usize, j as usize);
+            self.map.is_free(to).then(|| (to, -base.weight_values()[k]))
+        })
+    }
+
+    /// The value a robot at `from` holds in `field`: `|x|` of its cell, or what the cell
+    /// would take if it were free, `max(v, max_kl(|x_kl| − a_kl))`, when it is held at 0.
+    pub fn own_value(&self, field: &Field, from: Cell) -> f64 {
+        let mut best = field.x[from].abs();
+        if let Some(v) = &field.v {
+            best = best.max(v[from]);
+        }
+        for (to, cost) in self.moves(from) {
+            best = best.max(field.x[to].abs() - cost);
+        }
+        best
+    }
+
+    /// The move of paper.md §3: to the neighbour with the largest value, if it is larger than
+    /// the robot's own value. Cells for which `blocked` holds (other robots) are skipped. Ties
+    /// go to the cheaper move, then to the first in the template's order.
+    pub fn best_move(
+        &self,
+        field: &Field,
+        from: Cell,
+        blocked: impl Fn(Cell) -> bool,
+    ) -> Option<(Cell, f64)> {
+        let own = self.own_value(field, from);
+        let mut best: Option<(Cell, f64, f64)> = None;
+        for (to, cost) in self.moves(from) {
+            if blocked(to) {
+                continue;
+            }
+            let value = field.x[to];
+            let better = match best {
+                None => true,
+                Some((_, bv, bc)) => value > bv || (value == bv && cost < bc),
+            };
+            if better {
+                best = Some((to, value, cost));
+            }
+        }
+        best.filter(|&(_, value, _)| value > own)
+            .map(|(to, _, cost)| (to, cost))
+    }
+
+    /// The path of greedy ascent from `from` in `field`, ignoring robots, up to `limit` moves.
+    pub fn ascent(&self, field: &Field, from: Cell, limit: usize) -> Vec<Cell> {
+        let mut path = vec![from];
+        let mut at = from;
+        while path.len() <= limit {
+            match self.best_move(field, at, |_| false) {
+                Some((to, _)) => {
+                    path.push(to);
+                    at = to;
+                }
+                None => break,
+            }
+        }
+        path
+    }
+}
+
+/// A solved (or running) diffusion field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Field {
+    x: Array2<f64>,
+    v: Option<Array2<f64>>,
+    g: f64,
+}
+
+impl Field {
+    /// The cell values x.
+    pub fn values(&self) -> &Array2<f64> {
+        &self.x
+    }
+
+    /// The value of one cell (0 outside the map).
+    pub fn value(&self, cell: Cell) -> f64 {
+        self.x.get(cell).copied().unwrap_or(0.0)
+    }
+
+    /// G.
+    pub fn g(&self) -> f64 {
+        self.g
+    }
+
+    /// `G − |x|`: the length of the shortest path from `cell` to the goal, or `None` when
+    /// the goal cannot be reached from it (the value is 0).
+    pub fn path_length(&self, cell: Cell) -> Option<f64> {
+        let y = self.value(cell).abs();
+        (y > 0.0).then_some(self.g - y)
+    }
+}
+
+/// A field of eq. 10 that is stepped a few times per move (the paper's dynamic environment).
+///
+/// Its template has no centre tap, so a value that is no longer supported decays by at least
+/// one step cost per step instead of lingering; in a static world it reaches the same fixed
+/// point as [`Diffusion::solve`].
+#[derive(Debug, Clone)]
+pub struct ContinualField {
+    sim: ActiveSet<f64, Ix2, MaxPlusRule<f64>>,
+    u: Array2<f64>,
+    v: Array2<f64>,
+    g: f64,
+}
+
+impl ContinualField {
+    /// Replaces the inputs u and v, scheduling only the cells whose inputs changed.
+    ///
+    /// # Errors
+    /// [`cnn_core::CoreError::ShapeMismatch`] for arrays of another shape.
+    pub fn set_inputs(&mut self, u: &Array2<f64>, v: &Array2<f64>) -> Result<(), PlanningError> {
+        for (what, new, old) in [("gain u", u, &self.u), ("floor v", v, &self.v)] {
+            if new.dim() != old.dim() {
+                return Err(cnn_core::CoreError::ShapeMismatch {
+                    what,
+                    expected: old.shape().to_vec(),
+                    found: new.shape().to_vec(),
+                }
+                .into());
+            }
+        }
+        let cols = u.ncols();
+        let mut changed = Vec::new();
+        {
+            let rule = self.sim.rule_mut();
+            let gain = rule.gain_mut();
+            for ((i, j), &nu) in u.indexed_iter() {
+                if gain[i * cols + j] != nu {
+                    gain[i * cols + j] = nu;
+                    changed.push(i * cols + j);
+                }
+            }
+            let floor = rule.floor_mut();
+            for ((i, j), &nv) in v.indexed_iter() {
+                if floor[i * cols + j] != nv {
+                    floor[i * cols + j] = nv;
+                    changed.push(i * cols + j);
+                }
+            }
+        }
+        for c in changed {
+            self.sim.touch(c);
+        }
+        self.u.assign(u);
+        self.v.assign(v);
+        Ok(())
+    }
+
+    /// Takes `steps` diffusion steps.
+    ///
+    /// # Errors
+    /// [`cnn_core::RunError::Diverged`] if the state became non-finite.
+    pub fn advance(&mut self, steps: usize) -> Result<(), PlanningError> {
+        self.sim.run_for(steps, |_, _| {})?;
+        Ok(())
+    }
+
+    /// Steps until nothing changes.
+    ///
+    /// # Errors
+    /// [`cnn_core::RunError`] if it does not settle within `max_steps`.
+    pub fn settle(&mut self, max_steps: usize) -> Result<usize, PlanningError> {
+        Ok(self
+            .sim
+            .run_until_stable(&Stop::new(0.0, max_steps)?)?
+            .steps)
+    }
+
+    /// The field as it stands.
+    pub fn field(&self) -> Field {
+        Field {
+            x: self.sim.state().to_owned(),
+            v: Some(self.v.clone()),
+            g: self.g,
+        }
+    }
+
+    /// Diffusion steps taken so far.
+    pub fn steps(&self) -> usize {
+        self.sim.steps()
+    }
+}
+
+/// The map a robot `width` cells wide plans on: every obstacle grown by the robot's
+/// footprint, computed by a CNN template (a binary dilation, with obstacles outside the map).
+///
+/// The footprint is the `width × width` square whose reference cell is its centre for odd
+/// widths, and the cell just above and left of the centre for even widths. The dilation is the
+/// classic control template: `B = 1` over the footprint (reflected), `z = n − 1`, with the
+/// input black (+1) on obstacles and outside the map, so `w = B⊛u + z > 0` exactly where the
+/// footprint meets an obstacle.
+///
+/// # Errors
+/// [`PlanningError::Setting`] for a width of 0.
+pub fn dilate(map: &GridMap, width: usize) -> Result<GridMap, PlanningError> {
+    if width == 0 {
+        return Err(PlanningError::Setting {
+            what: "robot width",
+            value: 0.0,
+            why: "a robot is at least 1 cell wide",
+        });
+    }
+    if width == 1 {
+        return Ok(map.clone());
+    }
+    let w = width as isize;
+    let lo = -(w - 1) / 2;
+    let offsets: Vec<[isize; 2]> = (lo..lo + w)
+        .flat_map(|i| (lo..lo + w).map(move |j| [i, j]))
+        .collect();
+    let n = offsets.len();
+    let b = cnn_core::CloningTemplate::new(cnn_core::Offsets::new(2, offsets)?, 2, vec![1.0; n])?;
+    let u = map.free().mapv(|f| if f { -1.0 } else { 1.0 });
+    let bias = cnn_core::bias_map(
+        &b,
+        u.view(),
+        n as f64 - 1.0,
+        Boundary::Fixed(1.0),
+        Execution::Parallel,
+    )?;
+    Ok(GridMap::new(bias.mapv(|w| w < 0.0))?)
+}

@@ -1,0 +1,532 @@
+//! Every behaviour of the paper, run end to end on small maps.
+
+use cnn_planning::{
+    AsciiMap, Behaviour, Diagonals, FieldMode, Formation, GoalMotion, PlanningError, RunReport,
+    SimConfig, Simulator,
+};
+
+fn world(text: &str) -> AsciiMap {
+    AsciiMap::parse(text).unwrap()
+}
+
+fn run(w: &AsciiMap, behaviour: Behaviour, config: SimConfig) -> (Simulator, RunReport) {
+    let mut sim = Simulator::new(&w.map, &w.robots, behaviour, config).unwrap();
+    let report = sim.run().unwrap();
+    (sim, report)
+}
+
+/// No robot ever stands on an obstacle, and collisions are zero.
+fn assert_clean(w: &AsciiMap, sim: &Simulator, report: &RunReport) {
+    assert_eq!(report.collisions(), 0, "{report:?}");
+    for t in sim.trajectories() {
+        for &c in t {
+            assert!(w.map.is_free(c), "robot on obstacle {c:?}");
+        }
+        for pair in t.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            assert!(
+                a.0.abs_diff(b.0) <= 1 && a.1.abs_diff(b.1) <= 1,
+                "jump {a:?} -> {b:?}"
+            );
+        }
+    }
+}
+
+const OPEN: &str = "
+    0.........
+    ..........
+    1...##....
+    ....##....
+    2.........
+    ....3....G
+";
+
+#[test]
+fn a_single_robot_follows_a_strictly_improving_path() {
+    let w = world(
+        "
+        0....#....
+        .###.#.##.
+        ...#...#G.
+        .#.#####..
+        .#........
+    ",
+    );
+    let goal = w.goal.unwrap();
+    let (sim, report) = run(&w, Behaviour::Goal { goal }, SimConfig::default());
+    assert_clean(&w, &sim, &report);
+    assert!(report.robots[0].reached);
+    assert_eq!(sim.positions()[0], goal);
+    let field = sim.diffusion().single(goal).unwrap();
+    let lengths: Vec<f64> = sim.trajectories()[0]
+        .iter()
+        .map(|&c| field.path_length(c).unwrap())
+        .collect();
+    for pair in lengths.windows(2).filter(|p| p[0] != 0.0) {
+        assert!(pair[1] < pair[0], "distance did not fall: {lengths:?}");
+    }
+    // On this map the largest-neighbour rule happens to find a shortest path.
+    assert!((report.robots[0].path_length - lengths[0]).abs() < 1e-9);
+}
+
+#[test]
+fn an_unreachable_goal_is_reported_not_wandered_towards() {
+    let w = world(
+        "
+        0..#...
+        ...#.G.
+        ...#...
+    ",
+    );
+    let (sim, report) = run(
+        &w,
+        Behaviour::Goal {
+            goal: w.goal.unwrap(),
+        },
+        SimConfig::default(),
+    );
+    assert!(report.robots[0].unreachable);
+    assert!(!report.robots[0].reached);
+    assert_eq!(report.robots[0].moves, 0);
+    assert_eq!(sim.positions()[0], (0, 0));
+}
+
+#[test]
+fn a_team_with_a_common_goal_surrounds_it() {
+    let w = world(OPEN);
+    let goal = w.goal.unwrap();
+    for diagonals in [Diagonals::All, Diagonals::NoCornerCutting] {
+        let (sim, report) = run(
+            &w,
+            Behaviour::Goal { goal },
+            SimConfig {
+                diagonals,
+                ..SimConfig::default()
+            },
+        );
+        assert_clean(&w, &sim, &report);
+        assert!(report.settled);
+        assert_eq!(report.reached(), 4, "{report:?}");
+        assert!(sim.positions().contains(&goal));
+    }
+}
+
+#[test]
+fn the_team_also_gets_there_with_a_continual_field() {
+    let w = world(OPEN);
+    let goal = w.goal.unwrap();
+    let config = SimConfig {
+        mode: FieldMode::Continual { steps_per_move: 3 },
+        ..SimConfig::default()
+    };
+    let (sim, report) = run(&w, Behaviour::Goal { goal }, config);
+    assert_clean(&w, &sim, &report);
+    assert_eq!(report.reached(), 4, "{report:?}");
+}
+
+#[test]
+fn a_swarm_forms_behind_the_leader() {
+    let w = world(OPEN);
+    let goal = w.goal.unwrap();
+    let (sim, report) = run(
+        &w,
+        Behaviour::Swarm { goal, ahead: 3 },
+        SimConfig::default(),
+    );
+    assert_clean(&w, &sim, &report);
+    // Robot 3 is nearest to the goal, so it leads.
+    assert_eq!(report.leader, Some(3));
+    assert_eq!(sim.positions()[3], goal);
+    assert_eq!(report.reached(), 4, "{report:?} at {:?}", sim.positions());
+}
+
+#[test]
+fn wide_robots_plan_on_dilated_obstacles() {
+    let w = world(
+        "
+        ..........
+        .0........
+        ..........
+        #####.####
+        ..........
+        ........G.
+        ..........
+    ",
+    );
+    let goal = w.goal.unwrap();
+    // One cell wide, the robot passes the one-cell gap; three cells wide, it cannot.
+    let (_, narrow) = run(&w, Behaviour::Goal { goal }, SimConfig::default());
+    assert!(narrow.robots[0].reached);
+    let (sim, wide) = run(
+        &w,
+        Behaviour::Goal { goal },
+        SimConfig {
+            robot_width: 3,
+            ..SimConfig::default()
+        },
+    );
+    assert!(wide.robots[0].unreachable && !wide.robots[0].reached);
+    assert_eq!(sim.positions()[0], (1, 1));
+    // With a three-cell gap it passes, keeping clear of the walls.
+    let w3 = world(&w_text_with_gap());
+    let (sim, wide) = run(
+        &w3,
+        Behaviour::Goal { goal },
+        SimConfig {
+            robot_width: 3,
+            ..SimConfig::default()
+        },
+    );
+    assert!(wide.robots[0].reached, "{wide:?}");
+    // Every cell of its path keeps its 3 × 3 footprint clear of obstacles.
+    for &(i, j) in &sim.trajectories()[0] {
+        for (di, dj) in [
+            (-1, -1),
+            (-1, 0),
+            (-1, 1),
+            (0, -1),
+            (0, 1),
+            (1, -1),
+            (1, 0),
+            (1, 1),
+        ] {
+            assert!(
+                w3.map
+                    .is_free(((i as isize + di) as usize, (j as isize + dj) as usize)),
+                "footprint at {:?}",
+                (i, j)
+            );
+        }
+    }
+    // A robot that sticks out of the map is refused at once.
+    assert!(matches!(
+        Simulator::new(
+            &w.map,
+            &[(0, 0)],
+            Behaviour::Goal { goal },
+            SimConfig {
+                robot_width: 3,
+                ..SimConfig::default()
+            }
+        ),
+        Err(PlanningError::OnObstacle { .. })
+    ));
+}
+
+fn w_text_with_gap() -> String {
+    "
+        ..........
+        .0........
+        ..........
+        ####...###
+        ..........
+        ........G.
+        ..........
+    "
+    .to_string()
+}
+
+#[test]
+fn robots_surround_a_scripted_moving_goal() {
+    let w = world(
+        "
+        0.........
+        ..........
+        1.........
+        ..........
+        2.......3.
+        ..........
+    ",
+    );
+    let path: Vec<_> = (2..=8).map(|j| (3, j)).chain([(4, 8), (5, 8)]).collect();
+    let behaviour = Behaviour::Surround {
+        goal: (3, 1),
+        motion: GoalMotion::Scripted { path, every: 2 },
+        radius: 1,
+    };
+    let (sim, report) = run(&w, behaviour, SimConfig::default());
+    assert_clean(&w, &sim, &report);
+    assert_eq!(
+        report.reached(),
+        4,
+        "{report:?} at {:?}, goal {:?}",
+        sim.positions(),
+        sim.goal()
+    );
+    // The goal followed its script until the robots boxed it in.
+    let moves = sim.goal_track().windows(2).filter(|p| p[0] != p[1]).count();
+    assert!(moves >= 5, "the goal moved {moves} times");
+}
+
+#[test]
+fn robots_corner_an_evading_goal() {
+    let w = world(
+        "
+        0........
+        .........
+        ....G....
+        .........
+        1.......2
+    ",
+    );
+    let behaviour = Behaviour::Surround {
+        goal: w.goal.unwrap(),
+        motion: GoalMotion::Evading { every: 2 },
+        radius: 1,
+    };
+    let config = SimConfig {
+        max_ticks: 200,
+        ..SimConfig::default()
+    };
+    let (sim, report) = run(&w, behaviour, config);
+    assert_clean(&w, &sim, &report);
+    assert_eq!(
+        report.reached(),
+        3,
+        "{report:?} at {:?}, goal {:?}",
+        sim.positions(),
+        sim.goal()
+    );
+    assert!(
+        sim.goal_track().len() > 2 && sim.goal_track().windows(2).any(|p| p[0] != p[1]),
+        "the goal never moved"
+    );
+}
+
+fn formation_world() -> AsciiMap {
+    world(
+        "
+        ..............
+        .0.1..........
+        ..2.3.5.......
+        ..........6...
+        ..............
+        ..............
+        ..............
+        ..............
+        ..........G...
+        ..............
+        ..............
+        ..............
+    ",
+    )
+}
+
+#[test]
+fn every_formation_forms_at_the_goal() {
+    let w = formation_world();
+    let goal = w.goal.unwrap();
+    for formation in [
+        Formation::Chain,
+        Formation::Triangle,
+        Formation::Diamond,
+        Formation::Line,
+        Formation::Custom(vec![(1, 1), (1, -1), (2, 2), (2, -2), (3, 0), (2, 0)]),
+    ] {
+        let behaviour = Behaviour::Formation {
+            goal,
+            formation: formation.clone(),
+            epsilon: 0.01,
+        };
+        let (sim, report) = run(&w, behaviour, SimConfig::default());
+        assert_clean(&w, &sim, &report);
+        assert_eq!(
+            report.formation_error,
+            Some(0.0),
+            "{formation:?}: {report:?} at {:?}, slots {:?}",
+            sim.positions(),
+            sim.slots()
+        );
+        assert!(report.time_to_form.is_some());
+        assert_eq!(report.reached(), 6, "{formation:?}");
+    }
+}
+
+#[test]
+fn a_triangle_squeezes_through_a_passage_and_forms_again() {
+    let w = world(
+        "
+        ..................
+        .0.1..............
+        ..2.3.............
+        ######.###########
+        ######.###########
+        ..................
+        ..................
+        ..................
+        ..................
+        ..................
+        ........G.........
+    ",
+    );
+    let goal = w.goal.unwrap();
+    let behaviour = Behaviour::Formation {
+        goal,
+        formation: Formation::Triangle,
+        epsilon: 0.01,
+    };
+    let mut sim = Simulator::new(&w.map, &w.robots, behaviour, SimConfig::default()).unwrap();
+    let mut broken = false;
+    while sim.tick() < 300 {
+        sim.step().unwrap();
+        let slots = sim.slots();
+        if sim.positions().iter().any(|p| p.0 == 4) && slots.iter().any(|&s| !w.map.is_free(s)) {
+            broken = true; // the formation cannot be kept in the passage (fig. 7c)
+        }
+        if sim.report().settled {
+            break;
+        }
+    }
+    let report = sim.report();
+    assert!(broken, "the passage never broke the formation");
+    assert_clean(&w, &sim, &report);
+    assert_eq!(
+        report.formation_error,
+        Some(0.0),
+        "{report:?} at {:?}",
+        sim.positions()
+    );
+}
+
+#[test]
+fn epsilon_must_keep_constraint_16() {
+    let w = formation_world();
+    let behaviour = Behaviour::Formation {
+        goal: w.goal.unwrap(),
+        formation: Formation::Chain,
+        epsilon: 0.5,
+    };
+    match Simulator::new(&w.map, &w.robots, behaviour, SimConfig::default()) {
+        Err(PlanningError::Epsilon {
+            epsilon,
+            max_dist,
+            min_step,
+        }) => {
+            assert_eq!((epsilon, max_dist, min_step), (0.5, 5.0, 1.0));
+        }
+        other => panic!("expected an epsilon error, got {other:?}"),
+    }
+    let behaviour = Behaviour::Formation {
+        goal: w.goal.unwrap(),
+        formation: Formation::Chain,
+        epsilon: f64::NAN,
+    };
+    assert!(matches!(
+        Simulator::new(&w.map, &w.robots, behaviour, SimConfig::default()),
+        Err(PlanningError::Setting { .. })
+    ));
+}
+
+/// A robot that stops working stays put as an obstacle; the others still complete.
+#[test]
+fn a_robot_that_stops_working_does_not_stop_the_others() {
+    let w = formation_world();
+    let goal = w.goal.unwrap();
+    let behaviours = [
+        Behaviour::Goal { goal },
+        Behaviour::Swarm { goal, ahead: 3 },
+        Behaviour::Surround {
+            goal: (5, 7),
+            motion: GoalMotion::Scripted {
+                path: vec![(5, 8), (5, 9)],
+                every: 3,
+            },
+            radius: 1,
+        },
+        Behaviour::Formation {
+            goal,
+            formation: Formation::Chain,
+            epsilon: 0.01,
+        },
+    ];
+    for behaviour in behaviours {
+        let mut sim =
+            Simulator::new(&w.map, &w.robots, behaviour.clone(), SimConfig::default()).unwrap();
+        sim.fail(2, 3).unwrap();
+        let report = sim.run().unwrap();
+        assert_clean(&w, &sim, &report);
+        assert!(report.robots[2].failed);
+        let stuck = sim.trajectories()[2][3];
+        assert!(
+            sim.trajectories()[2][3..].iter().all(|&c| c == stuck),
+            "the failed robot moved"
+        );
+        let others = (0..6)
+            .filter(|&i| i != 2)
+            .filter(|&i| report.robots[i].reached)
+            .count();
+        assert_eq!(
+            others,
+            5,
+            "{behaviour:?}: {report:?} at {:?}",
+            sim.positions()
+        );
+        if let Some(e) = report.formation_error {
+            assert_eq!(e, 0.0);
+        }
+    }
+    let mut sim = Simulator::new(
+        &w.map,
+        &w.robots,
+        Behaviour::Goal { goal },
+        SimConfig::default(),
+    )
+    .unwrap();
+    assert!(matches!(
+        sim.fail(9, 0),
+        Err(PlanningError::NoSuchRobot {
+            index: 9,
+            robots: 6
+        })
+    ));
+}
+
+#[test]
+fn bad_setups_are_refused() {
+    let w = world(OPEN);
+    let goal = w.goal.unwrap();
+    assert!(matches!(
+        Simulator::new(&w.map, &[], Behaviour::Goal { goal }, SimConfig::default()),
+        Err(PlanningError::NoRobots)
+    ));
+    assert!(matches!(
+        Simulator::new(
+            &w.map,
+            &[(0, 0), (0, 0)],
+            Behaviour::Goal { goal },
+            SimConfig::default()
+        ),
+        Err(PlanningError::SharedStart {
+            first: 0,
+            second: 1,
+            ..
+        })
+    ));
+    assert!(matches!(
+        Simulator::new(
+            &w.map,
+            &[(2, 4)],
+            Behaviour::Goal { goal },
+            SimConfig::default()
+        ),
+        Err(PlanningError::OnObstacle { .. })
+    ));
+    assert!(matches!(
+        Simulator::new(
+            &w.map,
+            &[(0, 0)],
+            Behaviour::Goal { goal: (9, 99) },
+            SimConfig::default()
+        ),
+        Err(PlanningError::OutsideMap { .. })
+    ));
+    let zero = Behaviour::Surround {
+        goal,
+        motion: GoalMotion::Evading { every: 1 },
+        radius: 0,
+    };
+    assert!(matches!(
+        Simulator::new(&w.map, &[(0, 0)], zero, SimConfig::default()),
+        Err(PlanningError::Setting { what: "radius", .. })
+    ));
+}

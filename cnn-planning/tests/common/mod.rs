@@ -1,0 +1,137 @@
+//! Shared proptest generators and independent oracles for the engine's tests.
+#![allow(dead_code)]
+
+use ndarray::{Array2, ArrayD, IxDyn};
+use proptest::prelude::*;
+use std::cmp::Ordering;
+use std::ops::Add;
+
+/// A random lattice shape with 1 to 3 axes, each of extent 1..=max.
+pub fn arbitrary_shape(max_ndim: usize, max_extent: usize) -> impl Strategy<Value = Vec<usize>> {
+    prop::collection::vec(1..=max_extent, 1..=max_ndim)
+}
+
+/// A random f64 lattice of the given shape with values in `lo..hi`.
+pub fn arbitrary_lattice(
+    shape: Vec<usize>,
+    lo: f64,
+    hi: f64,
+) -> impl Strategy<Value = ArrayD<f64>> {
+    let n: usize = shape.iter().product();
+    prop::collection::vec(lo..hi, n)
+        .prop_map(move |v| ArrayD::from_shape_vec(IxDyn(&shape), v).unwrap())
+}
+
+/// A random occupancy map: `true` = free, with the given obstacle density in percent.
+pub fn arbitrary_map(max_rows: usize, max_cols: usize) -> impl Strategy<Value = Array2<bool>> {
+    (1..=max_rows, 1..=max_cols, 0u32..45).prop_flat_map(|(r, c, density)| {
+        prop::collection::vec(prop::bool::weighted(f64::from(density) / 100.0), r * c)
+            .prop_map(move |blocked| Array2::from_shape_fn((r, c), |(i, j)| !blocked[i * c + j]))
+    })
+}
+
+/// A path cost `straight + diagonal·√2`, kept exact as a pair of counts so that the oracle
+/// does not share the engine's floating-point arithmetic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Octile {
+    pub straight: u32,
+    pub diagonal: u32,
+}
+
+impl Octile {
+    pub fn value(self) -> f64 {
+        f64::from(self.straight) + f64::from(self.diagonal) * std::f64::consts::SQRT_2
+    }
+}
+
+impl Add for Octile {
+    type Output = Octile;
+    fn add(self, o: Octile) -> Octile {
+        Octile {
+            straight: self.straight + o.straight,
+            diagonal: self.diagonal + o.diagonal,
+        }
+    }
+}
+
+impl num_traits::Zero for Octile {
+    fn zero() -> Self {
+        Octile::default()
+    }
+    fn is_zero(&self) -> bool {
+        *self == Octile::default()
+    }
+}
+
+impl Ord for Octile {
+    fn cmp(&self, o: &Self) -> Ordering {
+        self.value()
+            .total_cmp(&o.value())
+            .then((self.straight, self.diagonal).cmp(&(o.straight, o.diagonal)))
+    }
+}
+
+impl PartialOrd for Octile {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+
+/// Distances from `goal` to every free cell by `pathfinding`'s Dijkstra, 8-connected, with
+/// straight steps 1 and diagonal steps √2. With `corner_cutting == false` a diagonal step
+/// needs both orthogonal cells beside it free (the Moving AI rule).
+pub fn dijkstra(
+    free: &Array2<bool>,
+    goal: (usize, usize),
+    corner_cutting: bool,
+) -> Array2<Option<f64>> {
+    let (rows, cols) = free.dim();
+    let ok = |i: isize, j: isize| {
+        i >= 0
+            && j >= 0
+            && (i as usize) < rows
+            && (j as usize) < cols
+            && free[(i as usize, j as usize)]
+    };
+    let successors = |&(i, j): &(usize, usize)| {
+        let mut out = Vec::new();
+        for di in -1isize..=1 {
+            for dj in -1isize..=1 {
+                if di == 0 && dj == 0 {
+                    continue;
+                }
+                let (ni, nj) = (i as isize + di, j as isize + dj);
+                if !ok(ni, nj) {
+                    continue;
+                }
+                let diagonal = di != 0 && dj != 0;
+                if diagonal
+                    && !corner_cutting
+                    && !(ok(i as isize + di, j as isize) && ok(i as isize, j as isize + dj))
+                {
+                    continue;
+                }
+                let cost = if diagonal {
+                    Octile {
+                        straight: 0,
+                        diagonal: 1,
+                    }
+                } else {
+                    Octile {
+                        straight: 1,
+                        diagonal: 0,
+                    }
+                };
+                out.push(((ni as usize, nj as usize), cost));
+            }
+        }
+        out
+    };
+    let reached = pathfinding::prelude::dijkstra_all(&goal, successors);
+    let mut out = Array2::from_elem((rows, cols), None);
+    out[goal] = Some(0.0);
+    for (cell, (_, cost)) in reached {
+        out[cell] = Some(cost.value());
+    }
+    out
+}

@@ -1,0 +1,132 @@
+//! The planner's fields against an independent Dijkstra, and the CNN dilation against plain
+//! morphology.
+
+mod common;
+
+use cnn_core::Moore;
+use cnn_planning::{Diagonals, Diffusion, GridMap, dilate};
+use cnn_templates::{CellSize, DistanceTemplate, Metric};
+use ndarray::Array2;
+use proptest::prelude::*;
+
+fn diffusion(free: &Array2<bool>, diagonals: Diagonals) -> Diffusion {
+    let map = GridMap::new(free.clone()).unwrap();
+    Diffusion::new(
+        &map,
+        DistanceTemplate::new(Moore(1), Metric::Euclidean, CellSize::UNIT).unwrap(),
+        diagonals,
+    )
+    .unwrap()
+}
+
+fn free_cell(free: &Array2<bool>, pick: prop::sample::Index) -> Option<(usize, usize)> {
+    let cells: Vec<_> = free.indexed_iter().filter(|c| *c.1).map(|c| c.0).collect();
+    (!cells.is_empty()).then(|| cells[pick.index(cells.len())])
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(96))]
+
+    /// Eq. 6 (goal held at G) and eq. 10 (v = G at the goal) give the same field, and G − x
+    /// equals Dijkstra's distance under either diagonal rule.
+    #[test]
+    fn fields_equal_dijkstra_under_both_diagonal_rules(
+        free in common::arbitrary_map(20, 20),
+        pick in any::<prop::sample::Index>(),
+        no_cutting in any::<bool>(),
+    ) {
+        let Some(goal) = free_cell(&free, pick) else { return Ok(()) };
+        let rule = if no_cutting { Diagonals::NoCornerCutting } else { Diagonals::All };
+        let d = diffusion(&free, rule);
+        let single = d.single(goal).unwrap();
+        let mut v = Array2::zeros(free.raw_dim());
+        v[goal] = d.g();
+        let team = d.solve(&d.free_gain(), &v).unwrap();
+        let oracle = common::dijkstra(&free, goal, !no_cutting);
+        for (cell, expected) in oracle.indexed_iter() {
+            let (a, b) = (single.path_length(cell), team.path_length(cell));
+            match expected {
+                Some(e) => {
+                    prop_assert!((a.unwrap() - e).abs() < 1e-9, "{:?}: {:?} vs {}", cell, a, e);
+                    prop_assert!((b.unwrap() - e).abs() < 1e-9);
+                }
+                None => prop_assert!(a.is_none() && b.is_none()),
+            }
+        }
+    }
+
+    /// Robots (u = −1) change the sign of their cells, not the diffusion (paper.md §4).
+    #[test]
+    fn robots_do_not_change_the_field_under_abs(
+        free in common::arbitrary_map(14, 14),
+        pick in any::<prop::sample::Index>(),
+        robots in prop::collection::vec(any::<prop::sample::Index>(), 0..6),
+    ) {
+        let Some(goal) = free_cell(&free, pick) else { return Ok(()) };
+        let d = diffusion(&free, Diagonals::All);
+        let mut v = Array2::zeros(free.raw_dim());
+        v[goal] = d.g();
+        let plain = d.solve(&d.free_gain(), &v).unwrap();
+        let mut u = d.free_gain();
+        for r in robots {
+            if let Some(c) = free_cell(&free, r) {
+                u[c] = -1.0;
+            }
+        }
+        let with_robots = d.solve(&u, &v).unwrap();
+        for ((c, &x), &y) in with_robots.values().indexed_iter().zip(plain.values()) {
+            prop_assert_eq!(x.abs(), y);
+            if u[c] < 0.0 && y > 0.0 { prop_assert!(x < 0.0); }
+        }
+    }
+
+    /// The continual field (no centre tap, a few steps per move) settles on the same fixed
+    /// point as the exact solve.
+    #[test]
+    fn continual_field_settles_on_the_exact_field(
+        free in common::arbitrary_map(12, 12),
+        pick in any::<prop::sample::Index>(),
+        pick2 in any::<prop::sample::Index>(),
+        no_cutting in any::<bool>(),
+    ) {
+        let Some(goal) = free_cell(&free, pick) else { return Ok(()) };
+        let d = diffusion(&free, if no_cutting { Diagonals::NoCornerCutting } else { Diagonals::All });
+        let mut v = Array2::zeros(free.raw_dim());
+        v[goal] = d.g();
+        let exact = d.solve(&d.free_gain(), &v).unwrap();
+        let mut continual = d.continual(&d.free_gain(), &v).unwrap();
+        continual.settle(10_000).unwrap();
+        for (a, b) in continual.field().values().iter().zip(exact.values()) {
+            prop_assert!((a - b).abs() < 1e-9, "{} vs {}", a, b);
+        }
+        // Move the goal: the stale peak decays and the field settles on the new exact one.
+        let Some(next) = free_cell(&free, pick2) else { return Ok(()) };
+        let mut v2 = Array2::zeros(free.raw_dim());
+        v2[next] = d.g();
+        continual.set_inputs(&d.free_gain(), &v2).unwrap();
+        continual.settle(100_000).unwrap();
+        let exact2 = d.solve(&d.free_gain(), &v2).unwrap();
+        for (a, b) in continual.field().values().iter().zip(exact2.values()) {
+            prop_assert!((a - b).abs() < 1e-9, "after the move: {} vs {}", a, b);
+        }
+    }
+
+    /// The CNN dilation equals the plain morphological dilation by the robot's footprint, with
+    /// obstacles outside the map.
+    #[test]
+    fn dilation_equals_morphology(free in common::arbitrary_map(14, 14), width in 1usize..5) {
+        let map = GridMap::new(free.clone()).unwrap();
+        let grown = dilate(&map, width).unwrap();
+        let (rows, cols) = free.dim();
+        let lo = -((width as isize - 1) / 2);
+        for i in 0..rows {
+            for j in 0..cols {
+                let touches = (lo..lo + width as isize).any(|di| (lo..lo + width as isize).any(|dj| {
+                    let (p, q) = (i as isize + di, j as isize + dj);
+                    p < 0 || q < 0 || p as usize >= rows || q as usize >= cols || !free[(p as usize, q as usize)]
+                }));
+                prop_assert_eq!(grown.is_free((i, j)), !touches, "cell {:?} width {}", (i, j), width);
+            }
+        }
+    }
+}

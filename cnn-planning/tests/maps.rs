@@ -1,0 +1,178 @@
+//! Map and scenario files: every shared file parses, and bad input names its line.
+
+use cnn_planning::{AsciiMap, GridMap, MapError, parse_scenarios};
+use std::path::Path;
+
+fn data() -> &'static Path {
+    Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../shared/data/movingai"
+    ))
+}
+
+#[test]
+fn every_shared_map_and_scenario_parses() {
+    let mut maps = 0;
+    let mut rows = 0;
+    for dir in ["dao", "mapf", "maze", "rooms"] {
+        for entry in std::fs::read_dir(data().join(dir)).unwrap() {
+            let path = entry.unwrap().path();
+            let text = std::fs::read_to_string(&path).unwrap();
+            let name = path.file_name().unwrap().to_string_lossy().to_string();
+            if name.ends_with(".map") {
+                let map = GridMap::parse_movingai(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+                assert!(map.free_count() > 0, "{name}");
+                maps += 1;
+            } else if name.contains(".scen") {
+                let scen = parse_scenarios(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
+                assert!(!scen.is_empty());
+                rows += scen.len();
+            }
+        }
+    }
+    assert_eq!(maps, 17);
+    assert_eq!(rows, 13_162);
+}
+
+#[test]
+fn arena_has_the_published_size_and_first_row() {
+    let map =
+        GridMap::parse_movingai(&std::fs::read_to_string(data().join("dao/arena.map")).unwrap())
+            .unwrap();
+    assert_eq!((map.rows(), map.cols()), (49, 49));
+    let scen =
+        parse_scenarios(&std::fs::read_to_string(data().join("dao/arena.map.scen")).unwrap())
+            .unwrap();
+    assert_eq!(scen.len(), 160);
+    for row in &scen {
+        assert!(map.is_free(row.start) && map.is_free(row.goal));
+        assert_eq!(row.bucket, (row.optimal / 4.0).floor() as usize);
+    }
+}
+
+const GOOD: &str = "type octile\nheight 2\nwidth 3\nmap\n.@.\nGTS\n";
+
+#[test]
+fn bad_maps_name_the_line() {
+    assert_eq!(
+        GridMap::parse_movingai("type octile\nheight 2\nwidth 3\nmap\n.@.\n.X.\n"),
+        Err(MapError::UnknownCharacter {
+            line: 6,
+            column: 2,
+            found: 'X'
+        })
+    );
+    assert_eq!(
+        GridMap::parse_movingai("type octile\nheight 2\nwidth 3\nmap\n.@.\n..\n"),
+        Err(MapError::WrongWidth {
+            line: 6,
+            expected: 3,
+            found: 2
+        })
+    );
+    assert_eq!(
+        GridMap::parse_movingai("type octile\nheight 3\nwidth 3\nmap\n.@.\n...\n"),
+        Err(MapError::Truncated {
+            line: 7,
+            expected: 3,
+            found: 2
+        })
+    );
+    assert!(matches!(
+        GridMap::parse_movingai("type octile\nheight x\nwidth 3\nmap\n"),
+        Err(MapError::Header { line: 2, .. })
+    ));
+    assert!(matches!(
+        GridMap::parse_movingai("type octile\nheight 1\nwidth 1\nmup\n."),
+        Err(MapError::Header { line: 4, .. })
+    ));
+    assert!(matches!(
+        GridMap::parse_movingai(""),
+        Err(MapError::Header { .. })
+    ));
+    assert!(matches!(
+        GridMap::parse_movingai("type octile\nheight 0\nwidth 3\nmap\n"),
+        Err(MapError::Size { .. })
+    ));
+    assert!(matches!(
+        GridMap::parse_movingai("type octile\nheight 999999999\nwidth 999999999\nmap\n"),
+        Err(MapError::Size { .. })
+    ));
+    assert_eq!(
+        GridMap::parse_movingai(&format!("{GOOD}...\n")),
+        Err(MapError::TrailingText { line: 7 })
+    );
+    let map = GridMap::parse_movingai(&GOOD.replace('\n', "\r\n")).unwrap();
+    assert_eq!(map.free_count(), 4);
+    let message = MapError::UnknownCharacter {
+        line: 6,
+        column: 2,
+        found: 'X',
+    }
+    .to_string();
+    assert!(message.contains("line 6") && message.contains("'X'"));
+}
+
+#[test]
+fn bad_scenarios_name_the_line() {
+    let ok = "version 1\n0\tm.map\t3\t2\t0\t0\t2\t1\t2.41421356\n";
+    let rows = parse_scenarios(ok).unwrap();
+    assert_eq!(rows[0].start, (0, 0));
+    assert_eq!(rows[0].goal, (1, 2));
+    assert!(matches!(
+        parse_scenarios("0\tm.map\t3\t2\t0\t0\t2\t1\t2.4\n"),
+        Err(MapError::Header { line: 1, .. })
+    ));
+    assert!(matches!(
+        parse_scenarios("version 1\n0\tm.map\t3\t2\t0\t0\t2\t1\n"),
+        Err(MapError::Scenario { line: 2, .. })
+    ));
+    assert!(matches!(
+        parse_scenarios("version 1\n0\tm.map\t3\t2\tx\t0\t2\t1\t2.4\n"),
+        Err(MapError::Scenario { line: 2, .. })
+    ));
+    assert!(matches!(
+        parse_scenarios("version 1\n0\tm.map\t3\t2\t0\t0\t2\t1\tNaN\n"),
+        Err(MapError::Scenario { line: 2, .. })
+    ));
+    let outside = parse_scenarios("version 1\n\n0\tm.map\t3\t2\t0\t0\t3\t1\t2.4\n").unwrap_err();
+    assert!(
+        matches!(outside, MapError::Scenario { line: 3, .. }),
+        "{outside}"
+    );
+}
+
+#[test]
+fn ascii_maps_read_markers_and_name_bad_lines() {
+    let world = AsciiMap::parse("\n  1.#\n  0#G\n").unwrap();
+    assert_eq!(world.robots, vec![(1, 0), (0, 0)]);
+    assert_eq!(world.goal, Some((1, 2)));
+    assert!(!world.map.is_free((1, 1)));
+    assert_eq!(
+        AsciiMap::parse("..\n.x\n"),
+        Err(MapError::UnknownCharacter {
+            line: 2,
+            column: 2,
+            found: 'x'
+        })
+    );
+    assert_eq!(
+        AsciiMap::parse("..\n...\n"),
+        Err(MapError::WrongWidth {
+            line: 2,
+            expected: 2,
+            found: 3
+        })
+    );
+    assert_eq!(
+        AsciiMap::parse("G.\n.G\n"),
+        Err(MapError::Marker {
+            marker: 'G',
+            count: 2
+        })
+    );
+    assert!(matches!(
+        AsciiMap::parse("\n\n"),
+        Err(MapError::Size { .. })
+    ));
+}

@@ -1,0 +1,185 @@
+//! Properties over random maps, robot counts and behaviours: robots never enter obstacles,
+//! never share a cell and never swap; the formation error is the optimal assignment.
+
+mod common;
+
+use cnn_planning::{
+    Behaviour, Diagonals, FieldMode, Formation, GoalMotion, GridMap, SimConfig, Simulator,
+    assignment_error, count_collisions,
+};
+use ndarray::Array2;
+use proptest::prelude::*;
+
+fn behaviour(kind: u8, goal: (usize, usize), formation: u8) -> Behaviour {
+    let formation = match formation % 4 {
+        0 => Formation::Chain,
+        1 => Formation::Triangle,
+        2 => Formation::Diamond,
+        _ => Formation::Line,
+    };
+    match kind % 5 {
+        0 => Behaviour::Goal { goal },
+        1 => Behaviour::Swarm { goal, ahead: 2 },
+        2 => Behaviour::Surround {
+            goal,
+            motion: GoalMotion::Evading { every: 2 },
+            radius: 1,
+        },
+        3 => Behaviour::Surround {
+            goal,
+            motion: GoalMotion::Scripted {
+                path: vec![goal],
+                every: 1,
+            },
+            radius: 2,
+        },
+        _ => Behaviour::Formation {
+            goal,
+            formation,
+            epsilon: 0.001,
+        },
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(160))]
+    #[test]
+    fn robots_never_collide_swap_or_enter_obstacles(
+        free in common::arbitrary_map(14, 14),
+        picks in prop::collection::vec(any::<prop::sample::Index>(), 2..8),
+        kind in any::<u8>(),
+        formation in any::<u8>(),
+        no_cutting in any::<bool>(),
+        continual in any::<bool>(),
+        failure in prop::option::of((any::<prop::sample::Index>(), 0usize..10)),
+    ) {
+        let cells: Vec<_> = free.indexed_iter().filter(|c| *c.1).map(|c| c.0).collect();
+        prop_assume!(cells.len() > picks.len());
+        let mut chosen: Vec<(usize, usize)> = Vec::new();
+        for p in &picks {
+            let c = cells[p.index(cells.len())];
+            if !chosen.contains(&c) {
+                chosen.push(c);
+            }
+        }
+        prop_assume!(chosen.len() >= 2);
+        let goal = chosen.pop().unwrap();
+        let config = SimConfig {
+            diagonals: if no_cutting { Diagonals::NoCornerCutting } else { Diagonals::All },
+            mode: if continual { FieldMode::Continual { steps_per_move: 2 } } else { FieldMode::Converge },
+            max_ticks: 120,
+            ..SimConfig::default()
+        };
+        let map = GridMap::new(free.clone()).unwrap();
+        let mut sim = Simulator::new(&map, &chosen, behaviour(kind, goal, formation), config).unwrap();
+        if let Some((who, at)) = failure {
+            sim.fail(who.index(chosen.len()), at).unwrap();
+        }
+        let report = sim.run().unwrap();
+        prop_assert_eq!(report.collisions(), 0);
+        // Checked again from the raw trajectories, independently of the report.
+        prop_assert_eq!(count_collisions(sim.trajectories()), (0, 0));
+        for t in sim.trajectories() {
+            prop_assert_eq!(t.len(), report.steps + 1);
+            for &c in t {
+                prop_assert!(free[c], "robot on obstacle {:?}", c);
+            }
+            for w in t.windows(2) {
+                prop_assert!(w[0].0.abs_diff(w[1].0) <= 1 && w[0].1.abs_diff(w[1].1) <= 1);
+            }
+        }
+        for (a, ta) in sim.trajectories().iter().enumerate() {
+            for tb in &sim.trajectories()[a + 1..] {
+                for t in 0..ta.len() {
+                    prop_assert_ne!(ta[t], tb[t]);
+                }
+            }
+        }
+        if matches!(sim.trajectories().len(), 1) {
+            prop_assert!(report.robots.len() == 1);
+        }
+        let _ = Array2::<u8>::zeros((1, 1));
+    }
+
+    #[test]
+    fn formation_error_is_the_optimal_assignment(
+        robots in prop::collection::vec((0isize..8, 0isize..8), 0..6),
+        slots in prop::collection::vec((0isize..8, 0isize..8), 0..6),
+    ) {
+        let d = |a: (isize, isize), b: (isize, isize)| (((a.0 - b.0).pow(2) + (a.1 - b.1).pow(2)) as f64).sqrt();
+        // Brute force over every injection of the smaller side into the larger.
+        fn best(small: &[(isize, isize)], large: &[(isize, isize)], used: &mut Vec<bool>, d: &dyn Fn((isize, isize), (isize, isize)) -> f64) -> f64 {
+            let Some((&first, rest)) = small.split_first() else { return 0.0 };
+            let mut out = f64::INFINITY;
+            for j in 0..large.len() {
+                if !used[j] {
+                    used[j] = true;
+                    out = out.min(d(first, large[j]) + best(rest, large, used, d));
+                    used[j] = false;
+                }
+            }
+            out
+        }
+        let (small, large) = if robots.len() <= slots.len() { (&robots, &slots) } else { (&slots, &robots) };
+        let expected = if small.is_empty() { 0.0 } else { best(small, large, &mut vec![false; large.len()], &d) };
+        prop_assert!((assignment_error(&robots, &slots) - expected).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn a_single_robot_gets_strictly_closer_with_every_move() {
+    let mut runner = proptest::test_runner::TestRunner::default();
+    runner
+        .run(
+            &(
+                common::arbitrary_map(16, 16),
+                any::<prop::sample::Index>(),
+                any::<prop::sample::Index>(),
+                any::<bool>(),
+            ),
+            |(free, a, b, no_cutting)| {
+                let cells: Vec<_> = free.indexed_iter().filter(|c| *c.1).map(|c| c.0).collect();
+                prop_assume!(cells.len() >= 2);
+                let (start, goal) = (cells[a.index(cells.len())], cells[b.index(cells.len())]);
+                prop_assume!(start != goal);
+                let map = GridMap::new(free.clone()).unwrap();
+                let config = SimConfig {
+                    diagonals: if no_cutting {
+                        Diagonals::NoCornerCutting
+                    } else {
+                        Diagonals::All
+                    },
+                    ..SimConfig::default()
+                };
+                let mut sim =
+                    Simulator::new(&map, &[start], Behaviour::Goal { goal }, config).unwrap();
+                let report = sim.run().unwrap();
+                let field = sim.diffusion().single(goal).unwrap();
+                let oracle = common::dijkstra(&free, goal, !no_cutting);
+                match oracle[start] {
+                    None => {
+                        prop_assert!(report.robots[0].unreachable && report.robots[0].moves == 0)
+                    }
+                    Some(optimal) => {
+                        let lengths: Vec<f64> = sim.trajectories()[0]
+                            .iter()
+                            .map(|&c| field.path_length(c).unwrap())
+                            .collect();
+                        for w in lengths.windows(2).take(report.robots[0].moves) {
+                            prop_assert!(w[1] < w[0], "{:?}", lengths);
+                        }
+                        prop_assert_eq!(sim.positions()[0], goal);
+                        // The paper's rule (the largest neighbour) is not always the cheapest step,
+                        // so the path is at least the optimum, and never longer than the moves allow.
+                        prop_assert!(report.robots[0].path_length >= optimal - 1e-9);
+                        prop_assert!(
+                            report.robots[0].path_length
+                                <= optimal * std::f64::consts::SQRT_2 + 1e-9
+                        );
+                    }
+                }
+                Ok(())
+            },
+        )
+        .unwrap();
+}
