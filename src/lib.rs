@@ -7,6 +7,7 @@
 //!   discrete stepping, schedules and run control. Its items are also re-exported at the root.
 //! - [`templates`] (`cnn-templates`): template data, such as the paper's distance weights.
 //! - [`planning`] (`cnn-planning`): the paper's robot behaviours as CNN configurations.
+//! - [`render`]: pictures and animations of maps, fields and runs (PNG and GIF).
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
@@ -14,6 +15,8 @@ pub use cnn_core as engine;
 pub use cnn_core::*;
 pub use cnn_planning as planning;
 pub use cnn_templates as templates;
+
+pub mod render;
 
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]
