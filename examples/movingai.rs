@@ -52,8 +52,9 @@ fn run() -> Result<ExitCode, Box<dyn std::error::Error>> {
     }
     let (mut passed, mut failed, mut worst) = (0usize, 0usize, 0.0f64);
     let started = std::time::Instant::now();
+    let mut field = diffusion.goal_fields()?;
     for (goal, indices) in &by_goal {
-        let field = diffusion.single(*goal)?;
+        field.solve(*goal)?;
         for &k in indices {
             let row = &rows[k];
             let ok = match field.path_length(row.start) {

@@ -147,22 +147,6 @@ impl<T: Cell> Kernel<T> {
         }
     }
 
-    /// The weight of tap `k` at `cell`, the semiring zero where the tap is gated off.
-    #[inline]
-    pub fn weight_at<S: Semiring<T>>(&self, k: usize, cell: usize) -> T {
-        match &self.weights[k] {
-            TapWeight::Scalar(w) => *w,
-            TapWeight::Map(map) => map[cell],
-            TapWeight::Gated { weight, bits } => {
-                if bit(bits, cell) {
-                    *weight
-                } else {
-                    S::zero()
-                }
-            }
-        }
-    }
-
     /// Every weight of tap `k` that occurs somewhere (gated-off cells excluded).
     pub fn tap_values(&self, k: usize) -> Box<dyn Iterator<Item = T> + '_> {
         match &self.weights[k] {

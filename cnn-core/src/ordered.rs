@@ -60,8 +60,18 @@ pub struct Ordered<T, D> {
     expanded: Vec<u64>,
     /// Cells that accept propagation (not fixed, gain ≠ 0): one bit per cell.
     open: Vec<u64>,
+    /// Cells far enough from the edge that every reader is `cell − offset`: one bit per cell.
+    deep: Vec<u64>,
+    /// The other cells, near the edge.
+    border: Vec<u32>,
     buckets: Vec<Vec<u32>>,
     heap: BinaryHeap<Entry<T>>,
+    /// The centre tap, whose self-link never improves a value.
+    centre: usize,
+    /// The state before the solve, reused by every solve.
+    before: Vec<T>,
+    /// Whether the halo lags behind the state.
+    halo_stale: bool,
     solved: bool,
 }
 
@@ -112,6 +122,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             });
         }
         let lat = Lattice::new(rule, initial, boundary, exec)?;
+        let centre = lat.rule.kernel.offsets.centre().unwrap_or(usize::MAX);
         let loffsets = lat
             .rule
             .neighbourhood()
@@ -119,14 +130,37 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             .map(|o| lat.halo.geom.lattice_offset(o))
             .collect();
         let words = lat.state.len().div_ceil(64);
+        let mut deep = vec![0u64; words];
+        let mut border = Vec::new();
+        {
+            let g = &lat.halo.geom;
+            let mut coords = vec![0; g.shape.len()];
+            for c in 0..g.len {
+                g.unravel(c, &mut coords);
+                if coords
+                    .iter()
+                    .zip(g.shape.iter().zip(&g.radius))
+                    .all(|(&q, (&n, &r))| q >= r && q + r < n)
+                {
+                    deep[c / 64] |= 1 << (c % 64);
+                } else {
+                    border.push(c as u32);
+                }
+            }
+        }
         Ok(Ordered {
             lat,
             loffsets,
             scratch: Scratch::default(),
             expanded: vec![0; words],
             open: vec![0; words],
+            deep,
+            border,
             buckets: Vec::new(),
             heap: BinaryHeap::new(),
+            centre,
+            before: Vec::new(),
+            halo_stale: false,
             solved: false,
         })
     }
@@ -147,6 +181,40 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         &mut self.lat.rule
     }
 
+    /// Replaces the whole state; the next step solves again from it. Buffers are reused, so
+    /// solving many fields on one lattice allocates nothing after the first.
+    ///
+    /// # Errors
+    /// [`CoreError::ShapeMismatch`] or [`CoreError::NonFiniteValue`].
+    pub fn reset(&mut self, state: ArrayView<'_, T, D>) -> Result<(), CoreError> {
+        let shape = self.lat.halo.geom.shape.clone();
+        if state.shape() != shape.as_slice() {
+            return Err(CoreError::ShapeMismatch {
+                what: "state",
+                expected: shape,
+                found: state.shape().to_vec(),
+            });
+        }
+        if let Some((flat, v)) = state
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !crate::Cell::is_finite(**v))
+        {
+            return Err(CoreError::NonFiniteValue {
+                what: "state",
+                cell: crate::grid::unravel(flat, &shape),
+                value: crate::Cell::to_f64(*v),
+            });
+        }
+        for (x, &v) in self.lat.state.iter_mut().zip(state.iter()) {
+            *x = v;
+        }
+        self.lat.refill();
+        self.halo_stale = false;
+        self.solved = false;
+        Ok(())
+    }
+
     /// Overwrites the state of one cell; the next step solves again.
     ///
     /// # Errors
@@ -159,6 +227,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 shape: geom.shape.clone(),
             });
         }
+        self.fresh_halo();
         self.lat.state[cell] = value;
         let src = self.lat.rule.source(value);
         self.lat.halo.set(cell, src, &mut self.scratch);
@@ -166,23 +235,90 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         Ok(())
     }
 
-    /// Solves for the fixed point and returns the largest change from the state before.
-    fn solve(&mut self) -> f64 {
-        let before = self.lat.state.clone();
-        let mut next = Vec::new();
-        next.resize(before.len(), T::zero());
-        self.lat.dense_step(&mut next);
-        drop(next);
-        let abs = self.lat.rule.output() == Output::Abs;
-        // y = f(x): the values neighbours read. Work in place in the halo-free state vector.
-        if abs {
-            self.lat.state.iter_mut().for_each(|v| *v = v.abs());
+    fn fresh_halo(&mut self) {
+        if self.halo_stale {
+            self.lat.refill();
+            self.halo_stale = false;
         }
+    }
+
+    /// Solves for the fixed point and returns the largest change from the state before.
+    ///
+    /// Every cell starts with a key that no value of the synchronous run from the first step on
+    /// is below, and no greater than the first step's value where the cell accepts propagation;
+    /// the ordered propagation from those keys then finds the synchronous fixed point (see
+    /// the type's documentation).
+    fn solve(&mut self) -> f64 {
+        self.fresh_halo();
+        self.before.clear();
+        self.before.extend_from_slice(&self.lat.state);
+        self.lat.steps += 1;
+        let before = std::mem::take(&mut self.before);
+        let abs = self.lat.rule.output() == Output::Abs;
         self.expanded.iter_mut().for_each(|w| *w = 0);
-        self.open.iter_mut().for_each(|w| *w = 0);
-        for q in 0..self.lat.state.len() {
-            if Self::accepts(&self.lat.rule, q) {
-                self.open[q / 64] |= 1 << (q % 64);
+        let n = before.len();
+        let Ordered {
+            lat, open, border, ..
+        } = self;
+        let rule = &lat.rule;
+        let (fixed, gain, floor) = (
+            rule.fixed.as_deref(),
+            rule.gain.as_deref(),
+            rule.floor.as_deref(),
+        );
+        let zero = T::zero();
+        // Cells that accept propagation: not fixed, gain ≠ 0.
+        for (w, word) in open.iter_mut().enumerate() {
+            let mut bits = 0u64;
+            for b in 0..64.min(n - w * 64) {
+                let q = w * 64 + b;
+                let accepts = !fixed.is_some_and(|f| f[q]) && gain.is_none_or(|g| g[q] != zero);
+                bits |= u64::from(accepts) << b;
+            }
+            *word = bits;
+        }
+        // The keys, in simple passes that vectorise: the centre self-link of weight 0 and the
+        // floor; cells with u = 0, read as y0 by the first step and as 0 ever after; fixed cells.
+        let keys = &mut lat.state;
+        let y0 = |x: T| if abs { x.abs() } else { x };
+        for (k, &x) in keys.iter_mut().zip(&before) {
+            *k = y0(x) + zero;
+        }
+        if let Some(v) = floor {
+            for (k, &v) in keys.iter_mut().zip(v) {
+                *k = <MaxPlus as crate::Semiring<T>>::add(v, *k);
+            }
+        }
+        if let Some(g) = gain {
+            for ((k, &u), &x) in keys.iter_mut().zip(g).zip(&before) {
+                if u == zero {
+                    let y = y0(x);
+                    *k = if y > zero { y } else { zero };
+                }
+            }
+        }
+        if let Some(f) = fixed {
+            for ((k, &f), &x) in keys.iter_mut().zip(f).zip(&before) {
+                if f {
+                    *k = y0(x);
+                }
+            }
+        }
+        // Cells near the edge also read the boundary: take their whole first step.
+        let geom = &lat.halo.geom;
+        for &q in border.iter() {
+            let q = q as usize;
+            if crate::kernel::bit(open, q) {
+                let window = crate::window::Window {
+                    halo: &lat.halo.data,
+                    taps: &lat.taps,
+                    centre: geom.padded_index(q),
+                    cell: q,
+                };
+                let first = y0(rule.next(before[q], &window));
+                if first > keys[q] {
+                    keys[q] = first;
+                }
             }
         }
         let (min_cost, max_cost) = cost_range(&self.lat.rule);
@@ -202,16 +338,16 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             Some((count, width)) => self.run_buckets(top, count, width),
             None => self.run_heap(),
         }
-        // Back from y to x: robots (u = −1) hold −y; fixed cells and u = 0 cells are as after
-        // the first step.
+        // Back from y to x: robots (u = −1) hold −y, cells with u = 0 hold 0, and fixed cells
+        // keep their value.
         let rule = &self.lat.rule;
         let state = &mut self.lat.state;
-        if abs {
-            if let Some(gain) = &rule.gain {
-                for (x, &u) in state.iter_mut().zip(gain) {
-                    if u < T::zero() {
-                        *x = u * *x;
-                    }
+        if let Some(gain) = &rule.gain {
+            for (x, &u) in state.iter_mut().zip(gain) {
+                if u < T::zero() {
+                    *x = u * *x;
+                } else if u == T::zero() {
+                    *x = T::zero();
                 }
             }
         }
@@ -222,23 +358,16 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 }
             }
         }
-        let exec = self.lat.exec;
-        let lat = &mut self.lat;
-        lat.halo.fill_from(&lat.state, |x| lat.rule.source(x), exec);
-        before.iter().zip(&self.lat.state).fold(0.0, |m, (&a, &b)| {
+        // The halo is refilled only when it is next read (most solves are followed by a
+        // `reset`, which refills it anyway).
+        self.halo_stale = true;
+        let residual = before.iter().zip(&self.lat.state).fold(0.0, |m, (&a, &b)| {
             max_residual(m, crate::Cell::distance(a, b))
-        })
+        });
+        self.before = before;
+        residual
     }
 
-    /// Whether cell `q` accepts propagation: not fixed and with a non-zero gain.
-    #[inline]
-    fn accepts(rule: &MaxPlusRule<T>, q: usize) -> bool {
-        !rule.fixed.as_ref().is_some_and(|f| f[q])
-            && rule.gain.as_ref().is_none_or(|g| g[q] != T::zero())
-    }
-
-    /// Relaxes every reader of `c`, calling `push` on each that improved.
-    #[inline]
     fn relax(
         &mut self,
         c: usize,
@@ -251,26 +380,46 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             scratch,
             expanded,
             open,
+            deep,
             buckets,
             heap,
+            centre,
             ..
         } = self;
+        let centre = *centre;
         let rule = &lat.rule;
         let state = &mut lat.state;
-        let offsets = rule.neighbourhood();
-        lat.halo
-            .for_each_reader(c, offsets, loffsets, scratch, &mut |q, k| {
-                if !crate::kernel::bit(open, q) {
-                    return;
+        let weights = &rule.kernel.weights;
+        let mut relax_one = |q: usize, k: usize| {
+            if k == centre || !crate::kernel::bit(open, q) {
+                return;
+            }
+            let w = match &weights[k] {
+                TapWeight::Scalar(w) => *w,
+                TapWeight::Gated { weight, bits } => {
+                    if !crate::kernel::bit(bits, q) {
+                        return;
+                    }
+                    *weight
                 }
-                let w = rule.kernel.weight_at::<MaxPlus>(k, q);
-                let candidate = w + yc;
-                if candidate > state[q] {
-                    state[q] = candidate;
-                    expanded[q / 64] &= !(1u64 << (q % 64));
-                    push(buckets, heap, q, candidate);
-                }
-            });
+                TapWeight::Map(m) => m[q],
+            };
+            let candidate = w + yc;
+            if candidate > state[q] {
+                state[q] = candidate;
+                expanded[q / 64] &= !(1u64 << (q % 64));
+                push(buckets, heap, q, candidate);
+            }
+        };
+        if crate::kernel::bit(deep, c) {
+            // Away from the edge the readers are plain offsets: no coordinates needed.
+            for (k, &lo) in loffsets.iter().enumerate() {
+                relax_one((c as isize - lo) as usize, k);
+            }
+        } else {
+            lat.halo
+                .for_each_reader(c, rule.neighbourhood(), loffsets, scratch, &mut relax_one);
+        }
     }
 
     /// Cells at or below this value cannot improve any reader with their first-step value:
@@ -315,7 +464,9 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         let mask = count as u64 - 1;
         let inv = 1.0 / width;
         let top = crate::Cell::to_f64(top);
-        let index = move |v: T| -> u64 { ((top - crate::Cell::to_f64(v)) * inv).max(0.0) as u64 };
+        // Through i64: the f64 → u64 conversion takes several instructions on x86-64.
+        let index =
+            move |v: T| -> u64 { ((top - crate::Cell::to_f64(v)) * inv).max(0.0) as i64 as u64 };
         self.buckets.resize_with(count, Vec::new);
         self.buckets.iter_mut().for_each(Vec::clear);
         let mut live = 0usize;
@@ -327,23 +478,86 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             }
         }
         let mut current = 0u64;
+        // The hot loop works on plain fields and a small table of the taps, so that nothing
+        // is re-read through `self` between relaxations.
+        let Ordered {
+            lat,
+            loffsets,
+            scratch,
+            expanded,
+            open,
+            deep,
+            buckets,
+            centre,
+            ..
+        } = self;
+        let centre = *centre;
+        let crate::schedule::Lattice {
+            rule, state, halo, ..
+        } = lat;
+        let (rule, halo) = (&*rule, &*halo);
+        let fast = fast_taps(&rule.kernel.weights, loffsets, centre);
         while live > 0 {
             let slot = (current & mask) as usize;
-            while let Some(c) = self.buckets[slot].pop() {
+            while let Some(c) = buckets[slot].pop() {
                 live -= 1;
                 let c = c as usize;
-                if !self.take(c) {
+                let (word, bit) = (c / 64, 1u64 << (c % 64));
+                if expanded[word] & bit != 0 {
                     continue;
                 }
-                let mut pushed = 0;
-                self.relax(c, |buckets, _, q, v| {
-                    // A child never lands before the current bucket; rounding or a zero cost
-                    // can put it in the current one, which is still being drained.
-                    let b = index(v).max(current);
-                    buckets[(b & mask) as usize].push(q as u32);
-                    pushed += 1;
-                });
-                live += pushed;
+                expanded[word] |= bit;
+                let yc = state[c];
+                let mut improve = |q: usize, w: T, buckets: &mut Vec<Vec<u32>>| {
+                    let candidate = w + yc;
+                    if candidate > state[q] {
+                        state[q] = candidate;
+                        expanded[q / 64] &= !(1u64 << (q % 64));
+                        // A child never lands before the current bucket; rounding or a zero
+                        // cost can put it in the current one, which is still being drained.
+                        let b = index(candidate).max(current);
+                        buckets[(b & mask) as usize].push(q as u32);
+                        live += 1;
+                    }
+                };
+                match &fast {
+                    Some(taps) if crate::kernel::bit(deep, c) => {
+                        for t in taps {
+                            let q = (c as isize - t.offset) as usize;
+                            if !crate::kernel::bit(open, q)
+                                || t.gate.is_some_and(|g| !crate::kernel::bit(g, q))
+                            {
+                                continue;
+                            }
+                            improve(q, t.weight, buckets);
+                        }
+                    }
+                    _ => {
+                        let weights = &rule.kernel.weights;
+                        halo.for_each_reader(
+                            c,
+                            rule.neighbourhood(),
+                            loffsets,
+                            scratch,
+                            &mut |q, k| {
+                                if k == centre || !crate::kernel::bit(open, q) {
+                                    return;
+                                }
+                                let w = match &weights[k] {
+                                    TapWeight::Scalar(w) => *w,
+                                    TapWeight::Gated { weight, bits } => {
+                                        if !crate::kernel::bit(bits, q) {
+                                            return;
+                                        }
+                                        *weight
+                                    }
+                                    TapWeight::Map(m) => m[q],
+                                };
+                                improve(q, w, buckets);
+                            },
+                        );
+                    }
+                }
             }
             current += 1;
         }
@@ -365,6 +579,40 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             self.relax(c, |_, heap, q, v| heap.push(Entry(v, q as u32)));
         }
     }
+}
+
+/// A tap of a kernel without weight maps, laid out for the deep-cell loop.
+struct FastTap<'a, T> {
+    offset: isize,
+    weight: T,
+    gate: Option<&'a [u64]>,
+}
+
+/// The non-centre taps as [`FastTap`]s, or `None` when a tap has a weight map.
+fn fast_taps<'a, T: Copy>(
+    weights: &'a [TapWeight<T>],
+    offsets: &[isize],
+    centre: usize,
+) -> Option<Vec<FastTap<'a, T>>> {
+    weights
+        .iter()
+        .zip(offsets)
+        .enumerate()
+        .filter(|(k, _)| *k != centre)
+        .map(|(_, (w, &offset))| match w {
+            TapWeight::Scalar(weight) => Some(FastTap {
+                offset,
+                weight: *weight,
+                gate: None,
+            }),
+            TapWeight::Gated { weight, bits } => Some(FastTap {
+                offset,
+                weight: *weight,
+                gate: Some(bits),
+            }),
+            TapWeight::Map(_) => None,
+        })
+        .collect()
 }
 
 /// The smallest positive and the largest finite cost (−weight) over all taps except the centre.

@@ -168,7 +168,7 @@ pub struct MaxPlusRule<T> {
     shape: Vec<usize>,
     output: Output,
     pub(crate) gain: Option<Vec<T>>,
-    floor: Option<Vec<T>>,
+    pub(crate) floor: Option<Vec<T>>,
     pub(crate) fixed: Option<Vec<bool>>,
 }
 

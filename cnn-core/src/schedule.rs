@@ -63,6 +63,15 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Lattice<T, D, R> {
 
     /// One dense synchronous step, using `next` as the buffer for the new state.
     pub(crate) fn dense_step(&mut self, next: &mut Vec<T>) -> f64 {
+        let residual = self.dense_rows(next);
+        std::mem::swap(&mut self.state, next);
+        self.refill();
+        self.steps += 1;
+        residual
+    }
+
+    /// Computes the next state of every cell into `next`, without touching the state.
+    pub(crate) fn dense_rows(&self, next: &mut [T]) -> f64 {
         let Lattice {
             rule,
             state,
@@ -73,27 +82,34 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Lattice<T, D, R> {
         } = self;
         let geom = &halo.geom;
         let cols = geom.cols;
-        let (halo_data, state_ref, taps_ref, rule_ref) = (&halo.data, &*state, &*taps, &*rule);
-        let residual = for_each_row(*exec, next, cols, |row, out| {
+        for_each_row(*exec, next, cols, |row, out| {
             let first = row * cols;
             let window = RowWindow {
-                halo: halo_data,
-                taps: taps_ref,
+                halo: &halo.data,
+                taps,
                 base: geom.row_base(row),
                 first_cell: first,
                 len: cols,
             };
-            let current = &state_ref[first..first + cols];
-            rule_ref.next_row(current, &window, out);
+            let current = &state[first..first + cols];
+            rule.next_row(current, &window, out);
             current
                 .iter()
                 .zip(out.iter())
                 .fold(0.0, |m, (&a, &b)| max_residual(m, a.distance(b)))
-        });
-        std::mem::swap(state, next);
+        })
+    }
+
+    /// Refills the halo from the state.
+    pub(crate) fn refill(&mut self) {
+        let Lattice {
+            rule,
+            state,
+            halo,
+            exec,
+            ..
+        } = self;
         halo.fill_from(state, |x| rule.source(x), *exec);
-        self.steps += 1;
-        residual
     }
 
     fn window(&self, cell: usize) -> Window<'_, T> {

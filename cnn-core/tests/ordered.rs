@@ -198,3 +198,55 @@ fn non_monotone_rules_are_refused() {
         CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { -1.0 } else { -2.0 }).unwrap();
     assert!(refuse(MaxPlusRule::new(&no_centre, dim.clone()).unwrap()).starts_with("centre"));
 }
+
+/// A solver reused across goals and edits gives what a fresh dense run gives.
+#[test]
+fn a_reused_solver_matches_fresh_runs() {
+    let dim = IxDyn(&[9, 11]);
+    let cost = CloningTemplate::from_fn(Moore(1), 2, |o| {
+        -((o[0] * o[0] + o[1] * o[1]) as f64).sqrt()
+    })
+    .unwrap();
+    let mut u = ArrayD::from_elem(dim.clone(), 1.0);
+    for j in 2..9 {
+        u[[4, j]] = 0.0;
+    }
+    let rule = MaxPlusRule::new(&cost, dim.clone())
+        .unwrap()
+        .with_gain(u.view())
+        .unwrap();
+    let mut exact = Ordered::new(
+        rule.clone(),
+        ArrayD::zeros(dim.clone()),
+        Boundary::Fixed(0.0),
+        Execution::Serial,
+    )
+    .unwrap();
+    for (goal, edit) in [
+        ([0usize, 0usize], None),
+        ([8, 10], Some(([2usize, 3usize], 5.0))),
+        ([4, 0], Some(([7, 7], 40.0))),
+    ] {
+        let mut x0 = ArrayD::zeros(dim.clone());
+        x0[goal] = 100.0;
+        exact.reset(x0.view()).unwrap();
+        exact.step();
+        if let Some((cell, value)) = edit {
+            // Raise one cell after the solve, then solve again from there.
+            exact.set_cell(cell[0] * 11 + cell[1], value).unwrap();
+            x0 = exact.state().to_owned();
+            exact.step();
+        }
+        let mut dense =
+            Synchronous::new(rule.clone(), x0, Boundary::Fixed(0.0), Execution::Serial).unwrap();
+        dense
+            .run_until_stable(&Stop::new(0.0, 10_000).unwrap())
+            .unwrap();
+        assert_eq!(exact.state(), dense.state(), "goal {goal:?}");
+    }
+    let wrong = ArrayD::<f64>::zeros(IxDyn(&[3, 3]));
+    assert!(matches!(
+        exact.reset(wrong.view()),
+        Err(CoreError::ShapeMismatch { .. })
+    ));
+}

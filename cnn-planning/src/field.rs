@@ -188,18 +188,25 @@ impl Diffusion {
     /// # Errors
     /// [`PlanningError::OutsideMap`] or [`PlanningError::OnObstacle`] for a bad goal.
     pub fn single(&self, goal: Cell) -> Result<Field, PlanningError> {
-        self.check_cell("goal", goal)?;
+        let mut fields = self.goal_fields()?;
+        fields.solve(goal)?;
+        Ok(fields.field())
+    }
+
+    /// A solver for the fields of §3 of many goals in turn, which reuses its buffers.
+    ///
+    /// # Errors
+    /// Engine errors (none for a valid map).
+    pub fn goal_fields(&self) -> Result<GoalFields<'_>, PlanningError> {
         let dim = self.map.free().raw_dim();
-        let mut x0 = Array2::zeros(dim);
-        x0[goal] = self.g;
         let mut rule = self.single_rule.clone();
-        rule.fixed_mut()[goal.0 * self.map.cols() + goal.1] = true;
-        let mut solver = Ordered::new(rule, x0, Boundary::Fixed(0.0), self.exec)?;
-        solver.step();
-        Ok(Field {
-            x: solver.state().to_owned(),
-            v: None,
-            g: self.g,
+        rule.fixed_mut();
+        let solver = Ordered::new(rule, Array2::zeros(dim), Boundary::Fixed(0.0), self.exec)?;
+        Ok(GoalFields {
+            diffusion: self,
+            solver,
+            goal: None,
+            x0: Array2::zeros(dim),
         })
     }
 
@@ -356,6 +363,57 @@ impl Diffusion {
             }
         }
         path
+    }
+}
+
+/// Solves the field of paper.md §3 for one goal after another on the same map, without
+/// allocating per goal. Made by [`Diffusion::goal_fields`].
+#[derive(Debug, Clone)]
+pub struct GoalFields<'a> {
+    diffusion: &'a Diffusion,
+    solver: Ordered<f64, Ix2>,
+    goal: Option<Cell>,
+    x0: Array2<f64>,
+}
+
+impl GoalFields<'_> {
+    /// Solves the field of `goal` (eqs. 4–7).
+    ///
+    /// # Errors
+    /// [`PlanningError::OutsideMap`] or [`PlanningError::OnObstacle`] for a bad goal.
+    pub fn solve(&mut self, goal: Cell) -> Result<(), PlanningError> {
+        self.diffusion.check_cell("goal", goal)?;
+        let cols = self.diffusion.map.cols();
+        if let Some(old) = self.goal.take() {
+            self.solver.rule_mut().fixed_mut()[old.0 * cols + old.1] = false;
+            self.x0[old] = 0.0;
+        }
+        self.solver.rule_mut().fixed_mut()[goal.0 * cols + goal.1] = true;
+        self.x0[goal] = self.diffusion.g;
+        self.solver.reset(self.x0.view())?;
+        self.solver.step();
+        self.goal = Some(goal);
+        Ok(())
+    }
+
+    /// The values x of the last solved field.
+    pub fn values(&self) -> ndarray::ArrayView2<'_, f64> {
+        self.solver.state()
+    }
+
+    /// `G − x` at `cell` for the last solved goal, or `None` when it is unreachable.
+    pub fn path_length(&self, cell: Cell) -> Option<f64> {
+        let y = self.solver.state().get(cell).copied().unwrap_or(0.0).abs();
+        (y > 0.0).then_some(self.diffusion.g - y)
+    }
+
+    /// The last solved field, copied out.
+    pub fn field(&self) -> Field {
+        Field {
+            x: self.solver.state().to_owned(),
+            v: None,
+            g: self.diffusion.g,
+        }
     }
 }
 

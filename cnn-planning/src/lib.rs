@@ -10,7 +10,7 @@ mod map;
 mod sim;
 
 pub use error::{Cell, MapError, PlanningError};
-pub use field::{ContinualField, Diagonals, Diffusion, Field, FieldMode, dilate};
+pub use field::{ContinualField, Diagonals, Diffusion, Field, FieldMode, GoalFields, dilate};
 pub use formation::{Formation, assignment_error, check_epsilon};
 pub use map::{AsciiMap, GridMap, MAX_CELLS, ScenarioRow, parse_scenarios};
 pub use sim::{
