@@ -32,16 +32,6 @@ impl<T> Boundary<T> {
     }
 }
 
-impl<T: crate::Cell> Boundary<T> {
-    pub(crate) fn map<U>(&self, f: impl FnOnce(T) -> U) -> Boundary<U> {
-        match *self {
-            Boundary::Fixed(v) => Boundary::Fixed(f(v)),
-            Boundary::ZeroFlux => Boundary::ZeroFlux,
-            Boundary::Periodic => Boundary::Periodic,
-        }
-    }
-}
-
 /// The boundaries of a CNN: one for the state/output (read by the feedback template A) and
 /// one for the input (read by the control template B). They may differ, as in the classic
 /// DILATION template, whose input boundary is `Fixed(-1)`.

@@ -21,6 +21,14 @@ pub trait Cell: Copy + PartialEq + Debug + Send + Sync + 'static {
     fn is_finite(self) -> bool {
         true
     }
+
+    /// The largest [`Cell::distance`] between `a[i]` and `b[i]`, NaN if any distance is NaN.
+    /// Floats override it with a loop that vectorises.
+    fn max_distance(a: &[Self], b: &[Self]) -> f64 {
+        a.iter().zip(b).fold(0.0, |m, (&x, &y)| {
+            crate::execution::max_residual(m, x.distance(y))
+        })
+    }
 }
 
 macro_rules! float_cell {
@@ -34,6 +42,31 @@ macro_rules! float_cell {
             fn to_f64(self) -> f64 { self as f64 }
             #[inline]
             fn is_finite(self) -> bool { <$t>::is_finite(self) }
+            fn max_distance(a: &[Self], b: &[Self]) -> f64 {
+                // Eight lanes, so that the loop vectorises; NaN is counted apart because a
+                // vector max drops it.
+                const L: usize = 8;
+                let mut m = [0.0 as $t; L];
+                let mut nan = [0u32; L];
+                let (ca, cb) = (a.chunks_exact(L), b.chunks_exact(L));
+                let (ra, rb) = (ca.remainder(), cb.remainder());
+                for (xa, xb) in ca.zip(cb) {
+                    for l in 0..L {
+                        let (x, y) = (xa[l], xb[l]);
+                        let d = if x == y { 0.0 } else { (x - y).abs() };
+                        m[l] = if d > m[l] { d } else { m[l] };
+                        nan[l] |= u32::from(d != d);
+                    }
+                }
+                let mut best = m.iter().fold(0.0 as $t, |acc, &v| if v > acc { v } else { acc });
+                let mut any_nan = nan.iter().any(|&n| n != 0);
+                for (&x, &y) in ra.iter().zip(rb) {
+                    let d = if x == y { 0.0 } else { (x - y).abs() };
+                    best = if d > best { d } else { best };
+                    any_nan |= d != d;
+                }
+                if any_nan { f64::NAN } else { best as f64 }
+            }
         }
     )*};
 }

@@ -61,7 +61,7 @@ fn correlate_from<S: Semiring<T>, T: Real, D: Dimension>(
     let kernel = Kernel::compile::<S>(template, &shape)?;
     let flat: Vec<T> = crate::rule::per_cell("source", &shape, src.view())?;
     let mut halo = Halo::new(&shape, &kernel.offsets.radius(), boundary, T::zero())?;
-    halo.fill_from(&flat, |x| x, exec);
+    halo.fill_from(&flat, |x, out| out.copy_from_slice(x), exec);
     let taps: Vec<isize> = kernel
         .offsets
         .iter()

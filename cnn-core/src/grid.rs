@@ -46,6 +46,43 @@ fn strides(shape: &[usize]) -> Vec<usize> {
     s
 }
 
+/// Division by a divisor fixed at construction, by one multiplication (D. Lemire, O. Kaser
+/// and N. Kurz, "Faster remainder by direct computation", 2019): exact for numerators below
+/// 2³², with a plain division above.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct FastDiv {
+    d: u64,
+    m: u64,
+}
+
+impl FastDiv {
+    pub fn new(d: usize) -> Self {
+        let d = d.max(1) as u64;
+        FastDiv {
+            d,
+            m: if d > 1 && d < 1 << 32 {
+                u64::MAX / d + 1
+            } else {
+                0
+            },
+        }
+    }
+
+    /// `(n / d, n % d)`.
+    #[inline(always)]
+    pub fn div_rem(self, n: usize) -> (usize, usize) {
+        let n64 = n as u64;
+        let q = if self.m != 0 && n64 < 1 << 32 {
+            ((u128::from(self.m) * u128::from(n64)) >> 64) as u64
+        } else if self.d == 1 {
+            n64
+        } else {
+            n64 / self.d
+        };
+        (q as usize, (n64 - q * self.d) as usize)
+    }
+}
+
 /// Up to three ranges of padded coordinates on one axis.
 type Mirrors = [(usize, usize); 3];
 
@@ -64,12 +101,15 @@ pub(crate) struct Geometry {
     /// Number of lattice rows.
     pub rows: usize,
     /// Cells per axis-0 slab of the lattice, and of the halo buffer.
-    lslab: usize,
-    pslab: usize,
+    pub lslab: usize,
+    pub pslab: usize,
     /// Padded index of the first interior slab.
-    pstart: usize,
+    pub pstart: usize,
     /// For each row within a slab: (lattice offset, padded offset) relative to the slab start.
-    inner: Vec<(usize, usize)>,
+    pub inner: Vec<(usize, usize)>,
+    /// Division by `cols` and by the number of rows per slab.
+    by_cols: FastDiv,
+    by_slab_rows: FastDiv,
 }
 
 impl Geometry {
@@ -126,21 +166,24 @@ impl Geometry {
             lslab,
             pslab,
             pstart,
+            by_slab_rows: FastDiv::new(inner.len()),
             inner,
+            by_cols: FastDiv::new(cols),
         })
     }
 
     /// Padded index of the first cell of lattice row `row`.
     #[inline]
     pub fn row_base(&self, row: usize) -> usize {
-        let per_slab = self.inner.len();
-        self.pstart + (row / per_slab) * self.pslab + self.inner[row % per_slab].1
+        let (slab, k) = self.by_slab_rows.div_rem(row);
+        self.pstart + slab * self.pslab + self.inner[k].1
     }
 
     /// Padded index of lattice cell `cell`.
     #[inline]
     pub fn padded_index(&self, cell: usize) -> usize {
-        self.row_base(cell / self.cols) + cell % self.cols
+        let (row, col) = self.by_cols.div_rem(cell);
+        self.row_base(row) + col
     }
 
     /// Linear offset in the halo buffer of a tap offset.
@@ -161,13 +204,33 @@ impl Geometry {
             .sum()
     }
 
+    /// The cells at least `r_a` from every edge (as a bitset), whose mirrors and readers need
+    /// no coordinates, and the list of the others.
+    pub fn deep_cells(&self) -> (Vec<u64>, Vec<u32>) {
+        let mut deep = vec![0u64; self.len.div_ceil(64)];
+        let mut border = Vec::new();
+        let mut coords = vec![0; self.shape.len()];
+        for c in 0..self.len {
+            self.unravel(c, &mut coords);
+            if coords
+                .iter()
+                .zip(self.shape.iter().zip(&self.radius))
+                .all(|(&q, (&n, &r))| q >= r && q + r < n)
+            {
+                deep[c / 64] |= 1 << (c % 64);
+            } else {
+                border.push(c as u32);
+            }
+        }
+        (deep, border)
+    }
+
     /// Coordinates of a flat lattice index, written into `out`.
     #[inline]
     pub fn unravel(&self, mut cell: usize, out: &mut [usize]) {
-        if let ([rows_out, cols_out], [_, cols]) = (&mut *out, self.shape.as_slice()) {
-            // The common case, with one division.
-            *rows_out = cell / cols;
-            *cols_out = cell - *rows_out * cols;
+        if let [rows_out, cols_out] = out {
+            // The common case, with one multiplication.
+            (*rows_out, *cols_out) = self.by_cols.div_rem(cell);
             return;
         }
         for a in (0..self.shape.len()).rev() {
@@ -244,15 +307,14 @@ impl<T: crate::Cell> Halo<T> {
         })
     }
 
-    /// Writes `f(src)` into the interior and refills the ghost cells.
-    pub fn fill_from(&mut self, src: &[T], f: impl Fn(T) -> T + Sync, exec: Execution) {
+    /// Writes `f(src)` into the interior, row by row (`f(row, out)`), and refills the ghost
+    /// cells.
+    pub fn fill_from(&mut self, src: &[T], f: impl Fn(&[T], &mut [T]) + Sync, exec: Execution) {
         let g = &self.geom;
         let (cols, inner) = (g.cols, &g.inner);
         let fill_slab = |slab: &mut [T], src: &[T]| {
             for &(lo, po) in inner {
-                for (d, &s) in slab[po..po + cols].iter_mut().zip(&src[lo..lo + cols]) {
-                    *d = f(s);
-                }
+                f(&src[lo..lo + cols], &mut slab[po..po + cols]);
             }
         };
         let end = g.pstart + g.pslab * (g.len / g.lslab);
@@ -432,6 +494,38 @@ fn visit_product(
     for &(s, e) in &ranges[axis] {
         for c in s..e {
             visit_product(ranges, stride, axis + 1, base + c * stride[axis], f);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FastDiv;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn fast_division_is_exact(d in 1usize..100_000, n in 0usize..(1 << 32), big in 0usize..usize::MAX) {
+            for n in [n, big, (1 << 32) - 1, 0, d - 1, d, d + 1] {
+                prop_assert_eq!(FastDiv::new(d).div_rem(n), (n / d, n % d));
+            }
+        }
+    }
+
+    #[test]
+    fn fast_division_at_the_edges() {
+        for d in [1usize, 2, 3, 7, 1 << 16, (1 << 32) - 1, 1 << 32, usize::MAX] {
+            for n in [
+                0usize,
+                1,
+                d.saturating_sub(1),
+                d,
+                (1 << 32) - 1,
+                1 << 32,
+                usize::MAX,
+            ] {
+                assert_eq!(FastDiv::new(d).div_rem(n), (n / d, n % d), "{n} / {d}");
+            }
         }
     }
 }

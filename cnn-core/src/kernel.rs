@@ -31,7 +31,15 @@ pub(crate) fn bit(bits: &[u64], i: usize) -> bool {
 pub(crate) struct Kernel<T> {
     pub offsets: Offsets,
     pub weights: Vec<TapWeight<T>>,
+    /// Every tap has a single weight.
+    pub scalar: bool,
 }
+
+/// Cloning kernels with at most this many taps take the register-blocked row loop.
+const MAX_BLOCKED_TAPS: usize = 27;
+
+/// Cells per register block.
+const BLOCK: usize = 16;
 
 impl<T: Cell> Kernel<T> {
     /// Compiles `template` for a lattice of shape `shape` under semiring `S`.
@@ -109,9 +117,11 @@ impl<T: Cell> Kernel<T> {
             kept.push(vec![0; shape.len()]);
             weights.push(TapWeight::Scalar(S::zero()));
         }
+        let scalar = weights.iter().all(|w| matches!(w, TapWeight::Scalar(_)));
         Ok(Kernel {
             offsets: Offsets::new(shape.len(), kept)?,
             weights,
+            scalar,
         })
     }
 
@@ -119,6 +129,10 @@ impl<T: Cell> Kernel<T> {
     /// kernel's offsets.
     #[inline]
     pub fn accumulate_row<S: Semiring<T>>(&self, acc: &mut [T], win: &RowWindow<'_, T>) {
+        if self.scalar && self.weights.len() <= MAX_BLOCKED_TAPS {
+            self.accumulate_row_blocked::<S>(acc, win);
+            return;
+        }
         let first = win.first_cell;
         for (k, weight) in self.weights.iter().enumerate() {
             let src = win.tap(k);
@@ -144,6 +158,72 @@ impl<T: Cell> Kernel<T> {
                     }
                 }
             }
+        }
+    }
+
+    /// [`Kernel::accumulate_row`] for cloning kernels, register-blocked: a chunk of cells stays
+    /// in registers while every tap is added in order, so each cell is loaded and stored once
+    /// rather than once per tap. Per cell the arithmetic is that of `accumulate_cell`.
+    fn accumulate_row_blocked<S: Semiring<T>>(&self, acc: &mut [T], win: &RowWindow<'_, T>) {
+        self.blocked::<S>(acc, win, None, |_, _| {});
+    }
+
+    /// Whether [`Kernel::blocked`] applies.
+    pub fn can_block(&self) -> bool {
+        self.scalar && self.weights.len() <= MAX_BLOCKED_TAPS
+    }
+
+    /// The register-blocked row loop of a cloning kernel. Each chunk of `out` starts from
+    /// `init` (or from `out` itself when `init` is `None`), takes every tap in order, then
+    /// `finish(offset_in_row, chunk)`, and is stored once.
+    ///
+    /// Only for kernels where [`Kernel::can_block`] holds.
+    #[inline]
+    pub fn blocked<S: Semiring<T>>(
+        &self,
+        out: &mut [T],
+        win: &RowWindow<'_, T>,
+        init: Option<T>,
+        mut finish: impl FnMut(usize, &mut [T]),
+    ) {
+        let n = self.weights.len().min(MAX_BLOCKED_TAPS);
+        let filler = init.unwrap_or(S::zero());
+        let mut taps: [(&[T], T); MAX_BLOCKED_TAPS] = [(&[], filler); MAX_BLOCKED_TAPS];
+        for (slot, (k, weight)) in taps.iter_mut().zip(self.weights.iter().enumerate()) {
+            if let TapWeight::Scalar(w) = weight {
+                *slot = (win.tap(k), *w);
+            }
+        }
+        let taps = &taps[..n];
+        let mut chunks = out.chunks_exact_mut(BLOCK);
+        let mut start = 0;
+        for chunk in &mut chunks {
+            let mut a: [T; BLOCK] = [filler; BLOCK];
+            if init.is_none() {
+                a.copy_from_slice(chunk);
+            }
+            for &(src, w) in taps {
+                let Some(s) = src.get(start..start + BLOCK) else {
+                    continue;
+                };
+                for (a, &s) in a.iter_mut().zip(s) {
+                    *a = S::add(*a, S::mul(w, s));
+                }
+            }
+            finish(start, &mut a);
+            chunk.copy_from_slice(&a);
+            start += BLOCK;
+        }
+        let rest = chunks.into_remainder();
+        for (j, a) in rest.iter_mut().enumerate() {
+            let j = start + j;
+            let from = init.unwrap_or(*a);
+            *a = taps
+                .iter()
+                .fold(from, |a, &(src, w)| S::add(a, S::mul(w, src[j])));
+        }
+        if !rest.is_empty() {
+            finish(start, rest);
         }
     }
 

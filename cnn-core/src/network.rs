@@ -122,7 +122,11 @@ impl<T: Real, D: Dimension> Network<T, D> {
         let (n, exec) = (self.n, self.exec);
         for (m, halo) in self.halos.iter_mut().enumerate() {
             let output = self.layers[m].output;
-            halo.fill_from(&x[m * n..(m + 1) * n], |v| output.apply(v), exec);
+            halo.fill_from(
+                &x[m * n..(m + 1) * n],
+                |v, out| output.apply_slice(v, out),
+                exec,
+            );
         }
         let halos = &self.halos;
         for (k, layer) in self.layers.iter().enumerate() {
@@ -166,6 +170,14 @@ impl<T: Real, D: Dimension> Network<T, D> {
 
     fn shape(&self) -> &[usize] {
         self.dim.slice()
+    }
+
+    /// All layers of `x`, shaped `[layers, lattice…]`.
+    fn all_layers<'a>(&self, x: &'a [T]) -> ndarray::ArrayViewD<'a, T> {
+        let mut shape = vec![self.layers.len()];
+        shape.extend_from_slice(self.dim.slice());
+        ndarray::ArrayViewD::from_shape(shape, x)
+            .unwrap_or_else(|_| unreachable!("the state holds every layer"))
     }
 
     fn layer_view<'a>(&self, x: &'a [T], layer: usize) -> Option<ArrayView<'a, T, D>> {
@@ -526,12 +538,8 @@ impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
         self.steps
     }
 
-    fn cells(&self) -> &[T] {
-        &self.x
-    }
-
-    fn shape(&self) -> &[usize] {
-        self.net.shape()
+    fn view(&self) -> ndarray::ArrayViewD<'_, T> {
+        self.net.all_layers(&self.x)
     }
 }
 
@@ -587,11 +595,7 @@ impl<T: Real, D: Dimension> Stepper for Discrete<T, D> {
         self.steps
     }
 
-    fn cells(&self) -> &[T] {
-        &self.x
-    }
-
-    fn shape(&self) -> &[usize] {
-        self.net.shape()
+    fn view(&self) -> ndarray::ArrayViewD<'_, T> {
+        self.net.all_layers(&self.x)
     }
 }

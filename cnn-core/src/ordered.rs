@@ -130,24 +130,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             .map(|o| lat.halo.geom.lattice_offset(o))
             .collect();
         let words = lat.state.len().div_ceil(64);
-        let mut deep = vec![0u64; words];
-        let mut border = Vec::new();
-        {
-            let g = &lat.halo.geom;
-            let mut coords = vec![0; g.shape.len()];
-            for c in 0..g.len {
-                g.unravel(c, &mut coords);
-                if coords
-                    .iter()
-                    .zip(g.shape.iter().zip(&g.radius))
-                    .all(|(&q, (&n, &r))| q >= r && q + r < n)
-                {
-                    deep[c / 64] |= 1 << (c % 64);
-                } else {
-                    border.push(c as u32);
-                }
-            }
-        }
+        let (deep, border) = lat.halo.geom.deep_cells();
         Ok(Ordered {
             lat,
             loffsets,
@@ -712,11 +695,7 @@ impl<T: Real, D: Dimension> Stepper for Ordered<T, D> {
         self.lat.steps
     }
 
-    fn cells(&self) -> &[T] {
-        &self.lat.state
-    }
-
-    fn shape(&self) -> &[usize] {
-        &self.lat.halo.geom.shape
+    fn view(&self) -> ndarray::ArrayViewD<'_, T> {
+        self.lat.view().into_dyn().insert_axis(ndarray::Axis(0))
     }
 }

@@ -77,13 +77,31 @@ impl Output {
     ///
     /// The loop is specialised per variant so that it vectorises.
     pub fn apply_slice<T: Real>(self, x: &[T], out: &mut [T]) {
+        let each = |f: &dyn Fn(T) -> T, out: &mut [T]| {
+            for (o, &v) in out.iter_mut().zip(x) {
+                *o = f(v);
+            }
+        };
         match self {
             Output::Identity => out.copy_from_slice(x),
-            _ => {
+            Output::Abs => {
                 for (o, &v) in out.iter_mut().zip(x) {
-                    *o = self.apply(v);
+                    *o = v.abs();
                 }
             }
+            Output::Saturation => {
+                let one = T::one();
+                for (o, &v) in out.iter_mut().zip(x) {
+                    *o = if v > one {
+                        one
+                    } else if v < -one {
+                        -one
+                    } else {
+                        v
+                    };
+                }
+            }
+            other => each(&|v| other.apply(v), out),
         }
     }
 }

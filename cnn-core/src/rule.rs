@@ -38,6 +38,20 @@ pub trait LocalRule<T: Cell>: Sync {
         x
     }
 
+    /// [`LocalRule::source`] over a row: `out[i] = source(x[i])`.
+    fn source_row(&self, x: &[T], out: &mut [T]) {
+        for (o, &v) in out.iter_mut().zip(x) {
+            *o = self.source(v);
+        }
+    }
+
+    /// Whether [`LocalRule::source`] is the identity, so that a schedule may keep the state
+    /// itself in its halo buffers. Defaults to `false`; return `true` only if `source` is
+    /// not overridden (or is the identity).
+    fn source_is_identity(&self) -> bool {
+        false
+    }
+
     /// Checks that the rule's per-cell data fits a lattice of this shape.
     ///
     /// # Errors
@@ -60,6 +74,12 @@ impl<T: Cell, R: LocalRule<T> + ?Sized> LocalRule<T> for &R {
     }
     fn source(&self, x: T) -> T {
         (**self).source(x)
+    }
+    fn source_row(&self, x: &[T], out: &mut [T]) {
+        (**self).source_row(x, out)
+    }
+    fn source_is_identity(&self) -> bool {
+        (**self).source_is_identity()
     }
     fn check_shape(&self, shape: &[usize]) -> Result<(), CoreError> {
         (**self).check_shape(shape)
@@ -110,6 +130,9 @@ impl<T: Cell, F: Fn(T, &Window<'_, T>) -> T + Sync> LocalRule<T> for FnRule<F> {
     }
     fn next(&self, current: T, window: &Window<'_, T>) -> T {
         (self.f)(current, window)
+    }
+    fn source_is_identity(&self) -> bool {
+        true
     }
 }
 
@@ -294,16 +317,54 @@ impl<T: Real> LocalRule<T> for MaxPlusRule<T> {
     }
 
     fn next_row(&self, current: &[T], window: &RowWindow<'_, T>, out: &mut [T]) {
-        out.fill(T::neg_infinity());
-        self.kernel.accumulate_row::<MaxPlus>(out, window);
         let first = window.first_cell;
-        for (j, (o, &c)) in out.iter_mut().zip(current).enumerate() {
-            *o = self.finish(first + j, c, *o);
+        // The steps of `finish`, one loop each, so that every loop vectorises.
+        let finish = |start: usize, out: &mut [T]| {
+            let at = first + start;
+            let len = out.len();
+            if let Some(v) = &self.floor {
+                for (o, &v) in out.iter_mut().zip(&v[at..at + len]) {
+                    *o = <MaxPlus as Semiring<T>>::add(v, *o);
+                }
+            }
+            if let Some(u) = &self.gain {
+                for (o, &u) in out.iter_mut().zip(&u[at..at + len]) {
+                    *o = if u == T::zero() { T::zero() } else { u * *o };
+                }
+            }
+            if let Some(f) = &self.fixed {
+                for ((o, &c), &f) in out
+                    .iter_mut()
+                    .zip(&current[start..start + len])
+                    .zip(&f[at..at + len])
+                {
+                    if f {
+                        *o = c;
+                    }
+                }
+            }
+        };
+        if self.kernel.can_block() {
+            // Fused: each block is computed and finished in registers, and stored once.
+            self.kernel
+                .blocked::<MaxPlus>(out, window, Some(T::neg_infinity()), finish);
+        } else {
+            out.fill(T::neg_infinity());
+            self.kernel.accumulate_row::<MaxPlus>(out, window);
+            finish(0, out);
         }
     }
 
     fn source(&self, x: T) -> T {
         self.output.apply(x)
+    }
+
+    fn source_row(&self, x: &[T], out: &mut [T]) {
+        self.output.apply_slice(x, out);
+    }
+
+    fn source_is_identity(&self) -> bool {
+        self.output == Output::Identity
     }
 
     fn check_shape(&self, shape: &[usize]) -> Result<(), CoreError> {
@@ -397,6 +458,14 @@ impl<T: Real> LocalRule<T> for DtCnnRule<T> {
 
     fn source(&self, x: T) -> T {
         self.output.apply(x)
+    }
+
+    fn source_row(&self, x: &[T], out: &mut [T]) {
+        self.output.apply_slice(x, out);
+    }
+
+    fn source_is_identity(&self) -> bool {
+        self.output == Output::Identity
     }
 
     fn check_shape(&self, shape: &[usize]) -> Result<(), CoreError> {

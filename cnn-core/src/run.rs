@@ -2,12 +2,13 @@
 
 use crate::cell::Cell;
 use crate::error::{CoreError, RunError};
+use ndarray::{ArrayViewD, Dimension};
 use std::ops::ControlFlow;
 
 /// Anything that advances a lattice state in steps.
 ///
-/// Required: [`Stepper::step`], [`Stepper::steps`], [`Stepper::cells`] and [`Stepper::shape`].
-/// Run control ([`StepperExt`]) comes for free.
+/// Required: [`Stepper::step`], [`Stepper::steps`] and [`Stepper::view`]. Run control
+/// ([`StepperExt`]) comes for free.
 pub trait Stepper {
     /// The cell type of the state.
     type Cell: Cell;
@@ -20,11 +21,9 @@ pub trait Stepper {
     /// How many steps have been taken.
     fn steps(&self) -> usize;
 
-    /// The whole state as a flat slice: layer after layer, each in C order.
-    fn cells(&self) -> &[Self::Cell];
-
-    /// The shape of one layer.
-    fn shape(&self) -> &[usize];
+    /// The whole state, shaped `[layers, lattice shape…]` (one layer for single-layer
+    /// simulators). It may be a strided view into the simulator's own buffers.
+    fn view(&self) -> ArrayViewD<'_, Self::Cell>;
 }
 
 impl<S: Stepper + ?Sized> Stepper for &mut S {
@@ -35,11 +34,8 @@ impl<S: Stepper + ?Sized> Stepper for &mut S {
     fn steps(&self) -> usize {
         (**self).steps()
     }
-    fn cells(&self) -> &[S::Cell] {
-        (**self).cells()
-    }
-    fn shape(&self) -> &[usize] {
-        (**self).shape()
+    fn view(&self) -> ArrayViewD<'_, S::Cell> {
+        (**self).view()
     }
 }
 
@@ -164,15 +160,17 @@ pub trait StepperExt: Stepper {
     /// The divergence error for the current state: the first non-finite cell. Used after a
     /// step reported a non-finite residual.
     fn divergence(&self) -> RunError {
-        let cells = self.cells();
-        let per_layer: usize = self.shape().iter().product::<usize>().max(1);
-        let bad = cells.iter().position(|c| !c.is_finite()).unwrap_or(0);
-        let cell = crate::grid::unravel(bad % per_layer, self.shape());
+        let view = self.view();
+        let bad = view.indexed_iter().find(|(_, c)| !c.is_finite());
+        let (index, value) = match bad {
+            Some((index, c)) => (index.slice().to_vec(), c.to_f64()),
+            None => (vec![0; view.ndim()], f64::NAN),
+        };
         RunError::Diverged {
             step: self.steps(),
-            layer: bad / per_layer,
-            cell,
-            value: cells.get(bad).map_or(f64::NAN, |c| c.to_f64()),
+            layer: index.first().copied().unwrap_or(0),
+            cell: index.get(1..).map(<[usize]>::to_vec).unwrap_or_default(),
+            value,
         }
     }
 }

@@ -4,13 +4,61 @@ use crate::boundary::Boundary;
 use crate::cell::Cell;
 use crate::error::CoreError;
 use crate::execution::{Execution, for_each_row, max_residual};
-use crate::grid::{Halo, Scratch};
+use crate::grid::{Geometry, Halo, Scratch};
 use crate::rule::LocalRule;
 use crate::run::Stepper;
 use crate::window::{RowWindow, Window};
-use ndarray::{Array, ArrayView, Dimension};
+use ndarray::{Array, ArrayView, ArrayViewD, Axis, Dimension, ShapeBuilder};
+use rayon::prelude::*;
 
-/// Everything both discrete schedules share: the state, its halo and the compiled taps.
+/// A lattice's state, the halo of its sources, and the halo offsets of the rule's taps.
+type Start<T> = (Vec<T>, Halo<T>, Vec<isize>);
+
+/// Checks a rule against a lattice and builds the halo holding `source(initial)`.
+fn start<T: Cell, D: Dimension, R: LocalRule<T>>(
+    rule: &R,
+    initial: &Array<T, D>,
+    boundary: Boundary<T>,
+    exec: Execution,
+) -> Result<Start<T>, CoreError> {
+    let shape = initial.shape().to_vec();
+    let offsets = rule.neighbourhood();
+    if offsets.ndim() != shape.len() {
+        return Err(CoreError::DimensionMismatch {
+            what: "rule neighbourhood",
+            expected: shape.len(),
+            found: offsets.ndim(),
+        });
+    }
+    rule.check_shape(&shape)?;
+    crate::grid::cell_count(&shape)?;
+    let state: Vec<T> = initial.iter().copied().collect();
+    let mut halo = Halo::new(&shape, &offsets.radius(), boundary, state[0])?;
+    let taps = offsets.iter().map(|o| halo.geom.tap_offset(o)).collect();
+    halo.fill_from(&state, |x, out| rule.source_row(x, out), exec);
+    Ok((state, halo, taps))
+}
+
+/// A view of `data` as a lattice of shape `dim` laid out with `strides`, from `offset`.
+fn strided<'a, T, D: Dimension>(
+    dim: &D,
+    strides: &[usize],
+    data: &'a [T],
+    offset: usize,
+) -> ArrayView<'a, T, D> {
+    let mut s = D::zeros(dim.ndim());
+    for (a, &st) in s.slice_mut().iter_mut().zip(strides) {
+        *a = st;
+    }
+    ArrayView::from_shape(dim.clone().strides(s), &data[offset..])
+        .unwrap_or_else(|_| unreachable!("the halo holds the whole lattice"))
+}
+
+fn layered<'a, T, D: Dimension>(view: ArrayView<'a, T, D>) -> ArrayViewD<'a, T> {
+    view.into_dyn().insert_axis(Axis(0))
+}
+
+/// The state and halo of a lattice stepped one cell at a time (active set, ordered).
 #[derive(Debug, Clone)]
 pub(crate) struct Lattice<T, D, R> {
     pub rule: R,
@@ -29,25 +77,10 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Lattice<T, D, R> {
         boundary: Boundary<T>,
         exec: Execution,
     ) -> Result<Self, CoreError> {
-        let dim = initial.raw_dim();
-        let shape = initial.shape().to_vec();
-        let offsets = rule.neighbourhood();
-        if offsets.ndim() != shape.len() {
-            return Err(CoreError::DimensionMismatch {
-                what: "rule neighbourhood",
-                expected: shape.len(),
-                found: offsets.ndim(),
-            });
-        }
-        rule.check_shape(&shape)?;
-        let state: Vec<T> = initial.iter().copied().collect();
-        let fill = state[0];
-        let mut halo = Halo::new(&shape, &offsets.radius(), boundary.map(|v| v), fill)?;
-        let taps = offsets.iter().map(|o| halo.geom.tap_offset(o)).collect();
-        halo.fill_from(&state, |x| rule.source(x), exec);
+        let (state, halo, taps) = start(&rule, &initial, boundary, exec)?;
         Ok(Lattice {
             rule,
-            dim,
+            dim: initial.raw_dim(),
             state,
             halo,
             taps,
@@ -61,45 +94,6 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Lattice<T, D, R> {
             .unwrap_or_else(|_| unreachable!("shape fixed at construction"))
     }
 
-    /// One dense synchronous step, using `next` as the buffer for the new state.
-    pub(crate) fn dense_step(&mut self, next: &mut Vec<T>) -> f64 {
-        let residual = self.dense_rows(next);
-        std::mem::swap(&mut self.state, next);
-        self.refill();
-        self.steps += 1;
-        residual
-    }
-
-    /// Computes the next state of every cell into `next`, without touching the state.
-    pub(crate) fn dense_rows(&self, next: &mut [T]) -> f64 {
-        let Lattice {
-            rule,
-            state,
-            halo,
-            taps,
-            exec,
-            ..
-        } = self;
-        let geom = &halo.geom;
-        let cols = geom.cols;
-        for_each_row(*exec, next, cols, |row, out| {
-            let first = row * cols;
-            let window = RowWindow {
-                halo: &halo.data,
-                taps,
-                base: geom.row_base(row),
-                first_cell: first,
-                len: cols,
-            };
-            let current = &state[first..first + cols];
-            rule.next_row(current, &window, out);
-            current
-                .iter()
-                .zip(out.iter())
-                .fold(0.0, |m, (&a, &b)| max_residual(m, a.distance(b)))
-        })
-    }
-
     /// Refills the halo from the state.
     pub(crate) fn refill(&mut self) {
         let Lattice {
@@ -109,10 +103,10 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Lattice<T, D, R> {
             exec,
             ..
         } = self;
-        halo.fill_from(state, |x| rule.source(x), *exec);
+        halo.fill_from(state, |x, out| rule.source_row(x, out), *exec);
     }
 
-    fn window(&self, cell: usize) -> Window<'_, T> {
+    pub(crate) fn window(&self, cell: usize) -> Window<'_, T> {
         Window {
             halo: &self.halo.data,
             taps: &self.taps,
@@ -120,16 +114,50 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Lattice<T, D, R> {
             cell,
         }
     }
+
+    fn set_cell(&mut self, cell: usize, value: T, scratch: &mut Scratch) -> Result<(), CoreError> {
+        let geom = &self.halo.geom;
+        if cell >= geom.len {
+            return Err(CoreError::OutOfBounds {
+                cell: vec![cell],
+                shape: geom.shape.clone(),
+            });
+        }
+        self.state[cell] = value;
+        let src = self.rule.source(value);
+        self.halo.set(cell, src, scratch);
+        Ok(())
+    }
+}
+
+/// Where a dense schedule keeps its state.
+#[derive(Debug, Clone)]
+enum Storage<T> {
+    /// The rule reads the state itself: the state lives in the interior of two halo buffers,
+    /// and a step writes straight into the other one.
+    Resident { cur: Halo<T>, next: Halo<T> },
+    /// The rule reads `source(x)`: the state, the next state, and a halo of sources.
+    Separate {
+        state: Vec<T>,
+        next: Vec<T>,
+        halo: Halo<T>,
+    },
 }
 
 /// The dense synchronous schedule: every cell, every step, as CNN hardware does.
 ///
-/// Cost per step: one pass over the lattice per tap, split over row bands with rayon when the
-/// execution is [`Execution::Parallel`]. The serial twin computes the same bits.
+/// Cost per step: one pass over the lattice per tap, split over bands of rows with rayon when
+/// the execution is [`Execution::Parallel`]; the serial twin computes the same bits. When the
+/// rule reads the state itself ([`LocalRule::source_is_identity`]), the state lives in two halo
+/// buffers and a step streams from one into the other.
 #[derive(Debug, Clone)]
 pub struct Synchronous<T, D, R> {
-    lat: Lattice<T, D, R>,
-    next: Vec<T>,
+    rule: R,
+    dim: D,
+    storage: Storage<T>,
+    taps: Vec<isize>,
+    exec: Execution,
+    steps: usize,
 }
 
 impl<T: Cell, D: Dimension, R: LocalRule<T>> Synchronous<T, D, R> {
@@ -144,24 +172,46 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Synchronous<T, D, R> {
         boundary: Boundary<T>,
         exec: Execution,
     ) -> Result<Self, CoreError> {
-        let lat = Lattice::new(rule, initial, boundary, exec)?;
-        let next = lat.state.clone();
-        Ok(Synchronous { lat, next })
+        let (state, halo, taps) = start(&rule, &initial, boundary, exec)?;
+        let storage = if rule.source_is_identity() {
+            let next = halo.clone();
+            Storage::Resident { cur: halo, next }
+        } else {
+            let next = state.clone();
+            Storage::Separate { state, next, halo }
+        };
+        Ok(Synchronous {
+            rule,
+            dim: initial.raw_dim(),
+            storage,
+            taps,
+            exec,
+            steps: 0,
+        })
     }
 
     /// The current state.
     pub fn state(&self) -> ArrayView<'_, T, D> {
-        self.lat.view()
+        match &self.storage {
+            Storage::Resident { cur, .. } => strided(
+                &self.dim,
+                &cur.geom.pstride,
+                &cur.data,
+                cur.geom.row_base(0),
+            ),
+            Storage::Separate { state, .. } => ArrayView::from_shape(self.dim.clone(), state)
+                .unwrap_or_else(|_| unreachable!("shape fixed at construction")),
+        }
     }
 
     /// The rule.
     pub fn rule(&self) -> &R {
-        &self.lat.rule
+        &self.rule
     }
 
     /// The rule, for editing its inputs between steps (a dynamic world).
     pub fn rule_mut(&mut self) -> &mut R {
-        &mut self.lat.rule
+        &mut self.rule
     }
 
     /// Overwrites the state of one cell (flat C-order index).
@@ -169,22 +219,79 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Synchronous<T, D, R> {
     /// # Errors
     /// [`CoreError::OutOfBounds`] when the index is outside the lattice.
     pub fn set_cell(&mut self, cell: usize, value: T) -> Result<(), CoreError> {
-        let geom = &self.lat.halo.geom;
-        if cell >= geom.len {
-            return Err(CoreError::OutOfBounds {
-                cell: vec![cell],
-                shape: geom.shape.clone(),
-            });
+        let mut scratch = Scratch::default();
+        match &mut self.storage {
+            Storage::Resident { cur, .. } => {
+                if cell >= cur.geom.len {
+                    return Err(CoreError::OutOfBounds {
+                        cell: vec![cell],
+                        shape: cur.geom.shape.clone(),
+                    });
+                }
+                cur.set(cell, value, &mut scratch);
+            }
+            Storage::Separate { state, halo, .. } => {
+                if cell >= halo.geom.len {
+                    return Err(CoreError::OutOfBounds {
+                        cell: vec![cell],
+                        shape: halo.geom.shape.clone(),
+                    });
+                }
+                state[cell] = value;
+                halo.set(cell, self.rule.source(value), &mut scratch);
+            }
         }
-        self.lat.state[cell] = value;
-        let src = self.lat.rule.source(value);
-        self.lat.halo.set(cell, src, &mut Scratch::default());
         Ok(())
     }
 
     /// The execution mode.
     pub fn execution(&self) -> Execution {
-        self.lat.exec
+        self.exec
+    }
+}
+
+/// One resident step: every lattice row of `cur` into the same row of `next`.
+fn resident_step<T: Cell, R: LocalRule<T>>(
+    rule: &R,
+    taps: &[isize],
+    cur: &Halo<T>,
+    next: &mut Halo<T>,
+    exec: Execution,
+) -> f64 {
+    let g: &Geometry = &cur.geom;
+    let (cols, per_slab) = (g.cols, g.inner.len());
+    let slabs = g.len / g.lslab;
+    let region = &mut next.data[g.pstart..g.pstart + g.pslab * slabs];
+    let work = |(s, slab): (usize, &mut [T])| -> f64 {
+        let mut residual = 0.0;
+        for (k, &(_, po)) in g.inner.iter().enumerate() {
+            let row = s * per_slab + k;
+            let base = g.row_base(row);
+            let window = RowWindow {
+                halo: &cur.data,
+                taps,
+                base,
+                first_cell: row * cols,
+                len: cols,
+            };
+            let current = &cur.data[base..base + cols];
+            let out = &mut slab[po..po + cols];
+            rule.next_row(current, &window, out);
+            residual = max_residual(residual, T::max_distance(current, out));
+        }
+        residual
+    };
+    match exec {
+        Execution::Serial => region
+            .chunks_mut(g.pslab)
+            .enumerate()
+            .map(work)
+            .fold(0.0, max_residual),
+        Execution::Parallel => region
+            .par_chunks_mut(g.pslab)
+            .enumerate()
+            .map(work)
+            .reduce(|| 0.0, max_residual),
     }
 }
 
@@ -192,19 +299,46 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Stepper for Synchronous<T, D, R> {
     type Cell = T;
 
     fn step(&mut self) -> f64 {
-        self.lat.dense_step(&mut self.next)
+        let (rule, taps, exec) = (&self.rule, &self.taps, self.exec);
+        let residual = match &mut self.storage {
+            Storage::Resident { cur, next } => {
+                let r = resident_step(rule, taps, cur, next, exec);
+                next.fill_ghosts();
+                std::mem::swap(cur, next);
+                r
+            }
+            Storage::Separate { state, next, halo } => {
+                let geom = &halo.geom;
+                let cols = geom.cols;
+                let (halo_ref, state_ref) = (&*halo, &*state);
+                let r = for_each_row(exec, next, cols, |row, out| {
+                    let first = row * cols;
+                    let window = RowWindow {
+                        halo: &halo_ref.data,
+                        taps,
+                        base: geom.row_base(row),
+                        first_cell: first,
+                        len: cols,
+                    };
+                    let current = &state_ref[first..first + cols];
+                    rule.next_row(current, &window, out);
+                    T::max_distance(current, out)
+                });
+                std::mem::swap(state, next);
+                halo.fill_from(state, |x, out| rule.source_row(x, out), exec);
+                r
+            }
+        };
+        self.steps += 1;
+        residual
     }
 
     fn steps(&self) -> usize {
-        self.lat.steps
+        self.steps
     }
 
-    fn cells(&self) -> &[T] {
-        &self.lat.state
-    }
-
-    fn shape(&self) -> &[usize] {
-        &self.lat.halo.geom.shape
+    fn view(&self) -> ArrayViewD<'_, T> {
+        layered(self.state())
     }
 }
 
@@ -229,6 +363,8 @@ pub struct ActiveSet<T, D, R> {
     epoch: u32,
     changes: Vec<(usize, T)>,
     scratch: Scratch,
+    /// Cells whose readers and mirrors need no coordinates: one bit per cell.
+    deep: Vec<u64>,
 }
 
 impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
@@ -244,7 +380,9 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
             .iter()
             .map(|o| lat.halo.geom.lattice_offset(o))
             .collect();
+        let deep = lat.halo.geom.deep_cells().0;
         Ok(ActiveSet {
+            deep,
             lat,
             loffsets,
             frontier: (0..n).collect(),
@@ -292,16 +430,7 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
     /// # Errors
     /// [`CoreError::OutOfBounds`] when the index is outside the lattice.
     pub fn set_cell(&mut self, cell: usize, value: T) -> Result<(), CoreError> {
-        let geom = &self.lat.halo.geom;
-        if cell >= geom.len {
-            return Err(CoreError::OutOfBounds {
-                cell: vec![cell],
-                shape: geom.shape.clone(),
-            });
-        }
-        self.lat.state[cell] = value;
-        let src = self.lat.rule.source(value);
-        self.lat.halo.set(cell, src, &mut self.scratch);
+        self.lat.set_cell(cell, value, &mut self.scratch)?;
         self.schedule_readers(cell);
         Ok(())
     }
@@ -313,6 +442,16 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
 
     fn schedule_readers(&mut self, cell: usize) {
         let (stamp, frontier, epoch) = (&mut self.stamp, &mut self.frontier, self.epoch);
+        if crate::kernel::bit(&self.deep, cell) {
+            for &lo in &self.loffsets {
+                let q = (cell as isize - lo) as usize;
+                if stamp[q] != epoch {
+                    stamp[q] = epoch;
+                    frontier.push(q);
+                }
+            }
+            return;
+        }
         let offsets = self.lat.rule.neighbourhood();
         self.lat.halo.for_each_reader(
             cell,
@@ -353,7 +492,12 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Stepper for ActiveSet<T, D, R> {
         for &(cell, new) in &changes {
             self.lat.state[cell] = new;
             let src = self.lat.rule.source(new);
-            self.lat.halo.set(cell, src, &mut self.scratch);
+            if crate::kernel::bit(&self.deep, cell) {
+                let p = self.lat.halo.geom.padded_index(cell);
+                self.lat.halo.data[p] = src;
+            } else {
+                self.lat.halo.set(cell, src, &mut self.scratch);
+            }
         }
         for &(cell, _) in &changes {
             self.schedule_readers(cell);
@@ -367,11 +511,7 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Stepper for ActiveSet<T, D, R> {
         self.lat.steps
     }
 
-    fn cells(&self) -> &[T] {
-        &self.lat.state
-    }
-
-    fn shape(&self) -> &[usize] {
-        &self.lat.halo.geom.shape
+    fn view(&self) -> ArrayViewD<'_, T> {
+        layered(self.lat.view())
     }
 }

@@ -74,8 +74,9 @@ fn compare(
     for exec in [Execution::Serial, Execution::Parallel] {
         let mut exact = Ordered::new(rule.clone(), x0.clone(), boundary, exec).unwrap();
         exact.step();
-        let bits = |s: &[f64]| s.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-        prop_assert_eq!(bits(exact.cells()), bits(dense.cells()));
+        let bits =
+            |s: ndarray::ArrayViewD<'_, f64>| s.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        prop_assert_eq!(bits(exact.view()), bits(dense.view()));
         prop_assert_eq!(exact.step(), 0.0);
     }
     Ok(())

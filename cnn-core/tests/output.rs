@@ -55,7 +55,7 @@ proptest! {
             let net = template.network(u.view(), u.clone(), boundaries, Output::Saturation, exec).unwrap();
             let mut sim = net.continuous(integrator, 0.05).unwrap();
             let residuals: Vec<u64> = (0..20).map(|_| sim.step().to_bits()).collect();
-            (sim.cells().iter().map(|v| v.to_bits()).collect::<Vec<_>>(), residuals)
+            (sim.view().iter().map(|v| v.to_bits()).collect::<Vec<_>>(), residuals)
         };
         prop_assert_eq!(run(Execution::Serial), run(Execution::Parallel));
     }

@@ -32,14 +32,14 @@ where
     for step in 1..=steps {
         let (rs, rp, ra) = (serial.step(), parallel.step(), active.step());
         prop_assert_eq!(
-            serial.cells(),
-            parallel.cells(),
+            serial.view(),
+            parallel.view(),
             "serial vs parallel at step {}",
             step
         );
         prop_assert_eq!(
-            serial.cells(),
-            active.cells(),
+            serial.view(),
+            active.view(),
             "dense vs active set at step {}",
             step
         );

@@ -1,0 +1,86 @@
+//! Continuous-time CNN dynamics: RK4 steps of the classic EDGE template on a 512² image.
+//!
+//! `cargo bench --bench dynamics`
+
+mod common;
+
+use cnn::{
+    Boundaries, Boundary, ChuaYang, CloningTemplate, Execution, Integrator, Output, Stepper,
+    StepperExt, Stop,
+};
+use common::Rng;
+use criterion::{BatchSize, Criterion, Throughput, criterion_group, criterion_main};
+use ndarray::{Array2, arr2};
+
+/// EDGE (CANDY library): A = 1 at the centre, B = 8 at the centre and −1 around, z = −1.
+fn edge() -> ChuaYang<f32> {
+    ChuaYang {
+        a: CloningTemplate::centre(2, 1.0).unwrap(),
+        b: CloningTemplate::from_dense(
+            arr2(&[[-1.0, -1.0, -1.0], [-1.0, 8.0, -1.0], [-1.0, -1.0, -1.0]]).view(),
+        )
+        .unwrap(),
+        z: -1.0,
+    }
+}
+
+fn rk4_edge(c: &mut Criterion) {
+    let n = 512;
+    let mut rng = Rng::new(42);
+    // Blobs: a coarse random pattern, so that edges are neither everywhere nor nowhere.
+    let coarse = Array2::from_shape_fn((n / 8, n / 8), |_| rng.next() % 2 == 0);
+    let image = Array2::from_shape_fn(
+        (n, n),
+        |(i, j)| if coarse[(i / 8, j / 8)] { 1.0f32 } else { -1.0 },
+    );
+    let boundaries = Boundaries::both(Boundary::ZeroFlux);
+    let network = || {
+        edge()
+            .network(
+                image.view(),
+                Array2::zeros((n, n)),
+                boundaries,
+                Output::Saturation,
+                Execution::Parallel,
+            )
+            .unwrap()
+    };
+    let stop = Stop::new(1e-3, 10_000).unwrap();
+
+    // Correct once: the settled output is the set of black pixels with a white 8-neighbour.
+    let mut sim = network().continuous(Integrator::Rk4, 0.1).unwrap();
+    let report = sim.run_until_stable(&stop).unwrap();
+    let y = sim.output(0).unwrap();
+    for ((i, j), &v) in y.indexed_iter() {
+        let black = image[(i, j)] > 0.0;
+        let white_neighbour = (-1isize..=1).any(|di| {
+            (-1isize..=1).any(|dj| {
+                let (p, q) = (
+                    (i as isize + di).clamp(0, n as isize - 1),
+                    (j as isize + dj).clamp(0, n as isize - 1),
+                );
+                image[(p as usize, q as usize)] < 0.0
+            })
+        });
+        assert_eq!(v > 0.0, black && white_neighbour, "pixel {:?}: {v}", (i, j));
+        assert!(v.abs() > 0.99);
+    }
+    println!("EDGE settles in {} RK4 steps of 0.1", report.steps);
+
+    let mut group = c.benchmark_group("rk4_edge_512");
+    group.throughput(Throughput::Elements((n * n) as u64));
+    let mut stepper = network().continuous(Integrator::Rk4, 0.1).unwrap();
+    group.bench_function("cnn_rk4_step", |b| b.iter(|| stepper.step()));
+    group.sample_size(20);
+    group.bench_function("cnn_settle", |b| {
+        b.iter_batched(
+            || network().continuous(Integrator::Rk4, 0.1).unwrap(),
+            |mut s| s.run_until_stable(&stop).unwrap(),
+            BatchSize::LargeInput,
+        )
+    });
+    group.finish();
+}
+
+criterion_group!(benches, rk4_edge);
+criterion_main!(benches);
