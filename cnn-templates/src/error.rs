@@ -14,7 +14,43 @@ pub enum TemplateError {
         /// The height (along rows).
         height: f64,
     },
+    /// No recipe has this name.
+    #[error("unknown template {name:?}; known templates: {known}")]
+    UnknownTemplate {
+        /// The name asked for.
+        name: String,
+        /// The names there are.
+        known: String,
+    },
+    /// A recipe that starts from a second image (P2 or a marker) was run without one.
+    #[error(
+        "template {template} needs a second image (P2, or the marker image) for its initial state"
+    )]
+    MissingSecondImage {
+        /// The recipe.
+        template: &'static str,
+    },
+    /// A NaN or infinite value.
+    #[error("{what} = {value} is not finite")]
+    NonFinite {
+        /// Which value.
+        what: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// A feature of a template file that cannot run here.
+    #[error("not supported: {feature}")]
+    Unsupported {
+        /// What it is.
+        feature: String,
+    },
+    /// A `.tem` file that could not be read.
+    #[error(transparent)]
+    Tem(#[from] crate::tem::TemError),
     /// The engine rejected the template.
     #[error(transparent)]
     Core(#[from] CoreError),
+    /// A run did not settle.
+    #[error(transparent)]
+    Run(#[from] cnn_core::RunError),
 }

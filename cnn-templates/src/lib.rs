@@ -5,6 +5,10 @@
 
 mod distance;
 mod error;
+mod library;
+mod tem;
 
 pub use distance::{CellSize, DistanceTemplate, Metric};
 pub use error::TemplateError;
+pub use library::{Initial, LIBRARY, Outcome, Recipe, RunOptions};
+pub use tem::{Block, Entry, LinearLayer, Setting, TemError, TemFile, network, parse_boundary};

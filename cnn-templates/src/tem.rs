@@ -1,0 +1,625 @@
+//! The CANDY `.tem` template file format: reading, writing, and turning linear templates into
+//! networks.
+//!
+//! A file is a list of blocks in any order: `neighborhood: r`, `feedback:` and `control:`
+//! followed by `2r + 1` rows, `current: z`, and for multi-layer files `nrlayers: n`,
+//! `layer: k`, `feedback from k` and `control from k`. Keywords are case-insensitive and the
+//! colon is optional. Lines starting with `%` are comments; `%Setting:` and `%CNNModel:` carry
+//! metadata. Nonlinear templates (`nonlin_feedback:` and the like) hold symbols such as `a-`
+//! in their matrices, defined by function lines after them (`a 0 2  0.95 0  1 0.05`); they are
+//! read and written back faithfully, but only linear templates run.
+
+use crate::error::TemplateError;
+use cnn_core::{Boundary, CloningTemplate, Execution, NetworkBuilder, Output};
+use ndarray::{Array2, ArrayView2, Ix2};
+use std::fmt::Write as _;
+
+/// Why a `.tem` file could not be read.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("line {line}: expected {expected}, found {found:?}")]
+pub struct TemError {
+    /// The 1-based line.
+    pub line: usize,
+    /// What the parser expected there.
+    pub expected: String,
+    /// What it found.
+    pub found: String,
+}
+
+/// One entry of a template matrix.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Entry {
+    /// A number.
+    Number(f64),
+    /// A symbol of a nonlinear template, defined by a function line.
+    Symbol(String),
+}
+
+/// The blocks of a `.tem` file, in file order.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Block {
+    /// `neighborhood: r`.
+    Neighborhood(usize),
+    /// `nrlayers: n`.
+    NrLayers(usize),
+    /// `layer: k` (1-based, as in the file).
+    Layer(usize),
+    /// A template matrix: `feedback`, `control`, `nonlin_feedback`, … (lower case), with an
+    /// optional `from k` (1-based), an optional header line (as in `nonlin_d:`), the rows,
+    /// and the function lines that define its symbols.
+    Matrix {
+        /// The keyword, lower case, without colon.
+        kind: String,
+        /// The source layer or input of `… from k`.
+        from: Option<usize>,
+        /// A header line between the keyword and the rows.
+        header: Option<String>,
+        /// The `2r + 1` rows.
+        rows: Vec<Vec<Entry>>,
+        /// Function lines, as written.
+        functions: Vec<String>,
+    },
+    /// `current: z`, the bias.
+    Current(f64),
+    /// Any other keyword line (`template: 1`, `new`, `label 1`, `loop: …`): kept as written.
+    Directive {
+        /// The keyword, lower case, without colon.
+        keyword: String,
+        /// The rest of the line.
+        value: String,
+    },
+}
+
+/// The `%Setting:` metadata line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Setting {
+    /// `Input:` (for example `P`, `P1`, `-`).
+    pub input: String,
+    /// `IniState:` (for example `P`, `1`, `Arbitrary(0)`).
+    pub initial: String,
+    /// `Boundary:` as written (`Fixed(0)`, `Zero-flux`, …).
+    pub boundary: String,
+    /// Any further `key:value` pairs.
+    pub extra: Vec<(String, String)>,
+}
+
+impl Setting {
+    /// The boundary as the engine's type, if it is one the engine knows.
+    pub fn boundary(&self) -> Option<Boundary<f64>> {
+        parse_boundary(&self.boundary)
+    }
+}
+
+/// Reads `Fixed(v)`, `Zero-flux` or `Periodic` (any case).
+pub fn parse_boundary(text: &str) -> Option<Boundary<f64>> {
+    let t = text.trim().to_ascii_lowercase();
+    if let Some(v) = t.strip_prefix("fixed(").and_then(|r| r.strip_suffix(')')) {
+        return v
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .map(Boundary::Fixed);
+    }
+    match t.as_str() {
+        "zero-flux" | "zeroflux" | "zero_flux" => Some(Boundary::ZeroFlux),
+        "periodic" | "torus" => Some(Boundary::Periodic),
+        _ => None,
+    }
+}
+
+/// A parsed `.tem` file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TemFile {
+    /// The comment lines, without the leading `%`, in order.
+    pub comments: Vec<String>,
+    /// The blocks, in order.
+    pub blocks: Vec<Block>,
+}
+
+const MATRIX_WORDS: [&str; 2] = ["feedback", "control"];
+
+fn is_matrix_keyword(k: &str) -> bool {
+    MATRIX_WORDS.iter().any(|w| k.contains(w))
+        || k.starts_with("nonlin")
+        || k.starts_with("delayed")
+}
+
+fn parse_entry(token: &str) -> Entry {
+    match token.parse::<f64>() {
+        Ok(v) => Entry::Number(v),
+        Err(_) => Entry::Symbol(token.to_string()),
+    }
+}
+
+/// `keyword`, `from`, and the rest of a keyword line, or `None` if the line starts with a
+/// number or a symbol-like token that is not a keyword.
+fn keyword(line: &str) -> Option<(String, Option<String>, String)> {
+    let trimmed = line.trim();
+    let first_end = trimmed
+        .find(|c: char| c.is_whitespace() || c == ':')
+        .unwrap_or(trimmed.len());
+    let word = trimmed[..first_end].to_ascii_lowercase();
+    if word.is_empty() || !word.chars().next().is_some_and(|c| c.is_ascii_alphabetic()) {
+        return None;
+    }
+    let rest = trimmed[first_end..].trim_start();
+    let rest = rest.strip_prefix(':').unwrap_or(rest).trim().to_string();
+    // `feedback from 3`
+    let lower = rest.to_ascii_lowercase();
+    if let Some(n) = lower.strip_prefix("from") {
+        let n = n.trim().trim_end_matches(':').trim();
+        return Some((word, Some(n.to_string()), String::new()));
+    }
+    Some((word, None, rest))
+}
+
+const KEYWORDS: [&str; 4] = ["neighborhood", "nrlayers", "layer", "current"];
+
+fn is_keyword(word: &str) -> bool {
+    KEYWORDS.contains(&word)
+        || is_matrix_keyword(word)
+        || ["template", "new", "label", "loop", "delay", "end"].contains(&word)
+}
+
+impl TemFile {
+    /// Reads a `.tem` file.
+    ///
+    /// ```
+    /// let t = cnn_templates::TemFile::parse("Neighborhood: 1\nFeedback:\n0 0 0\n0 2 0\n0 0 0\nCurrent: -1\n")?;
+    /// let layer = &t.linear_layers()?[0];
+    /// assert_eq!(layer.current, -1.0);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`TemError`] with the line number and what was expected there.
+    pub fn parse(text: &str) -> Result<TemFile, TemError> {
+        Self::read(text, false).map(|(file, _)| file)
+    }
+
+    /// Like [`TemFile::parse`], but a matrix row with more entries than the neighbourhood
+    /// needs keeps its first `2r + 1` and the rest are reported, line by line, instead of
+    /// failing; and a matrix whose first row has another odd length than the neighbourhood
+    /// says is read at its own size, also reported. A few files of the CANDY library need this
+    /// (a `0.0` typed `0 0`; 5 × 5 matrices under `Neighborhood: 1`).
+    ///
+    /// # Errors
+    /// [`TemError`] for anything else that is wrong.
+    pub fn parse_lenient(text: &str) -> Result<(TemFile, Vec<TemError>), TemError> {
+        Self::read(text, true)
+    }
+
+    fn read(text: &str, lenient: bool) -> Result<(TemFile, Vec<TemError>), TemError> {
+        let mut warnings = Vec::new();
+        let lines: Vec<(usize, &str)> = text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
+            .collect();
+        let mut comments = Vec::new();
+        let mut blocks = Vec::new();
+        let mut radius = 1usize;
+        let mut k = 0;
+        let err = |line: usize, expected: &str, found: &str| TemError {
+            line,
+            expected: expected.to_string(),
+            found: found.trim().to_string(),
+        };
+        let number = |line: usize, what: &str, text: &str| -> Result<f64, TemError> {
+            text.split_whitespace()
+                .next()
+                .and_then(|t| t.parse::<f64>().ok())
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| err(line, what, text))
+        };
+        let count = |line: usize, what: &str, text: &str| -> Result<usize, TemError> {
+            text.split_whitespace()
+                .next()
+                .and_then(|t| t.parse::<usize>().ok())
+                .filter(|&n| n <= 64)
+                .ok_or_else(|| err(line, what, text))
+        };
+        while k < lines.len() {
+            let (line, raw) = lines[k];
+            k += 1;
+            let t = raw.trim();
+            // Blank lines, and the DOS end-of-file mark some files carry.
+            if t.is_empty() || t == "\u{1a}" {
+                continue;
+            }
+            if let Some(c) = raw.trim_start().strip_prefix('%') {
+                comments.push(c.to_string());
+                continue;
+            }
+            let Some((word, from, rest)) = keyword(t) else {
+                return Err(err(
+                    line,
+                    "a keyword (neighborhood, feedback, control, current, …)",
+                    t,
+                ));
+            };
+            // A value that may sit on this line or alone on the next.
+            let value_here_or_next = |k: &mut usize| -> (usize, String) {
+                if !rest.is_empty() {
+                    return (line, rest.clone());
+                }
+                while *k < lines.len() && lines[*k].1.trim().is_empty() {
+                    *k += 1;
+                }
+                match lines.get(*k) {
+                    Some(&(l, v)) if keyword(v).is_none() && !v.trim().starts_with('%') => {
+                        *k += 1;
+                        (l, v.trim().to_string())
+                    }
+                    _ => (line, String::new()),
+                }
+            };
+            match word.as_str() {
+                "neighborhood" => {
+                    let (l, v) = value_here_or_next(&mut k);
+                    radius = count(l, "a neighbourhood radius", &v)?;
+                    blocks.push(Block::Neighborhood(radius));
+                }
+                "nrlayers" => {
+                    let (l, v) = value_here_or_next(&mut k);
+                    blocks.push(Block::NrLayers(count(l, "a number of layers", &v)?));
+                }
+                "layer" => {
+                    let (l, v) = value_here_or_next(&mut k);
+                    blocks.push(Block::Layer(count(l, "a layer number", &v)?));
+                }
+                "current" => {
+                    let (l, v) = value_here_or_next(&mut k);
+                    blocks.push(Block::Current(number(l, "a number for the current", &v)?));
+                }
+                w if is_matrix_keyword(w) => {
+                    let from = match from {
+                        Some(n) => Some(count(line, "a layer number after `from`", &n)?),
+                        None => None,
+                    };
+                    let mut side = 2 * radius + 1;
+                    let mut header = None;
+                    let mut rows: Vec<Vec<Entry>> = Vec::with_capacity(side);
+                    while rows.len() < side {
+                        while k < lines.len() && lines[k].1.trim().is_empty() {
+                            k += 1;
+                        }
+                        let Some(&(l, r)) = lines.get(k) else {
+                            return Err(err(
+                                line + 1,
+                                &format!("{side} rows of the {word} matrix"),
+                                "the end of the file",
+                            ));
+                        };
+                        let tokens: Vec<&str> = r.split_whitespace().collect();
+                        let known = keyword(r).is_some_and(|(w, _, _)| is_keyword(&w));
+                        if rows.is_empty()
+                            && header.is_none()
+                            && tokens.len() == 1
+                            && side > 1
+                            && !known
+                        {
+                            header = Some(r.trim().to_string());
+                            k += 1;
+                            continue;
+                        }
+                        if lenient
+                            && rows.is_empty()
+                            && tokens.len() % 2 == 1
+                            && tokens.len() != side
+                            && !r.trim().starts_with('%')
+                        {
+                            // A matrix of another size than the neighbourhood says: believe the matrix.
+                            warnings.push(err(l, &format!("a row of {side} entries of the {word} matrix (the neighbourhood's size)"), r));
+                            side = tokens.len();
+                        }
+                        let expected = format!("a row of {side} entries of the {word} matrix");
+                        if tokens.len() < side
+                            || r.trim().starts_with('%')
+                            || (tokens.len() > side && !lenient)
+                        {
+                            return Err(err(l, &expected, r));
+                        }
+                        if tokens.len() > side {
+                            warnings.push(err(l, &expected, r));
+                        }
+                        rows.push(tokens.into_iter().take(side).map(parse_entry).collect());
+                        k += 1;
+                    }
+                    // Function lines define the symbols: `name flag count pairs…`.
+                    let mut functions = Vec::new();
+                    let has_symbols = rows.iter().flatten().any(|e| matches!(e, Entry::Symbol(_)));
+                    while has_symbols && k < lines.len() {
+                        let r = lines[k].1.trim();
+                        if r.is_empty() {
+                            k += 1;
+                            continue;
+                        }
+                        let first = r.split_whitespace().next().unwrap_or("");
+                        let starts_like_name = first
+                            .chars()
+                            .next()
+                            .is_some_and(|c| c.is_ascii_alphabetic());
+                        if !starts_like_name
+                            || is_keyword(&first.trim_end_matches(':').to_ascii_lowercase())
+                            || r.starts_with('%')
+                        {
+                            break;
+                        }
+                        functions.push(r.split_whitespace().collect::<Vec<_>>().join(" "));
+                        k += 1;
+                    }
+                    blocks.push(Block::Matrix {
+                        kind: word,
+                        from,
+                        header,
+                        rows,
+                        functions,
+                    });
+                }
+                _ => {
+                    let value = match from {
+                        Some(n) => format!("from {n}"),
+                        None => rest,
+                    };
+                    blocks.push(Block::Directive {
+                        keyword: word,
+                        value,
+                    });
+                }
+            }
+        }
+        Ok((TemFile { comments, blocks }, warnings))
+    }
+
+    /// Writes the file back in a canonical layout that [`TemFile::parse`] reads to the same
+    /// value.
+    pub fn write(&self) -> String {
+        let mut out = String::new();
+        for c in &self.comments {
+            let _ = writeln!(out, "%{c}");
+        }
+        for b in &self.blocks {
+            match b {
+                Block::Neighborhood(r) => {
+                    let _ = writeln!(out, "neighborhood: {r}");
+                }
+                Block::NrLayers(n) => {
+                    let _ = writeln!(out, "nrlayers: {n}");
+                }
+                Block::Layer(n) => {
+                    let _ = writeln!(out, "layer: {n}");
+                }
+                Block::Current(z) => {
+                    let _ = writeln!(out, "current: {z:?}");
+                }
+                Block::Matrix {
+                    kind,
+                    from,
+                    header,
+                    rows,
+                    functions,
+                } => {
+                    match from {
+                        Some(n) => {
+                            let _ = writeln!(out, "{kind} from {n}");
+                        }
+                        None => {
+                            let _ = writeln!(out, "{kind}:");
+                        }
+                    }
+                    if let Some(h) = header {
+                        let _ = writeln!(out, "{h}");
+                    }
+                    for row in rows {
+                        let cells: Vec<String> = row
+                            .iter()
+                            .map(|e| match e {
+                                Entry::Number(v) => format!("{v:?}"),
+                                Entry::Symbol(s) => s.clone(),
+                            })
+                            .collect();
+                        let _ = writeln!(out, "{}", cells.join(" "));
+                    }
+                    for f in functions {
+                        let _ = writeln!(out, "{f}");
+                    }
+                }
+                Block::Directive { keyword, value } => {
+                    if value.is_empty() {
+                        let _ = writeln!(out, "{keyword}");
+                    } else {
+                        let _ = writeln!(out, "{keyword}: {value}");
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The `%Setting:` metadata, if the file has it.
+    pub fn setting(&self) -> Option<Setting> {
+        let line = self
+            .comments
+            .iter()
+            .find_map(|c| c.trim().strip_prefix("Setting:").map(str::trim))?;
+        let mut setting = Setting {
+            input: String::new(),
+            initial: String::new(),
+            boundary: String::new(),
+            extra: Vec::new(),
+        };
+        for part in line.split(',') {
+            let Some((key, value)) = part.split_once(':') else {
+                continue;
+            };
+            let (key, value) = (key.trim(), value.trim().to_string());
+            match key.to_ascii_lowercase().as_str() {
+                "input" => setting.input = value,
+                "inistate" => setting.initial = value,
+                "boundary" => setting.boundary = value,
+                _ => setting.extra.push((key.to_string(), value)),
+            }
+        }
+        Some(setting)
+    }
+
+    /// The `%CNNModel:` metadata (for example `Single-layer, CT-CNN`), if present.
+    pub fn model(&self) -> Option<&str> {
+        self.comments
+            .iter()
+            .find_map(|c| c.trim().strip_prefix("CNNModel:").map(str::trim))
+    }
+
+    /// Whether the model is a discrete-time CNN (`DT-CNN` in `%CNNModel:`).
+    pub fn is_discrete(&self) -> bool {
+        self.model()
+            .is_some_and(|m| m.to_ascii_uppercase().contains("DT-CNN"))
+    }
+
+    /// The linear layers of the file: single-layer files give one layer whose feedback reads
+    /// itself and whose control reads input 0.
+    ///
+    /// # Errors
+    /// [`TemplateError::Unsupported`] for nonlinear, delayed or sequenced templates, which
+    /// are read but cannot run here.
+    pub fn linear_layers(&self) -> Result<Vec<LinearLayer>, TemplateError> {
+        let mut layers: Vec<LinearLayer> = Vec::new();
+        let multi = self
+            .blocks
+            .iter()
+            .any(|b| matches!(b, Block::Layer(_) | Block::NrLayers(_)));
+        let mut current = if multi { None } else { Some(0usize) };
+        if !multi {
+            layers.push(LinearLayer::default());
+        }
+        let mut radius = 1;
+        for b in &self.blocks {
+            match b {
+                Block::Neighborhood(r) => radius = *r,
+                Block::NrLayers(_) => {}
+                Block::Layer(k) => {
+                    let index = k.checked_sub(1).ok_or(TemplateError::Unsupported {
+                        feature: "layer 0".to_string(),
+                    })?;
+                    while layers.len() <= index {
+                        layers.push(LinearLayer::default());
+                    }
+                    current = Some(index);
+                }
+                Block::Current(z) => {
+                    let l = current.ok_or(TemplateError::Unsupported {
+                        feature: "a current before any layer".to_string(),
+                    })?;
+                    layers[l].current = *z;
+                }
+                Block::Matrix {
+                    kind, from, rows, ..
+                } => {
+                    let l = current.ok_or(TemplateError::Unsupported {
+                        feature: format!("{kind} before any layer"),
+                    })?;
+                    if kind != "feedback" && kind != "control" {
+                        return Err(TemplateError::Unsupported {
+                            feature: format!("{kind} templates"),
+                        });
+                    }
+                    let side = rows.len();
+                    let _ = radius;
+                    let values: Vec<f64> = rows
+                        .iter()
+                        .flatten()
+                        .map(|e| match e {
+                            Entry::Number(v) => Ok(*v),
+                            Entry::Symbol(s) => Err(TemplateError::Unsupported {
+                                feature: format!("symbol {s} in a linear template"),
+                            }),
+                        })
+                        .collect::<Result<_, _>>()?;
+                    let matrix = Array2::from_shape_vec((side, side), values).map_err(|_| {
+                        TemplateError::Unsupported {
+                            feature: format!("a ragged {kind} matrix"),
+                        }
+                    })?;
+                    let source = from.map_or(if kind == "feedback" { l } else { 0 }, |n| {
+                        n.saturating_sub(1)
+                    });
+                    if kind == "feedback" {
+                        layers[l].feedback.push((source, matrix));
+                    } else {
+                        layers[l].control.push((source, matrix));
+                    }
+                }
+                Block::Directive { keyword, .. } => {
+                    return Err(TemplateError::Unsupported {
+                        feature: format!("the `{keyword}` directive"),
+                    });
+                }
+            }
+        }
+        Ok(layers)
+    }
+}
+
+/// One linear layer of a `.tem` file.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LinearLayer {
+    /// `(source layer, A)`, 0-based.
+    pub feedback: Vec<(usize, Array2<f64>)>,
+    /// `(source input, B)`, 0-based.
+    pub control: Vec<(usize, Array2<f64>)>,
+    /// The bias z.
+    pub current: f64,
+}
+
+/// Builds a network from the linear layers of a file.
+///
+/// `initial` gives each layer's x(0), `inputs` the input images that `control from k` reads,
+/// `output` the output function of every layer, `boundary` the state boundary of every layer
+/// and `input_boundary` that of the inputs.
+///
+/// # Errors
+/// [`TemplateError::Unsupported`] for nonlinear files, missing inputs or initial states, and
+/// the engine's shape errors.
+pub fn network(
+    file: &TemFile,
+    initial: &[Array2<f64>],
+    inputs: &[ArrayView2<'_, f64>],
+    output: Output,
+    boundary: Boundary<f64>,
+    input_boundary: Boundary<f64>,
+    exec: Execution,
+) -> Result<cnn_core::Network<f64, Ix2>, TemplateError> {
+    let layers = file.linear_layers()?;
+    let first = initial.first().ok_or(TemplateError::Unsupported {
+        feature: "a network without an initial state".to_string(),
+    })?;
+    let mut b = NetworkBuilder::new(first.raw_dim(), exec)?;
+    for k in 0..layers.len() {
+        let x0 = initial.get(k).ok_or_else(|| TemplateError::Unsupported {
+            feature: format!("no initial state for layer {}", k + 1),
+        })?;
+        b.layer(x0.clone(), output, boundary)?;
+    }
+    for (k, layer) in layers.iter().enumerate() {
+        for (from, a) in &layer.feedback {
+            b.feedback(k, *from, &CloningTemplate::from_dense(a.view())?)?;
+        }
+        for (from, bm) in &layer.control {
+            let u = inputs
+                .get(*from)
+                .ok_or_else(|| TemplateError::Unsupported {
+                    feature: format!("no input {} for layer {}", from + 1, k + 1),
+                })?;
+            b.control(
+                k,
+                &CloningTemplate::from_dense(bm.view())?,
+                *u,
+                input_boundary,
+            )?;
+        }
+        b.bias(k, layer.current)?;
+    }
+    Ok(b.build()?)
+}
