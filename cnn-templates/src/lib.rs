@@ -5,10 +5,14 @@
 
 mod distance;
 mod error;
+mod image;
 mod library;
 mod tem;
 
 pub use distance::{CellSize, DistanceTemplate, Metric};
 pub use error::TemplateError;
+pub use image::{ImageError, MAX_PIXELS, PixelMode, gray_level, read_png, side_by_side, write_png};
 pub use library::{Initial, LIBRARY, Outcome, Recipe, RunOptions};
-pub use tem::{Block, Entry, LinearLayer, Setting, TemError, TemFile, network, parse_boundary};
+pub use tem::{
+    Block, Entry, LinearLayer, Setting, TemError, TemFile, network, parse_boundary, run_file,
+};

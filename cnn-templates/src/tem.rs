@@ -623,3 +623,121 @@ pub fn network(
     }
     Ok(b.build()?)
 }
+
+/// Runs a single-layer linear `.tem` file on `input` until stable, as its `%Setting:` says:
+/// x(0) is the input (`P`), a constant (`1`, `Arbitrary(0)`), or `initial` (`P2`, or whenever
+/// `initial` is given); the boundary is the file's (default `Fixed(0)`) unless
+/// `options.boundaries` replaces it. Files whose `%CNNModel:` is a DT-CNN are stepped in
+/// discrete time with the hard limiter; the others are integrated with the saturation.
+///
+/// # Errors
+/// [`TemplateError::Unsupported`] for multi-layer or nonlinear files or a missing `P2`,
+/// shape errors, or a run that does not settle.
+pub fn run_file(
+    file: &TemFile,
+    input: ArrayView2<'_, f64>,
+    initial: Option<ArrayView2<'_, f64>>,
+    options: &crate::RunOptions,
+) -> Result<crate::Outcome, TemplateError> {
+    use cnn_core::{Boundaries, StepperExt, Stop};
+    let layers = file.linear_layers()?;
+    if layers.len() != 1 {
+        return Err(TemplateError::Unsupported {
+            feature: format!("running a {}-layer file on one image", layers.len()),
+        });
+    }
+    let setting = file.setting();
+    let dim = input.raw_dim();
+    let x0 = match (
+        initial,
+        setting
+            .as_ref()
+            .map(|s| s.initial.trim().to_ascii_uppercase()),
+    ) {
+        (Some(img), _) => {
+            if img.dim() != input.dim() {
+                return Err(cnn_core::CoreError::ShapeMismatch {
+                    what: "initial image",
+                    expected: input.shape().to_vec(),
+                    found: img.shape().to_vec(),
+                }
+                .into());
+            }
+            img.to_owned()
+        }
+        (None, Some(s)) if s == "P" || s == "P1" => input.to_owned(),
+        (None, Some(s)) if s.starts_with("P") => {
+            return Err(TemplateError::Unsupported {
+                feature: format!("initial state {s} without an initial image"),
+            });
+        }
+        (None, Some(s)) => {
+            let inner = s
+                .strip_prefix("ARBITRARY(")
+                .and_then(|r| r.strip_suffix(')'))
+                .unwrap_or(&s);
+            Array2::from_elem(
+                dim,
+                inner
+                    .trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .unwrap_or(0.0),
+            )
+        }
+        (None, None) => Array2::zeros(dim),
+    };
+    let boundary = setting
+        .as_ref()
+        .and_then(Setting::boundary)
+        .unwrap_or(Boundary::Fixed(0.0));
+    let boundaries = options.boundaries.unwrap_or(Boundaries::both(boundary));
+    let discrete = file.is_discrete();
+    let output = if discrete {
+        Output::Step
+    } else {
+        Output::Saturation
+    };
+    let net = network(
+        file,
+        &[x0],
+        &[input],
+        output,
+        boundaries.state,
+        boundaries.input,
+        options.execution,
+    )?;
+    let (rows, cols) = input.dim();
+    let max_steps = options
+        .max_steps
+        .unwrap_or(((200.0 + 40.0 * (rows + cols) as f64) / options.dt).ceil() as usize);
+    if discrete {
+        let mut sim = net.discrete();
+        let report = sim.run_until_stable(&Stop::new(0.0, max_steps)?)?;
+        let state = sim
+            .state(0)
+            .map(|s| s.to_owned())
+            .unwrap_or_else(|| Array2::zeros(dim));
+        let output = state.mapv(|x| output.apply(x));
+        return Ok(crate::Outcome {
+            output,
+            state,
+            steps: report.steps,
+            time: report.steps as f64,
+        });
+    }
+    let mut sim = net.continuous(options.integrator, options.dt)?;
+    let report = sim.run_until_stable(&Stop::new(options.tolerance, max_steps)?)?;
+    let state = sim
+        .state(0)
+        .map(|s| s.to_owned())
+        .unwrap_or_else(|| Array2::zeros(dim));
+    let output = state.mapv(|x| output.apply(x));
+    Ok(crate::Outcome {
+        output,
+        state,
+        steps: report.steps,
+        time: sim.time(),
+    })
+}

@@ -1,0 +1,183 @@
+//! PNG images as lattices: black = +1, white = −1, grays linear in between.
+
+use ndarray::{Array2, ArrayView2};
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Write};
+use std::path::Path;
+
+/// Why an image could not be read or written.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ImageError {
+    /// The file could not be opened, read, created or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: String,
+        /// The system's message.
+        message: String,
+    },
+    /// The file is not a PNG the decoder can read.
+    #[error("{path}: not a readable PNG: {message}")]
+    Decode {
+        /// The file.
+        path: String,
+        /// The decoder's message.
+        message: String,
+    },
+    /// An image larger than the limit.
+    #[error("{path}: {width} × {height} pixels is more than the {limit} allowed")]
+    TooLarge {
+        /// The file.
+        path: String,
+        /// Its width.
+        width: u32,
+        /// Its height.
+        height: u32,
+        /// The most pixels accepted.
+        limit: usize,
+    },
+}
+
+/// The largest image read, in pixels (2²⁶, an 8192 × 8192 image).
+pub const MAX_PIXELS: usize = 1 << 26;
+
+/// How lattice values become pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PixelMode {
+    /// Black where the value is > 0, white elsewhere.
+    #[default]
+    Threshold,
+    /// Grays: −1 is white, +1 is black, linear in between (clamped).
+    Gray,
+}
+
+fn io(path: &Path, e: impl std::fmt::Display) -> ImageError {
+    ImageError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// Reads an 8- or 16-bit gray, gray-alpha, RGB, RGBA or palette PNG as a lattice: black = +1,
+/// white = −1, grays (luminance, Rec. 601 weights) linear in between; alpha is ignored.
+///
+/// # Errors
+/// [`ImageError`] naming the file.
+pub fn read_png(path: &Path) -> Result<Array2<f64>, ImageError> {
+    let file = File::open(path).map_err(|e| io(path, e))?;
+    let mut decoder = png::Decoder::new(BufReader::new(file));
+    decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+    let decode = |e: png::DecodingError| ImageError::Decode {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    };
+    let header = decoder.read_header_info().map_err(decode)?;
+    let (width, height) = (header.width, header.height);
+    if (width as usize).saturating_mul(height as usize) > MAX_PIXELS {
+        return Err(ImageError::TooLarge {
+            path: path.display().to_string(),
+            width,
+            height,
+            limit: MAX_PIXELS,
+        });
+    }
+    let mut reader = decoder.read_info().map_err(decode)?;
+    let size = reader
+        .output_buffer_size()
+        .ok_or_else(|| ImageError::TooLarge {
+            path: path.display().to_string(),
+            width,
+            height,
+            limit: MAX_PIXELS,
+        })?;
+    let mut buf = vec![0; size];
+    let info = reader.next_frame(&mut buf).map_err(decode)?;
+    let channels = info.color_type.samples();
+    let (w, h) = (info.width as usize, info.height as usize);
+    let line = info.line_size;
+    Ok(Array2::from_shape_fn((h, w), |(i, j)| {
+        let p = &buf[i * line + j * channels..];
+        let luminance = match channels {
+            1 | 2 => f64::from(p[0]),
+            _ => 0.299 * f64::from(p[0]) + 0.587 * f64::from(p[1]) + 0.114 * f64::from(p[2]),
+        };
+        1.0 - 2.0 * luminance / 255.0
+    }))
+}
+
+/// The 8-bit gray level of a lattice value.
+pub fn gray_level(v: f64, mode: PixelMode) -> u8 {
+    match mode {
+        PixelMode::Threshold => {
+            if v > 0.0 {
+                0
+            } else {
+                255
+            }
+        }
+        PixelMode::Gray => ((1.0 - v.clamp(-1.0, 1.0)) / 2.0 * 255.0).round() as u8,
+    }
+}
+
+/// Writes a lattice as an 8-bit gray PNG, whole or not at all (a temporary file beside it,
+/// then renamed).
+///
+/// # Errors
+/// [`ImageError::Io`] naming the file.
+pub fn write_png(
+    path: &Path,
+    lattice: ArrayView2<'_, f64>,
+    mode: PixelMode,
+) -> Result<(), ImageError> {
+    let (h, w) = lattice.dim();
+    let pixels: Vec<u8> = lattice.iter().map(|&v| gray_level(v, mode)).collect();
+    let name = path
+        .file_name()
+        .ok_or_else(|| io(path, "not a file path"))?;
+    let tmp = path.with_file_name(format!(".{}.tmp", name.to_string_lossy()));
+    let result = (|| -> Result<(), String> {
+        let mut out = BufWriter::new(File::create(&tmp).map_err(|e| e.to_string())?);
+        {
+            let mut encoder = png::Encoder::new(&mut out, w as u32, h as u32);
+            encoder.set_color(png::ColorType::Grayscale);
+            encoder.set_depth(png::BitDepth::Eight);
+            let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
+            writer
+                .write_image_data(&pixels)
+                .map_err(|e| e.to_string())?;
+            writer.finish().map_err(|e| e.to_string())?;
+        }
+        out.flush().map_err(|e| e.to_string())?;
+        Ok(())
+    })();
+    match result {
+        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| io(path, e)),
+        Err(message) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(ImageError::Io {
+                path: path.display().to_string(),
+                message,
+            })
+        }
+    }
+}
+
+/// `left | gap | right` side by side, the gap mid-gray, the shorter image padded with white.
+pub fn side_by_side(
+    left: ArrayView2<'_, f64>,
+    right: ArrayView2<'_, f64>,
+    gap: usize,
+) -> Array2<f64> {
+    let h = left.nrows().max(right.nrows());
+    let (lw, w) = (left.ncols(), left.ncols() + gap + right.ncols());
+    Array2::from_shape_fn((h, w), |(i, j)| {
+        if j < lw {
+            left.get((i, j)).copied().unwrap_or(-1.0)
+        } else if j < lw + gap {
+            0.0
+        } else {
+            right.get((i, j - lw - gap)).copied().unwrap_or(-1.0)
+        }
+    })
+}
