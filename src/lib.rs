@@ -8,6 +8,7 @@
 //! - [`templates`] (`cnn-templates`): template data, such as the paper's distance weights.
 //! - [`planning`] (`cnn-planning`): the paper's robot behaviours as CNN configurations.
 //! - [`render`]: pictures and animations of maps, fields and runs (PNG and GIF).
+//! - [`life`]: RLE patterns on bounded grids, stepped as Golly steps them.
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
@@ -16,6 +17,7 @@ pub use cnn_core::*;
 pub use cnn_planning as planning;
 pub use cnn_templates as templates;
 
+pub mod life;
 pub mod render;
 
 #[cfg(doctest)]

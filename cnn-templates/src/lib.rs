@@ -3,16 +3,20 @@
 #![forbid(unsafe_code)]
 #![deny(clippy::unwrap_used, clippy::expect_used)]
 
+mod automata;
 mod distance;
 mod error;
 mod image;
 mod library;
+mod rle;
 mod tem;
 
+pub use automata::{Elementary, Generations, LifeLike, Rule, RuleError};
 pub use distance::{CellSize, DistanceTemplate, Metric};
 pub use error::TemplateError;
 pub use image::{ImageError, MAX_PIXELS, PixelMode, gray_level, read_png, side_by_side, write_png};
 pub use library::{Initial, LIBRARY, Outcome, Recipe, RunOptions};
+pub use rle::{Pattern, RleError, Topology};
 pub use tem::{
     Block, Entry, LinearLayer, Setting, TemError, TemFile, network, parse_boundary, run_file,
 };
