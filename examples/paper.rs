@@ -199,7 +199,7 @@ fn run() -> Result<Vec<Summary>> {
     let w = AsciiMap::parse(FIG4)?;
     let goal = w.goal.ok_or("fig. 4 has no goal")?;
     let mut sim = Simulator::new(&w.map, &w.robots, Behaviour::Goal { goal }, paper.clone())?;
-    let before = planned_paths(&sim, "FIG 4A TEAM BEFORE", cell)?;
+    let before = planned_paths(&sim, "FIG 4A TEAM BEFORE", cell, false)?;
     let frames = record(&mut sim, "FIG 4 TEAM", cell)?;
     save(&before, &out, "fig4a_team_before.png")?;
     save(
@@ -220,8 +220,10 @@ fn run() -> Result<Vec<Summary>> {
         Behaviour::Swarm { goal, ahead: 3 },
         paper.clone(),
     )?;
+    let start = planned_paths(&sim, "FIG 5A SWARM, THE LEADER'S PATH", cell, true)?;
     let frames = record(&mut sim, "FIG 5 SWARM", cell)?;
     stages(&sim, &frames, &out, "fig5", &["a", "b", "c"])?;
+    save(&start, &out, "fig5a.png")?;
     save_gif(&frames, &out, "fig5_swarm.gif")?;
     summaries.push(done("fig. 5 swarm behind a leader", &sim, t)?);
 
@@ -339,13 +341,21 @@ fn record(sim: &mut Simulator, title: &str, cell: i64) -> Result<Vec<Canvas>> {
     }
 }
 
-/// Fig. 4a: the start, with each robot's path planned on the common field (dotted).
-fn planned_paths(sim: &Simulator, title: &str, cell: i64) -> Result<Canvas> {
+/// The start, with the paths planned on the common field (dotted): every robot's (fig. 4a),
+/// or only the leader's (fig. 5a).
+fn planned_paths(sim: &Simulator, title: &str, cell: i64, leader_only: bool) -> Result<Canvas> {
     let field = sim.fields().goal.clone().ok_or("no field")?;
     let plans: Vec<Vec<_>> = sim
         .positions()
         .iter()
-        .map(|&p| sim.diffusion().ascent(&field, p, 1000))
+        .enumerate()
+        .map(|(i, &p)| {
+            if leader_only && Some(i) != sim.leader() {
+                vec![p]
+            } else {
+                sim.diffusion().ascent(&field, p, 1000)
+            }
+        })
         .collect();
     let map = sim.diffusion().map();
     let (mut canvas, layout) = render::frame(map, cell, title, 0);

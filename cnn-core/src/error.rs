@@ -35,8 +35,9 @@ pub enum CoreError {
         /// The shape with a zero extent.
         shape: Vec<usize>,
     },
-    /// The product of the extents does not fit in memory addressing.
-    #[error("lattice shape {shape:?} is too large to address")]
+    /// The product of the extents does not fit in memory addressing, or a neighbourhood has
+    /// more than 2²⁴ offsets.
+    #[error("shape {shape:?} is too large")]
     TooLarge {
         /// The shape that overflowed.
         shape: Vec<usize>,

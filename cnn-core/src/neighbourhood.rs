@@ -156,7 +156,16 @@ fn box_offsets(
     if ndim == 0 {
         return Err(CoreError::EmptyTemplate);
     }
-    let r = isize::try_from(r).map_err(|_| CoreError::EmptyTemplate)?;
+    // At most 2²⁴ offsets: a neighbourhood that large is a mistake, not a template.
+    let side = r.checked_mul(2).and_then(|s| s.checked_add(1));
+    let too_large = || CoreError::TooLarge {
+        shape: vec![side.unwrap_or(usize::MAX); ndim],
+    };
+    let count = side.and_then(|s| u32::try_from(ndim).ok().and_then(|d| s.checked_pow(d)));
+    if count.is_none_or(|c| c > 1 << 24) {
+        return Err(too_large());
+    }
+    let r = isize::try_from(r).map_err(|_| too_large())?;
     let mut current = vec![-r; ndim];
     let mut all = Vec::new();
     loop {

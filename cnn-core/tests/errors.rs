@@ -340,3 +340,20 @@ fn observers_see_every_step_and_can_stop_the_run() {
     assert_eq!(seen, vec![(1, 0.5), (2, 0.25), (3, 0.125)]);
     assert!(!report.converged);
 }
+
+#[test]
+fn huge_neighbourhoods_are_refused() {
+    assert!(matches!(
+        Moore(5000).offsets(2),
+        Err(CoreError::TooLarge { .. })
+    ));
+    assert!(matches!(
+        VonNeumann(usize::MAX).offsets(3),
+        Err(CoreError::TooLarge { .. })
+    ));
+    assert!(matches!(
+        Moore(3).offsets(40),
+        Err(CoreError::TooLarge { .. })
+    ));
+    assert_eq!(Moore(2).offsets(3).unwrap().len(), 125);
+}

@@ -38,6 +38,15 @@ impl GridMap {
     /// A [`MapError`] naming the line of a missing header, an unknown character, a row of the
     /// wrong width, or a truncated file.
     pub fn parse_movingai(text: &str) -> Result<Self, MapError> {
+        Self::parse_movingai_limited(text, MAX_CELLS)
+    }
+
+    /// [`GridMap::parse_movingai`] with another cell limit than [`MAX_CELLS`]: the header is
+    /// checked against it before anything is allocated.
+    ///
+    /// # Errors
+    /// As for [`GridMap::parse_movingai`].
+    pub fn parse_movingai_limited(text: &str, max_cells: usize) -> Result<Self, MapError> {
         let mut lines = text
             .lines()
             .map(|l| l.trim_end_matches('\r'))
@@ -80,7 +89,7 @@ impl GridMap {
             *slot = value;
         }
         let [rows, cols] = dims;
-        check_size(rows, cols)?;
+        check_size_limited(rows, cols, max_cells)?;
         let (line, t) = header("map")?;
         if t != "map" {
             return Err(MapError::Header {
@@ -169,9 +178,13 @@ fn size_error(rows: usize, cols: usize) -> MapError {
 }
 
 fn check_size(rows: usize, cols: usize) -> Result<(), MapError> {
+    check_size_limited(rows, cols, MAX_CELLS)
+}
+
+fn check_size_limited(rows: usize, cols: usize, limit: usize) -> Result<(), MapError> {
     match rows.checked_mul(cols) {
-        Some(n) if n > 0 && n <= MAX_CELLS => Ok(()),
-        _ => Err(size_error(rows, cols)),
+        Some(n) if n > 0 && n <= limit => Ok(()),
+        _ => Err(MapError::Size { rows, cols, limit }),
     }
 }
 

@@ -361,9 +361,12 @@ impl Simulator {
         Ok(())
     }
 
-    /// Whether robot `i` still works at the current tick.
+    /// Whether robot `i` still works at the current tick (`false` for a robot that does not
+    /// exist).
     pub fn working(&self, i: usize) -> bool {
-        self.failures[i].is_none_or(|at| self.tick < at)
+        self.failures
+            .get(i)
+            .is_some_and(|f| f.is_none_or(|at| self.tick < at))
     }
 
     /// The current goal.
@@ -702,7 +705,7 @@ impl Simulator {
     /// - surround: it is within N_r(goal);
     /// - formation: the leader is on the goal and the robot is on a slot.
     pub fn reached(&self, i: usize) -> bool {
-        if !self.working(i) && self.failures[i].is_some() {
+        if !self.working(i) {
             return false;
         }
         let goal = self.goal();

@@ -134,11 +134,11 @@ impl LifeLike {
         format!("B{}/S{}", digits(self.birth), digits(self.survive))
     }
 
-    /// The next state of a cell that is `alive` with `n` live neighbours.
+    /// The next state of a cell that is `alive` with `n` live neighbours (`false` for `n > 8`).
     #[inline]
     pub fn apply(&self, alive: bool, n: u32) -> bool {
         let mask = if alive { self.survive } else { self.birth };
-        (mask >> n) & 1 == 1
+        n <= 8 && (mask >> n) & 1 == 1
     }
 }
 

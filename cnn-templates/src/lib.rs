@@ -16,7 +16,7 @@ pub use distance::{CellSize, DistanceTemplate, Metric};
 pub use error::TemplateError;
 pub use image::{ImageError, MAX_PIXELS, PixelMode, gray_level, read_png, side_by_side, write_png};
 pub use library::{Initial, LIBRARY, Outcome, Recipe, RunOptions};
-pub use rle::{Pattern, RleError, Topology};
+pub use rle::{MAX_PATTERN_CELLS, Pattern, RleError, Topology};
 pub use tem::{
     Block, Entry, LinearLayer, Setting, TemError, TemFile, network, parse_boundary, run_file,
 };

@@ -13,8 +13,9 @@
 use ndarray::Array2;
 use std::fmt::Write as _;
 
-/// The most cells a pattern (or its bounded grid) may have: 2²⁸.
-pub const MAX_CELLS: usize = 1 << 28;
+/// The most cells a pattern (or its bounded grid) may have by default: 2²⁶ (an 8192 × 8192
+/// grid); [`Pattern::parse_limited`] takes another limit.
+pub const MAX_PATTERN_CELLS: usize = 1 << 26;
 
 /// Why an RLE file could not be read. Lines and columns are 1-based.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -63,7 +64,12 @@ impl Topology {
         let (kind, size) = t.split_at_checked(1)?;
         let (w, h) = size.split_once(',')?;
         let (width, height): (usize, usize) = (w.trim().parse().ok()?, h.trim().parse().ok()?);
-        if width == 0 || height == 0 || width.checked_mul(height).is_none_or(|n| n > MAX_CELLS) {
+        if width == 0
+            || height == 0
+            || width
+                .checked_mul(height)
+                .is_none_or(|n| n > MAX_PATTERN_CELLS)
+        {
             return None;
         }
         match kind {
@@ -108,6 +114,15 @@ impl Pattern {
     /// # Errors
     /// [`RleError`] with the line and column of the problem.
     pub fn parse(text: &str) -> Result<Pattern, RleError> {
+        Self::parse_limited(text, MAX_PATTERN_CELLS)
+    }
+
+    /// [`Pattern::parse`] with another cell limit than [`MAX_PATTERN_CELLS`], checked on the header
+    /// (and on a bounded grid) before anything is allocated.
+    ///
+    /// # Errors
+    /// As for [`Pattern::parse`].
+    pub fn parse_limited(text: &str, max_cells: usize) -> Result<Pattern, RleError> {
         let err = |line: usize, column: usize, problem: String| RleError {
             line,
             column,
@@ -158,12 +173,12 @@ impl Pattern {
             let size = |v: &str| -> Result<usize, RleError> {
                 v.parse::<usize>()
                     .ok()
-                    .filter(|&n| n <= MAX_CELLS)
+                    .filter(|&n| n <= MAX_PATTERN_CELLS)
                     .ok_or_else(|| {
                         err(
                             hline,
                             part_column,
-                            format!("{:?} is not a size up to {MAX_CELLS}", v),
+                            format!("{:?} is not a size up to {MAX_PATTERN_CELLS}", v),
                         )
                     })
             };
@@ -199,12 +214,22 @@ impl Pattern {
             (Some(w), Some(h)) => (w, h),
             _ => return Err(err(hline, 1, "the header needs both x and y".into())),
         };
-        if w.checked_mul(h).is_none_or(|n| n > MAX_CELLS) {
+        if w.checked_mul(h).is_none_or(|n| n > max_cells) {
             return Err(err(
                 hline,
                 1,
-                format!("a {w} × {h} pattern has more than {MAX_CELLS} cells"),
+                format!("a {w} × {h} pattern has more than {max_cells} cells"),
             ));
+        }
+        if let Some(t) = topology {
+            let (gw, gh) = t.size();
+            if gw.checked_mul(gh).is_none_or(|n| n > max_cells) {
+                return Err(err(
+                    hline,
+                    1,
+                    format!("a {gw} × {gh} grid has more than {max_cells} cells"),
+                ));
+            }
         }
         let mut cells = Array2::<u8>::zeros((h, w));
         let (mut row, mut col) = (0usize, 0usize);
@@ -230,7 +255,7 @@ impl Pattern {
                         .unwrap_or(0)
                         .checked_mul(10)
                         .and_then(|n| n.checked_add(d as usize));
-                    count = Some(next.filter(|&n| n <= MAX_CELLS).ok_or_else(|| {
+                    count = Some(next.filter(|&n| n <= MAX_PATTERN_CELLS).ok_or_else(|| {
                         err(line, column, "a run count that is too large".into())
                     })?);
                     continue;

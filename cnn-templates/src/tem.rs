@@ -324,7 +324,15 @@ impl TemFile {
                         if tokens.len() > side {
                             warnings.push(err(l, &expected, r));
                         }
-                        rows.push(tokens.into_iter().take(side).map(parse_entry).collect());
+                        let row: Vec<Entry> =
+                            tokens.into_iter().take(side).map(parse_entry).collect();
+                        if row
+                            .iter()
+                            .any(|e| matches!(e, Entry::Number(v) if !v.is_finite()))
+                        {
+                            return Err(err(l, &format!("finite numbers in the {word} matrix"), r));
+                        }
+                        rows.push(row);
                         k += 1;
                     }
                     // Function lines define the symbols: `name flag count pairs…`.
@@ -336,14 +344,20 @@ impl TemFile {
                             k += 1;
                             continue;
                         }
-                        let first = r.split_whitespace().next().unwrap_or("");
+                        // A function line is a name and then numbers only: `a 0 2 0.95 0 1 0.05`.
+                        let mut tokens = r.split_whitespace();
+                        let first = tokens.next().unwrap_or("");
                         let starts_like_name = first
                             .chars()
                             .next()
-                            .is_some_and(|c| c.is_ascii_alphabetic());
-                        if !starts_like_name
-                            || is_keyword(&first.trim_end_matches(':').to_ascii_lowercase())
-                            || r.starts_with('%')
+                            .is_some_and(|c| c.is_ascii_alphabetic())
+                            && !first.contains(':');
+                        let rest: Vec<&str> = tokens.collect();
+                        let numeric = !rest.is_empty()
+                            && rest
+                                .iter()
+                                .all(|t| t.parse::<f64>().is_ok_and(f64::is_finite));
+                        if !starts_like_name || !numeric || is_keyword(&first.to_ascii_lowercase())
                         {
                             break;
                         }

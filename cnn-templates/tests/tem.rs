@@ -122,6 +122,27 @@ fn nonlinear_files_keep_their_symbols_and_functions() {
     assert!(t.linear_layers().is_err());
 }
 
+/// Inputs found by `cargo fuzz` (fuzz/fuzz_targets/tem.rs) that once broke the round trip.
+#[test]
+fn fuzzer_regressions_round_trip() {
+    let dir = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/regressions"));
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let text = String::from_utf8_lossy(&std::fs::read(&path).unwrap()).to_string();
+        if let Ok((file, _)) = TemFile::parse_lenient(&text) {
+            assert_eq!(
+                TemFile::parse_lenient(&file.write()).unwrap().0,
+                file,
+                "{}",
+                path.display()
+            );
+        }
+        n += 1;
+    }
+    assert!(n >= 1);
+}
+
 #[test]
 fn errors_give_the_line_and_what_was_expected() {
     let e = TemFile::parse("neighborhood: 1\nfeedback:\n0 0 0\n0 1\n0 0 0\n").unwrap_err();

@@ -138,9 +138,12 @@ pub fn draw_colour_bar(canvas: &mut Canvas, x: i64, y: i64, h: i64, lo: f64, hi:
 /// Draws each robot's path up to tick `upto` as a dotted line in its colour.
 pub fn draw_trails(canvas: &mut Canvas, layout: &Layout, trajectories: &[Vec<Cell>], upto: usize) {
     for (i, t) in trajectories.iter().enumerate() {
+        if t.is_empty() {
+            continue;
+        }
         let colour = robot_colour(i);
         let mut phase = 0;
-        let end = upto.min(t.len().saturating_sub(1));
+        let end = upto.min(t.len() - 1);
         for w in t[..=end].windows(2) {
             if w[0] != w[1] {
                 phase = canvas.line(
