@@ -227,6 +227,17 @@ impl<T: Cell> Kernel<T> {
         }
     }
 
+    /// The weight of the link that tap `k` makes at `cell`, or `None` where the tap is gated
+    /// off there.
+    #[inline]
+    pub fn link(&self, k: usize, cell: usize) -> Option<T> {
+        match &self.weights[k] {
+            TapWeight::Scalar(w) => Some(*w),
+            TapWeight::Gated { weight, bits } => bit(bits, cell).then_some(*weight),
+            TapWeight::Map(m) => Some(m[cell]),
+        }
+    }
+
     /// Every weight of tap `k` that occurs somewhere (gated-off cells excluded).
     pub fn tap_values(&self, k: usize) -> Box<dyn Iterator<Item = T> + '_> {
         match &self.weights[k] {

@@ -372,21 +372,12 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         let centre = *centre;
         let rule = &lat.rule;
         let state = &mut lat.state;
-        let weights = &rule.kernel.weights;
+        let kernel = &rule.kernel;
         let mut relax_one = |q: usize, k: usize| {
             if k == centre || !crate::kernel::bit(open, q) {
                 return;
             }
-            let w = match &weights[k] {
-                TapWeight::Scalar(w) => *w,
-                TapWeight::Gated { weight, bits } => {
-                    if !crate::kernel::bit(bits, q) {
-                        return;
-                    }
-                    *weight
-                }
-                TapWeight::Map(m) => m[q],
-            };
+            let Some(w) = kernel.link(k, q) else { return };
             let candidate = w + yc;
             if candidate > state[q] {
                 state[q] = candidate;
@@ -516,7 +507,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                         }
                     }
                     _ => {
-                        let weights = &rule.kernel.weights;
+                        let kernel = &rule.kernel;
                         halo.for_each_reader(
                             c,
                             rule.neighbourhood(),
@@ -526,16 +517,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                                 if k == centre || !crate::kernel::bit(open, q) {
                                     return;
                                 }
-                                let w = match &weights[k] {
-                                    TapWeight::Scalar(w) => *w,
-                                    TapWeight::Gated { weight, bits } => {
-                                        if !crate::kernel::bit(bits, q) {
-                                            return;
-                                        }
-                                        *weight
-                                    }
-                                    TapWeight::Map(m) => m[q],
-                                };
+                                let Some(w) = kernel.link(k, q) else { return };
                                 improve(q, w, buckets);
                             },
                         );

@@ -1,6 +1,7 @@
 //! The planner's fields against an independent Dijkstra, and the CNN dilation against plain
 //! morphology.
 
+#[path = "../../cnn-core/tests/common/mod.rs"]
 mod common;
 
 use cnn_core::Moore;
