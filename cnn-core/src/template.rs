@@ -32,6 +32,10 @@ pub trait Template<T> {
     fn offsets(&self) -> &Offsets;
 
     /// The weights of tap `k`, for `k < self.offsets().len()`.
+    ///
+    /// # Panics
+    /// The library's templates panic for `k` out of range, like slice indexing; the engine
+    /// only asks for the taps that exist.
     fn weights(&self, k: usize) -> Weights<'_, T>;
 
     /// The number of taps.

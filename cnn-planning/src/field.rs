@@ -285,13 +285,15 @@ impl Diffusion {
     }
 
     /// The moves a robot at `from` may make: `(target, cost)` for every tap of the template
-    /// that is open at `from` and lands on a free cell. The order is the template's.
+    /// that is open at `from` and lands on a free cell. The order is the template's. None from
+    /// a cell outside the map.
     pub fn moves(&self, from: Cell) -> impl Iterator<Item = (Cell, f64)> + '_ {
         let base = self.steady.base();
         let (rows, cols) = (self.map.rows(), self.map.cols());
-        let flat = from.0 * cols + from.1;
+        let inside = self.map.contains(from);
+        let flat = from.0.wrapping_mul(cols).wrapping_add(from.1);
         base.offsets().iter().enumerate().filter_map(move |(k, o)| {
-            if o[0] == 0 && o[1] == 0 {
+            if !inside || (o[0] == 0 && o[1] == 0) {
                 return None;
             }
             if let Some(gate) = self.steady.gate(k) {
@@ -311,9 +313,9 @@ impl Diffusion {
     /// The value a robot at `from` holds in `field`: `|x|` of its cell, or what the cell
     /// would take if it were free, `max(v, max_kl(|x_kl| − a_kl))`, when it is held at 0.
     pub fn own_value(&self, field: &Field, from: Cell) -> f64 {
-        let mut best = field.x[from].abs();
-        if let Some(v) = &field.v {
-            best = best.max(v[from]);
+        let mut best = field.value(from).abs();
+        if let Some(v) = field.v.as_ref().and_then(|v| v.get(from)) {
+            best = best.max(*v);
         }
         for (to, cost) in self.moves(from) {
             best = best.max(field.x[to].abs() - cost);
@@ -336,7 +338,7 @@ impl Diffusion {
             if blocked(to) {
                 continue;
             }
-            let value = field.x[to];
+            let value = field.value(to);
             let better = match best {
                 None => true,
                 Some((_, bv, bc)) => value > bv || (value == bv && cost < bc),

@@ -530,3 +530,23 @@ fn bad_setups_are_refused() {
         Err(PlanningError::Setting { what: "radius", .. })
     ));
 }
+
+#[test]
+fn moves_from_outside_the_map_are_none() {
+    let w = world(OPEN);
+    let sim = Simulator::new(
+        &w.map,
+        &w.robots,
+        Behaviour::Goal {
+            goal: w.goal.unwrap(),
+        },
+        SimConfig::default(),
+    )
+    .unwrap();
+    let d = sim.diffusion();
+    assert_eq!(d.moves((99, 99)).count(), 0);
+    let field = sim.fields().goal.clone().unwrap();
+    assert_eq!(d.own_value(&field, (99, 99)), 0.0);
+    assert!(d.best_move(&field, (99, 99), |_| false).is_none());
+    assert!(!sim.working(42) && !sim.reached(42));
+}

@@ -65,6 +65,15 @@ fn io(path: &Path, e: impl std::fmt::Display) -> ImageError {
 /// # Errors
 /// [`ImageError`] naming the file.
 pub fn read_png(path: &Path) -> Result<Array2<f64>, ImageError> {
+    read_png_limited(path, MAX_PIXELS)
+}
+
+/// [`read_png`] with another pixel limit than [`MAX_PIXELS`], checked on the header before the
+/// image is decoded.
+///
+/// # Errors
+/// As for [`read_png`].
+pub fn read_png_limited(path: &Path, max_pixels: usize) -> Result<Array2<f64>, ImageError> {
     let file = File::open(path).map_err(|e| io(path, e))?;
     let mut decoder = png::Decoder::new(BufReader::new(file));
     decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
@@ -74,12 +83,12 @@ pub fn read_png(path: &Path) -> Result<Array2<f64>, ImageError> {
     };
     let header = decoder.read_header_info().map_err(decode)?;
     let (width, height) = (header.width, header.height);
-    if (width as usize).saturating_mul(height as usize) > MAX_PIXELS {
+    if (width as usize).saturating_mul(height as usize) > max_pixels {
         return Err(ImageError::TooLarge {
             path: path.display().to_string(),
             width,
             height,
-            limit: MAX_PIXELS,
+            limit: max_pixels,
         });
     }
     let mut reader = decoder.read_info().map_err(decode)?;
@@ -89,7 +98,7 @@ pub fn read_png(path: &Path) -> Result<Array2<f64>, ImageError> {
             path: path.display().to_string(),
             width,
             height,
-            limit: MAX_PIXELS,
+            limit: max_pixels,
         })?;
     let mut buf = vec![0; size];
     let info = reader.next_frame(&mut buf).map_err(decode)?;

@@ -14,7 +14,10 @@ mod tem;
 pub use automata::{Elementary, Generations, LifeLike, Rule, RuleError};
 pub use distance::{CellSize, DistanceTemplate, Metric};
 pub use error::TemplateError;
-pub use image::{ImageError, MAX_PIXELS, PixelMode, gray_level, read_png, side_by_side, write_png};
+pub use image::{
+    ImageError, MAX_PIXELS, PixelMode, gray_level, read_png, read_png_limited, side_by_side,
+    write_png,
+};
 pub use library::{Initial, LIBRARY, Outcome, Recipe, RunOptions};
 pub use rle::{MAX_PATTERN_CELLS, Pattern, RleError, Topology};
 pub use tem::{

@@ -127,6 +127,25 @@ fn bad_files_name_themselves_and_leave_nothing_behind() {
     let text = temp("text.png");
     std::fs::write(&text, "not a png").unwrap();
     assert!(matches!(read_png(&text), Err(ImageError::Decode { .. })));
+    let big = temp("big.png");
+    encode(
+        &big,
+        4,
+        4,
+        png::ColorType::Grayscale,
+        png::BitDepth::Eight,
+        &[0; 16],
+    );
+    assert!(matches!(
+        cnn_templates::read_png_limited(&big, 15),
+        Err(ImageError::TooLarge {
+            width: 4,
+            height: 4,
+            limit: 15,
+            ..
+        })
+    ));
+    assert!(cnn_templates::read_png_limited(&big, 16).is_ok());
     let nowhere = temp("no-dir").join("out.png");
     assert!(write_png(&nowhere, Array2::zeros((2, 2)).view(), PixelMode::Gray).is_err());
     assert!(!nowhere.exists());
