@@ -73,3 +73,33 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+    /// A network's centre-only feedback (read without a halo) computes what the halo path of a
+    /// DT-CNN rule computes, bit for bit.
+    #[test]
+    fn centre_only_feedback_matches_the_halo_path(
+        a in -3.0f64..3.0,
+        seed in prop::collection::vec(-2.0f64..2.0, 60),
+        bias in prop::collection::vec(-1.0f64..1.0, 60),
+    ) {
+        use cnn_core::{DtCnnRule, StepperExt};
+        let x0 = Array2::from_shape_vec((6, 10), seed).unwrap();
+        let w = Array2::from_shape_vec((6, 10), bias).unwrap();
+        let centre = CloningTemplate::centre(2, a).unwrap();
+        let mut b = NetworkBuilder::new(x0.raw_dim(), Execution::Serial).unwrap();
+        let l = b.layer(x0.clone(), Output::Saturation, Boundary::ZeroFlux).unwrap();
+        b.feedback(l, l, &centre).unwrap().bias_map(l, w.view()).unwrap();
+        let mut net = b.build().unwrap().discrete();
+        let rule = DtCnnRule::new(&centre, w.view(), Output::Saturation).unwrap();
+        let mut dt = Synchronous::new(rule, x0, Boundary::ZeroFlux, Execution::Serial).unwrap();
+        for _ in 0..5 {
+            net.step();
+            dt.step();
+            let (p, q) = (net.state(0).unwrap().mapv(f64::to_bits), dt.state().mapv(f64::to_bits));
+            prop_assert_eq!(p, q);
+        }
+        let _ = StepperExt::run_for(&mut net, 1, |_, _| {});
+    }
+}
