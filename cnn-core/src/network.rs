@@ -84,6 +84,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
         let stages = match integrator {
             Integrator::Euler => 1,
             Integrator::Rk4 => 4,
+            Integrator::Dopri5 => 7,
         };
         Ok(Continuous {
             net: self,
@@ -98,6 +99,14 @@ impl<T: Real, D: Dimension> Network<T, D> {
             dt: real(dt),
             dt_f64: dt,
             steps: 0,
+            time: 0.0,
+            tolerance: 1e-6,
+            fsal: false,
+            next: if integrator == Integrator::Dopri5 {
+                vec![T::zero(); len]
+            } else {
+                Vec::new()
+            },
         })
     }
 
@@ -422,7 +431,7 @@ impl<T: Real> ChuaYang<T> {
     }
 }
 
-/// A fixed-step integrator for continuous time.
+/// An integrator for continuous time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 #[non_exhaustive]
 pub enum Integrator {
@@ -431,7 +440,51 @@ pub enum Integrator {
     /// The classical fourth-order Runge–Kutta method: four evaluations per step.
     #[default]
     Rk4,
+    /// Adaptive Dormand–Prince 5(4) (J. R. Dormand and P. J. Prince, 1980): fifth order, six
+    /// new evaluations per attempted step (the last of an accepted step is the first of the
+    /// next), with the step size chosen so that the local error estimate of every cell stays
+    /// within `tolerance · (1 + |x|)` (see [`Continuous::with_tolerance`]; 10⁻⁶ by default).
+    /// The `dt` given to [`Network::continuous`] is the first step tried.
+    Dopri5,
 }
+
+/// The Dormand–Prince 5(4) tableau: nodes, stage weights, and the fifth- and fourth-order
+/// weights.
+const DP_A: [&[f64]; 6] = [
+    &[1.0 / 5.0],
+    &[3.0 / 40.0, 9.0 / 40.0],
+    &[44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0],
+    &[
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+    ],
+    &[
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+    ],
+    &[
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
+];
+const DP_B4: [f64; 7] = [
+    5179.0 / 57600.0,
+    0.0,
+    7571.0 / 16695.0,
+    393.0 / 640.0,
+    -92097.0 / 339200.0,
+    187.0 / 2100.0,
+    1.0 / 40.0,
+];
 
 /// A network integrated in continuous time. Its buffers are allocated once, here, and reused
 /// by every step.
@@ -445,6 +498,13 @@ pub struct Continuous<T, D> {
     dt: T,
     dt_f64: f64,
     steps: usize,
+    /// Simulated time (adaptive steps).
+    time: f64,
+    tolerance: f64,
+    /// Whether `k[0]` holds the derivative at `x` (first-same-as-last).
+    fsal: bool,
+    /// The candidate state of an adaptive step.
+    next: Vec<T>,
 }
 
 impl<T: Real, D: Dimension> Continuous<T, D> {
@@ -461,10 +521,49 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
 
     /// The simulated time, `steps · dt`.
     pub fn time(&self) -> f64 {
-        self.steps as f64 * self.dt_f64
+        match self.integrator {
+            Integrator::Dopri5 => self.time,
+            _ => self.steps as f64 * self.dt_f64,
+        }
     }
 
-    /// The time step.
+    /// The error tolerance of [`Integrator::Dopri5`] (ignored by the fixed-step integrators).
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidTolerance`] unless it is finite and positive.
+    pub fn with_tolerance(mut self, tolerance: f64) -> Result<Self, CoreError> {
+        if !(tolerance.is_finite() && tolerance > 0.0) {
+            return Err(CoreError::InvalidTolerance {
+                what: "integration tolerance",
+                value: tolerance,
+            });
+        }
+        self.tolerance = tolerance;
+        Ok(self)
+    }
+
+    /// Steps until the simulated time reaches `t_end` (the last adaptive step is shortened to
+    /// land on it; fixed steps stop at the first time ≥ `t_end`). Returns the largest residual.
+    ///
+    /// # Errors
+    /// [`crate::RunError::Diverged`] when the state becomes NaN or infinite.
+    pub fn advance_to(&mut self, t_end: f64) -> Result<f64, crate::RunError> {
+        let mut worst: f64 = 0.0;
+        while self.time() < t_end - 1e-12 * t_end.abs().max(1.0) {
+            if self.integrator == Integrator::Dopri5 && self.time + self.dt_f64 > t_end {
+                self.dt_f64 = t_end - self.time;
+                self.dt = real(self.dt_f64);
+            }
+            let r = self.step();
+            if !r.is_finite() {
+                return Err(crate::StepperExt::divergence(self));
+            }
+            worst = worst.max(r);
+        }
+        Ok(worst)
+    }
+
+    /// The time step (for [`Integrator::Dopri5`], the step the next attempt will try).
     pub fn dt(&self) -> f64 {
         self.dt_f64
     }
@@ -529,6 +628,7 @@ impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
                     xv + dt / six * (k1[i] + two * k2[i] + two * k3[i] + k4[i])
                 })
             }
+            Integrator::Dopri5 => return self.dopri_step(cols),
         };
         self.steps += 1;
         residual
@@ -541,6 +641,96 @@ impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
     fn view(&self) -> ndarray::ArrayViewD<'_, T> {
         self.net.all_layers(&self.x)
     }
+}
+
+impl<T: Real, D: Dimension> Continuous<T, D> {
+    /// One accepted Dormand–Prince step (retrying with smaller steps as the error estimate
+    /// demands); returns `max |Δx| / h` of the accepted step, NaN if the state diverged.
+    fn dopri_step(&mut self, cols: usize) -> f64 {
+        let exec = self.net.exec;
+        if !self.fsal {
+            self.net.evaluate(&self.x, &mut self.k[0], Mode::Continuous);
+            self.fsal = true;
+        }
+        for _attempt in 0..64 {
+            let h = self.dt_f64;
+            let ht: T = real(h);
+            // Stages 2–7: tmp = x + h Σ a_ij k_j, then k_i = F(tmp); stage 7's input is the
+            // fifth-order solution.
+            for (i, row) in DP_A.iter().enumerate() {
+                let coefficients: Vec<T> = row.iter().map(|&a| ht * real::<T>(a)).collect();
+                let (done, rest) = self.k.split_at_mut(i + 1);
+                combine(exec, &mut self.tmp, &self.x, done, &coefficients, cols);
+                self.net.evaluate(&self.tmp, &mut rest[0], Mode::Continuous);
+            }
+            // The error of the embedded fourth-order solution, scaled per cell.
+            let tol = self.tolerance;
+            let b5 = DP_A[5];
+            let (x, tmp, k) = (&self.x, &self.tmp, &self.k);
+            let error = for_each_row(exec, &mut self.next, cols, |row, out| {
+                let first = row * cols;
+                let mut worst = 0.0f64;
+                for (j, o) in out.iter_mut().enumerate() {
+                    let c = first + j;
+                    let mut e = T::zero();
+                    for (s, &b4) in DP_B4.iter().enumerate() {
+                        let b = b5.get(s).copied().unwrap_or(0.0);
+                        e = e + real::<T>(b - b4) * k[s][c];
+                    }
+                    let size =
+                        crate::Cell::to_f64(x[c].abs()).max(crate::Cell::to_f64(tmp[c].abs()));
+                    let scale = tol * (1.0 + size);
+                    let r = crate::Cell::to_f64((e * ht).abs()) / scale;
+                    worst = max_residual(worst, r);
+                    *o = tmp[c];
+                }
+                worst
+            });
+            if !error.is_finite() {
+                self.x.copy_from_slice(&self.tmp);
+                return f64::NAN;
+            }
+            let factor = if error == 0.0 {
+                5.0
+            } else {
+                (0.9 * error.powf(-0.2)).clamp(0.2, 5.0)
+            };
+            if error <= 1.0 || h <= 1e-12 {
+                let inv = 1.0 / h;
+                let residual = self
+                    .x
+                    .iter()
+                    .zip(&self.next)
+                    .fold(0.0, |m, (&a, &b)| max_residual(m, a.distance(b) * inv));
+                std::mem::swap(&mut self.x, &mut self.next);
+                self.k.swap(0, 6);
+                self.time += h;
+                self.steps += 1;
+                self.dt_f64 = h * factor;
+                self.dt = real(self.dt_f64);
+                return residual;
+            }
+            self.dt_f64 = h * factor;
+            self.dt = real(self.dt_f64);
+        }
+        f64::NAN
+    }
+}
+
+/// `tmp = x + Σ_j c_j k_j`, the terms added in order.
+fn combine<T: Real>(exec: Execution, tmp: &mut [T], x: &[T], k: &[Vec<T>], c: &[T], cols: usize) {
+    for_each_row(exec, tmp, cols, |row, t| {
+        let first = row * cols;
+        for (j, t) in t.iter_mut().enumerate() {
+            let i = first + j;
+            let mut acc = T::zero();
+            for (kj, &cj) in k.iter().zip(c) {
+                acc = acc + cj * kj[i];
+            }
+            *t = x[i] + acc;
+        }
+        0.0
+    });
 }
 
 /// `tmp = x + h·k`.

@@ -110,3 +110,88 @@ proptest! {
         }
     }
 }
+
+/// Adaptive Dormand–Prince: lands on t = 1 exactly, keeps the error near its tolerance, and
+/// takes fewer steps for a looser one.
+#[test]
+fn dopri5_meets_its_tolerance_against_the_analytic_solution() {
+    let x0 = Array1::from(vec![0.0, 1.0, -2.0, 3.0, 0.25]);
+    let w = Array1::from(vec![1.0, -1.0, 0.5, 0.0, -0.75]);
+    let mut steps = Vec::new();
+    for tol in [1e-4, 1e-7, 1e-10] {
+        let mut b = NetworkBuilder::new(x0.raw_dim(), Execution::Serial).unwrap();
+        let l = b
+            .layer(x0.clone(), Output::Saturation, Boundary::Fixed(0.0))
+            .unwrap();
+        b.bias_map(l, w.view()).unwrap();
+        let mut sim = b
+            .build()
+            .unwrap()
+            .continuous(Integrator::Dopri5, 0.01)
+            .unwrap()
+            .with_tolerance(tol)
+            .unwrap();
+        sim.advance_to(1.0).unwrap();
+        assert!((sim.time() - 1.0).abs() < 1e-12, "time {}", sim.time());
+        let x = sim.state(0).unwrap();
+        let worst = x
+            .iter()
+            .zip(&x0)
+            .zip(&w)
+            .map(|((&x, &x0), &w)| (x - (w + (x0 - w) * (-1.0f64).exp())).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 50.0 * tol, "tolerance {tol}: error {worst}");
+        steps.push(sim.steps());
+    }
+    assert!(steps[0] < steps[1] && steps[1] < steps[2], "{steps:?}");
+    assert!(matches!(
+        NetworkBuilder::<f64, _>::new(ndarray::Ix1(2), Execution::Serial).map(|mut b| {
+            b.layer(Array1::zeros(2), Output::Saturation, Boundary::Fixed(0.0))
+                .unwrap();
+            b.build()
+                .unwrap()
+                .continuous(Integrator::Dopri5, 0.1)
+                .unwrap()
+                .with_tolerance(0.0)
+        }),
+        Ok(Err(cnn_core::CoreError::InvalidTolerance { .. }))
+    ));
+}
+
+#[test]
+fn dopri5_settles_a_coupled_network_the_same_serially_and_in_parallel() {
+    let template = ChuaYang {
+        a: symmetric(2.0, [0.3, -0.2, 0.1, 0.4]),
+        b: CloningTemplate::new(
+            Moore(1),
+            2,
+            vec![0.5, -0.25, 0.1, 0.2, 1.0, -0.3, 0.0, 0.2, -0.1],
+        )
+        .unwrap(),
+        z: 0.1,
+    };
+    let u = Array2::from_shape_fn((12, 9), |(i, j)| ((i * 7 + j * 3) % 5) as f64 / 2.0 - 1.0);
+    let run = |exec| {
+        let net = template
+            .network(
+                u.view(),
+                Array2::zeros((12, 9)),
+                Boundaries::both(Boundary::ZeroFlux),
+                Output::Saturation,
+                exec,
+            )
+            .unwrap();
+        let mut sim = net.continuous(Integrator::Dopri5, 0.05).unwrap();
+        let report = sim
+            .run_until_stable(&Stop::new(1e-8, 100_000).unwrap())
+            .unwrap();
+        assert!(report.converged);
+        let y = sim.output(0).unwrap();
+        assert!(y.iter().all(|v| (v.abs() - 1.0).abs() < 1e-6));
+        (
+            sim.view().iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            sim.steps(),
+        )
+    };
+    assert_eq!(run(Execution::Serial), run(Execution::Parallel));
+}
