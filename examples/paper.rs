@@ -222,7 +222,7 @@ fn run() -> Result<Vec<Summary>> {
     )?;
     let start = planned_paths(&sim, "FIG 5A SWARM, THE LEADER'S PATH", cell, true)?;
     let frames = record(&mut sim, "FIG 5 SWARM", cell)?;
-    stages(&sim, &frames, &out, "fig5", &["a", "b", "c"])?;
+    stages(&frames, &out, "fig5", &["a", "b", "c"])?;
     save(&start, &out, "fig5a.png")?;
     save_gif(&frames, &out, "fig5_swarm.gif")?;
     summaries.push(done("fig. 5 swarm behind a leader", &sim, t)?);
@@ -253,7 +253,7 @@ fn run() -> Result<Vec<Summary>> {
         };
         let mut sim = Simulator::new(&w.map, &w.robots, behaviour, paper.clone())?;
         let frames = record(&mut sim, label, cell)?;
-        stages(&sim, &frames, &out, file, &["a", "b", "c", "d"])?;
+        stages(&frames, &out, file, &["a", "b", "c", "d"])?;
         save_gif(&frames, &out, &format!("{file}.gif"))?;
         summaries.push(done(name, &sim, t)?);
     }
@@ -269,7 +269,7 @@ fn run() -> Result<Vec<Summary>> {
     };
     let mut sim = Simulator::new(&w.map, &w.robots, behaviour, paper.clone())?;
     let frames = record(&mut sim, "FIG 7 TRIANGLE", cell)?;
-    stages(&sim, &frames, &out, "fig7", &["a", "b", "c", "d"])?;
+    stages(&frames, &out, "fig7", &["a", "b", "c", "d"])?;
     save_gif(&frames, &out, "fig7_triangle.gif")?;
     summaries.push(done("fig. 7 triangle, narrow passage", &sim, t)?);
 
@@ -288,7 +288,7 @@ fn run() -> Result<Vec<Summary>> {
     };
     let mut sim = Simulator::new(&w.map, &w.robots, behaviour, paper.clone())?;
     let frames = record(&mut sim, "MOVING GOAL", cell)?;
-    stages(&sim, &frames, &out, "moving_goal", &["a", "b", "c"])?;
+    stages(&frames, &out, "moving_goal", &["a", "b", "c"])?;
     save_gif(&frames, &out, "moving_goal.gif")?;
     summaries.push(done("moving goal, surrounded", &sim, t)?);
 
@@ -304,7 +304,7 @@ fn run() -> Result<Vec<Summary>> {
     let mut sim = Simulator::new(&w.map, &w.robots, behaviour, paper.clone())?;
     sim.fail(2, 4)?;
     let frames = record(&mut sim, "ONE ROBOT FAILS", cell)?;
-    stages(&sim, &frames, &out, "failure", &["a", "b", "c"])?;
+    stages(&frames, &out, "failure", &["a", "b", "c"])?;
     save_gif(&frames, &out, "failure.gif")?;
     summaries.push(done("chain, one robot stops working", &sim, t)?);
 
@@ -367,13 +367,7 @@ fn planned_paths(sim: &Simulator, title: &str, cell: i64, leader_only: bool) -> 
 }
 
 /// Writes evenly spaced stages of a run (first and last included) as `{stem}{letter}.png`.
-fn stages(
-    sim: &Simulator,
-    frames: &[Canvas],
-    out: &Path,
-    stem: &str,
-    letters: &[&str],
-) -> Result<()> {
+fn stages(frames: &[Canvas], out: &Path, stem: &str, letters: &[&str]) -> Result<()> {
     let last = frames.len() - 1;
     for (k, letter) in letters.iter().enumerate() {
         let tick = if letters.len() == 1 {
@@ -383,7 +377,6 @@ fn stages(
         };
         save(&frames[tick], out, &format!("{stem}{letter}.png"))?;
     }
-    let _ = sim;
     Ok(())
 }
 

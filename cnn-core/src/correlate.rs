@@ -16,12 +16,11 @@ use ndarray::{Array, ArrayView, Dimension};
 ///
 /// ```
 /// use cnn_core::{correlate, Boundary, CloningTemplate, Execution, SumProduct};
-/// use ndarray::{arr1, arr2};
+/// use ndarray::arr1;
 /// // Correlation, not convolution: weight on the east tap reads the east neighbour.
 /// let east = CloningTemplate::from_dense(arr1(&[0.0, 0.0, 1.0]).view())?;
 /// let out = correlate::<SumProduct, _, _>(&east, arr1(&[1.0, 2.0, 3.0]).view(), Boundary::Fixed(0.0), Execution::Serial)?;
 /// assert_eq!(out, arr1(&[2.0, 3.0, 0.0]));
-/// # let _ = arr2(&[[0.0]]);
 /// # Ok::<(), cnn_core::CoreError>(())
 /// ```
 ///

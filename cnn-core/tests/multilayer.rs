@@ -84,7 +84,7 @@ proptest! {
         seed in prop::collection::vec(-2.0f64..2.0, 60),
         bias in prop::collection::vec(-1.0f64..1.0, 60),
     ) {
-        use cnn_core::{DtCnnRule, StepperExt};
+        use cnn_core::DtCnnRule;
         let x0 = Array2::from_shape_vec((6, 10), seed).unwrap();
         let w = Array2::from_shape_vec((6, 10), bias).unwrap();
         let centre = CloningTemplate::centre(2, a).unwrap();
@@ -100,6 +100,5 @@ proptest! {
             let (p, q) = (net.state(0).unwrap().mapv(f64::to_bits), dt.state().mapv(f64::to_bits));
             prop_assert_eq!(p, q);
         }
-        let _ = StepperExt::run_for(&mut net, 1, |_, _| {});
     }
 }

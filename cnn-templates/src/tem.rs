@@ -508,11 +508,9 @@ impl TemFile {
         if !multi {
             layers.push(LinearLayer::default());
         }
-        let mut radius = 1;
         for b in &self.blocks {
             match b {
-                Block::Neighborhood(r) => radius = *r,
-                Block::NrLayers(_) => {}
+                Block::Neighborhood(_) | Block::NrLayers(_) => {}
                 Block::Layer(k) => {
                     let index = k.checked_sub(1).ok_or(TemplateError::Unsupported {
                         feature: "layer 0".to_string(),
@@ -540,7 +538,6 @@ impl TemFile {
                         });
                     }
                     let side = rows.len();
-                    let _ = radius;
                     let values: Vec<f64> = rows
                         .iter()
                         .flatten()
