@@ -358,9 +358,8 @@ pub struct ActiveSet<T, D, R> {
     loffsets: Vec<isize>,
     /// Cells to recompute in the next step.
     frontier: Vec<usize>,
-    /// `stamp[c] == epoch` when `c` is already in the frontier.
-    stamp: Vec<u32>,
-    epoch: u32,
+    /// Bit `c` is set when `c` is in the frontier: a bitset small enough to stay in cache.
+    queued: Vec<u64>,
     changes: Vec<(usize, T)>,
     scratch: Scratch,
     /// Cells whose readers and mirrors need no coordinates: one bit per cell.
@@ -386,8 +385,15 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
             lat,
             loffsets,
             frontier: (0..n).collect(),
-            stamp: vec![1; n],
-            epoch: 1,
+            queued: {
+                let mut q = vec![u64::MAX; n.div_ceil(64)];
+                if n % 64 != 0 {
+                    if let Some(last) = q.last_mut() {
+                        *last = (1u64 << (n % 64)) - 1;
+                    }
+                }
+                q
+            },
             changes: Vec::new(),
             scratch: Scratch::default(),
         })
@@ -412,15 +418,15 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
     /// Schedules `cell` (flat C-order index) to be recomputed in the next step. Out-of-range
     /// indices are ignored.
     pub fn touch(&mut self, cell: usize) {
-        if cell < self.stamp.len() && self.stamp[cell] != self.epoch {
-            self.stamp[cell] = self.epoch;
+        if cell < self.lat.state.len() && !crate::kernel::bit(&self.queued, cell) {
+            self.queued[cell / 64] |= 1 << (cell % 64);
             self.frontier.push(cell);
         }
     }
 
     /// Schedules every cell to be recomputed in the next step.
     pub fn touch_all(&mut self) {
-        for c in 0..self.stamp.len() {
+        for c in 0..self.lat.state.len() {
             self.touch(c);
         }
     }
@@ -441,14 +447,17 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
     }
 
     fn schedule_readers(&mut self, cell: usize) {
-        let (stamp, frontier, epoch) = (&mut self.stamp, &mut self.frontier, self.epoch);
+        let (queued, frontier) = (&mut self.queued, &mut self.frontier);
+        let mut queue = |q: usize| {
+            let (word, bit) = (q / 64, 1u64 << (q % 64));
+            if queued[word] & bit == 0 {
+                queued[word] |= bit;
+                frontier.push(q);
+            }
+        };
         if crate::kernel::bit(&self.deep, cell) {
             for &lo in &self.loffsets {
-                let q = (cell as isize - lo) as usize;
-                if stamp[q] != epoch {
-                    stamp[q] = epoch;
-                    frontier.push(q);
-                }
+                queue((cell as isize - lo) as usize);
             }
             return;
         }
@@ -458,12 +467,7 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
             offsets,
             &self.loffsets,
             &mut self.scratch,
-            &mut |q, _| {
-                if stamp[q] != epoch {
-                    stamp[q] = epoch;
-                    frontier.push(q);
-                }
-            },
+            &mut |q, _| queue(q),
         );
     }
 }
@@ -482,12 +486,10 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Stepper for ActiveSet<T, D, R> {
                 self.changes.push((cell, new));
             }
         }
-        self.frontier.clear();
-        self.epoch = self.epoch.wrapping_add(1);
-        if self.epoch == 0 {
-            self.stamp.fill(0);
-            self.epoch = 1;
+        for &c in &self.frontier {
+            self.queued[c / 64] &= !(1u64 << (c % 64));
         }
+        self.frontier.clear();
         let changes = std::mem::take(&mut self.changes);
         for &(cell, new) in &changes {
             self.lat.state[cell] = new;
