@@ -28,7 +28,7 @@ pub use error::{CoreError, RunError};
 pub use execution::Execution;
 pub use neighbourhood::{Custom, Moore, Neighbourhood, Offsets, VonNeumann};
 pub use network::{ChuaYang, Continuous, Discrete, Integrator, Network, NetworkBuilder};
-pub use ordered::Ordered;
+pub use ordered::{Ordered, Repair};
 pub use output::Output;
 pub use rule::{DtCnnRule, FnRule, LocalRule, MaxPlusRule};
 pub use run::{Report, Stepper, StepperExt, Stop};

@@ -16,6 +16,9 @@ use ndarray::{Array, ArrayView, Dimension};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
+mod repair;
+pub use repair::Repair;
+
 /// The most buckets the bucket queue may use before the solver switches to a binary heap.
 const MAX_BUCKETS: f64 = 65_536.0;
 
@@ -73,6 +76,10 @@ pub struct Ordered<T, D> {
     /// Whether the halo lags behind the state.
     halo_stale: bool,
     solved: bool,
+    /// The cells a queue run starts from.
+    seeds: Vec<u32>,
+    /// The incremental repair's bookkeeping (see [`Ordered::repair`]).
+    repair: repair::Book<T>,
 }
 
 /// A heap entry ordered by value, largest first.
@@ -145,6 +152,8 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             before: Vec::new(),
             halo_stale: false,
             solved: false,
+            seeds: Vec::new(),
+            repair: repair::Book::new(words),
         })
     }
 
@@ -161,6 +170,8 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// The rule, for editing its inputs; the next step solves again from the current state.
     pub fn rule_mut(&mut self) -> &mut MaxPlusRule<T> {
         self.solved = false;
+        self.repair.forget();
+        self.repair.costs = None;
         &mut self.lat.rule
     }
 
@@ -195,6 +206,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         self.lat.refill();
         self.halo_stale = false;
         self.solved = false;
+        self.repair.forget();
         Ok(())
     }
 
@@ -215,6 +227,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         let src = self.lat.rule.source(value);
         self.lat.halo.set(cell, src, &mut self.scratch);
         self.solved = false;
+        self.repair.forget();
         Ok(())
     }
 
@@ -232,6 +245,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// the ordered propagation from those keys then finds the synchronous fixed point (see
     /// the type's documentation).
     fn solve(&mut self) -> f64 {
+        self.repair.forget();
         self.fresh_halo();
         self.before.clear();
         self.before.extend_from_slice(&self.lat.state);
@@ -304,23 +318,21 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 }
             }
         }
-        let (min_cost, max_cost) = cost_range(&self.lat.rule);
         let top = self
             .lat
             .state
             .iter()
             .copied()
             .fold(T::neg_infinity(), |m, v| if v > m { v } else { m });
-        let buckets =
-            if min_cost > 0.0 && max_cost.is_finite() && max_cost / min_cost <= MAX_BUCKETS {
-                Some(((max_cost / min_cost).ceil() as usize + 2, min_cost))
-            } else {
-                None
-            };
-        match buckets {
-            Some((count, width)) => self.run_buckets(top, count, width),
-            None => self.run_heap(),
-        }
+        let seed = self.seed_threshold();
+        self.seeds.clear();
+        self.seeds.extend(
+            (0u32..)
+                .zip(&self.lat.state)
+                .filter(|&(_, &v)| v > seed)
+                .map(|(c, _)| c),
+        );
+        self.run_queue::<false>(top);
         // Back from y to x: robots (u = −1) hold −y, cells with u = 0 hold 0, and fixed cells
         // keep their value.
         let rule = &self.lat.rule;
@@ -349,6 +361,19 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         });
         self.before = before;
         residual
+    }
+
+    /// Propagates from `self.seeds` in order of value, with a bucket queue when the costs
+    /// allow one and a binary heap otherwise; `top` is the largest seed value.
+    fn run_queue<const TRACK: bool>(&mut self, top: T) {
+        let rule = &self.lat.rule;
+        let (min_cost, max_cost) = *self.repair.costs.get_or_insert_with(|| cost_range(rule));
+        if min_cost > 0.0 && max_cost.is_finite() && max_cost / min_cost <= MAX_BUCKETS {
+            let count = (max_cost / min_cost).ceil() as usize + 2;
+            self.run_buckets::<TRACK>(top, count, min_cost);
+        } else {
+            self.run_heap::<TRACK>();
+        }
     }
 
     fn relax(
@@ -432,7 +457,9 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         fresh
     }
 
-    fn run_buckets(&mut self, top: T, count: usize, width: f64) {
+    /// Runs the bucket queue from `self.seeds`; with `TRACK`, every expanded cell is also
+    /// recorded in the repair's list of touched cells.
+    fn run_buckets<const TRACK: bool>(&mut self, top: T, count: usize, width: f64) {
         // A power of two, so that the circular index is a mask.
         let count = count.next_power_of_two();
         let mask = count as u64 - 1;
@@ -443,13 +470,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             move |v: T| -> u64 { ((top - crate::Cell::to_f64(v)) * inv).max(0.0) as i64 as u64 };
         self.buckets.resize_with(count, Vec::new);
         self.buckets.iter_mut().for_each(Vec::clear);
-        let mut live = 0usize;
-        let seed = self.seed_threshold();
-        for (c, &v) in self.lat.state.iter().enumerate() {
-            if v > seed {
-                self.buckets[(index(v) & mask) as usize].push(c as u32);
-                live += 1;
-            }
+        let mut live = self.seeds.len();
+        for &c in &self.seeds {
+            let v = self.lat.state[c as usize];
+            self.buckets[(index(v) & mask) as usize].push(c);
         }
         let mut current = 0u64;
         // The hot loop works on plain fields and a small table of the taps, so that nothing
@@ -463,9 +487,11 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             deep,
             buckets,
             centre,
+            repair,
             ..
         } = self;
         let centre = *centre;
+        let touched = &mut repair.touched;
         let crate::schedule::Lattice {
             rule, state, halo, ..
         } = lat;
@@ -481,6 +507,9 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                     continue;
                 }
                 expanded[word] |= bit;
+                if TRACK {
+                    touched.push(c as u32);
+                }
                 let yc = state[c];
                 let mut improve = |q: usize, w: T, buckets: &mut Vec<Vec<u32>>| {
                     let candidate = w + yc;
@@ -528,18 +557,19 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         }
     }
 
-    fn run_heap(&mut self) {
+    /// Runs the binary heap from `self.seeds`; `TRACK` as for [`Ordered::run_buckets`].
+    fn run_heap<const TRACK: bool>(&mut self) {
         self.heap.clear();
-        let seed = self.seed_threshold();
-        for (c, &v) in self.lat.state.iter().enumerate() {
-            if v > seed {
-                self.heap.push(Entry(v, c as u32));
-            }
+        for &c in &self.seeds {
+            self.heap.push(Entry(self.lat.state[c as usize], c));
         }
         while let Some(Entry(_, c)) = self.heap.pop() {
             let c = c as usize;
             if !self.take(c) {
                 continue;
+            }
+            if TRACK {
+                self.repair.touched.push(c as u32);
             }
             self.relax(c, |_, heap, q, v| heap.push(Entry(v, q as u32)));
         }

@@ -1,0 +1,551 @@
+//! Incremental repair: the least fixed point of the ordered schedule kept up to date while a
+//! few inputs change, at a cost that grows with what the change reaches, not with the lattice.
+//!
+//! The invariant is that the state is the least fixed point of the current inputs: the state
+//! a solve reaches from the *basal* state (held cells at their values, every other cell 0).
+//! An edit can raise support (a cell opens, a floor rises), lower it (a cell closes, a floor
+//! falls, a held cell changes), or, under [`Output::Abs`], only flip the sign of a cell (a gain
+//! of 1 becomes −1: a robot in paper.md eq. 10), which changes nothing its neighbours read.
+//!
+//! A repair, in the spirit of LPA* and the dynamic shortest-path algorithm of Ramalingam and
+//! Reps:
+//! 1. every cell whose support was lowered is *reset*; so is, in order of decreasing value,
+//!    every cell that no longer has a neighbour (or its own floor) giving it its value;
+//! 2. the reset cells and the raised cells are seeded with what their neighbours give them
+//!    now, and the ordered propagation of the full solve runs from those seeds only.
+//!
+//! Every value is a sum along a chain of links that the full solve also computes, in the
+//! same order of operations, so the repaired state equals a solve from nothing bit for bit.
+
+use super::{Entry, Ordered, has_zero_cost};
+use crate::cell::{Cell, Real};
+use crate::error::CoreError;
+use crate::kernel::bit;
+use crate::output::Output;
+use crate::rule::LocalRule;
+use ndarray::Dimension;
+use std::collections::BinaryHeap;
+
+/// What one call of [`Ordered::repair`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Repair {
+    /// Whether the state was solved from the basal state instead of repaired: on the first
+    /// repair, after [`Ordered::reset`], [`Ordered::set_cell`], [`Ordered::rule_mut`] or a
+    /// plain step, or when the values are so large that a step's cost could round away.
+    pub from_scratch: bool,
+    /// Cells whose inputs were edited since the last repair.
+    pub edited: usize,
+    /// Cells whose support was removed, reset and refilled.
+    pub reset: usize,
+    /// Cells expanded by the ordered propagation.
+    pub expanded: usize,
+}
+
+/// The inputs of a cell when it was first edited after a repair.
+#[derive(Debug, Clone, Copy)]
+struct Edit<T> {
+    cell: u32,
+    gain: T,
+    floor: T,
+    held: bool,
+    value: T,
+}
+
+/// The repair's bookkeeping, kept in the solver so that repairs allocate nothing once warm.
+#[derive(Debug, Clone)]
+pub(in crate::ordered) struct Book<T> {
+    /// The state is the least fixed point of the inputs before the pending edits.
+    least: bool,
+    edits: Vec<Edit<T>>,
+    edited: Vec<u64>,
+    /// Open cells with a negative gain, which hold −y (maybe stale: checked when used).
+    negative: Vec<u32>,
+    marked: Vec<u64>,
+    roots: Vec<(u32, T)>,
+    raises: Vec<u32>,
+    held: Vec<(u32, T)>,
+    candidates: BinaryHeap<Entry<T>>,
+    /// Cells reset or expanded by the running repair (or the run that tracks them).
+    pub(in crate::ordered) touched: Vec<u32>,
+    /// The smallest positive and largest finite cost of the rule, once computed.
+    pub(in crate::ordered) costs: Option<(f64, f64)>,
+    /// The largest |value| so far: with the smallest cost, it tells whether sums can round.
+    scale: f64,
+}
+
+impl<T: Real> Book<T> {
+    pub(in crate::ordered) fn new(words: usize) -> Self {
+        Book {
+            least: false,
+            edits: Vec::new(),
+            edited: vec![0; words],
+            negative: Vec::new(),
+            marked: vec![0; words],
+            roots: Vec::new(),
+            raises: Vec::new(),
+            held: Vec::new(),
+            candidates: BinaryHeap::new(),
+            touched: Vec::new(),
+            costs: None,
+            scale: 0.0,
+        }
+    }
+
+    /// The state may no longer be the least fixed point: the next repair starts from scratch.
+    pub(in crate::ordered) fn forget(&mut self) {
+        self.least = false;
+        for e in self.edits.drain(..) {
+            let c = e.cell as usize;
+            self.edited[c / 64] &= !(1u64 << (c % 64));
+        }
+    }
+}
+
+fn set_bit(bits: &mut [u64], i: usize, on: bool) {
+    let (w, b) = (i / 64, 1u64 << (i % 64));
+    if on {
+        bits[w] |= b;
+    } else {
+        bits[w] &= !b;
+    }
+}
+
+impl<T: Real, D: Dimension> Ordered<T, D> {
+    /// Sets the gain u of one cell (C-order index), for the next [`Ordered::repair`] (or
+    /// step).
+    ///
+    /// # Errors
+    /// [`CoreError::OutOfBounds`], or [`CoreError::NotMonotone`] for a gain other than 0 or 1
+    /// (or −1 with the abs output).
+    pub fn set_gain(&mut self, cell: usize, u: T) -> Result<(), CoreError> {
+        self.check_index(cell)?;
+        let abs = self.lat.rule.output() == Output::Abs;
+        if !(u == T::zero() || u == T::one() || (abs && u == -T::one())) {
+            return Err(CoreError::NotMonotone {
+                what: "gain u (must be 0 or 1, or -1 with the abs output)",
+                value: u.to_f64(),
+            });
+        }
+        if self.gain_at(cell) != u {
+            self.note(cell);
+            self.lat.rule.gain_mut()[cell] = u;
+        }
+        Ok(())
+    }
+
+    /// Sets the floor v of one cell (C-order index); −∞ means no floor.
+    ///
+    /// # Errors
+    /// [`CoreError::OutOfBounds`], or [`CoreError::NonFiniteValue`] for NaN or +∞.
+    pub fn set_floor(&mut self, cell: usize, v: T) -> Result<(), CoreError> {
+        self.check_index(cell)?;
+        if v.is_nan() || v == T::infinity() {
+            return Err(CoreError::NonFiniteValue {
+                what: "floor v",
+                cell: crate::grid::unravel(cell, &self.lat.halo.geom.shape),
+                value: v.to_f64(),
+            });
+        }
+        if self.floor_at(cell) != v {
+            self.note(cell);
+            self.lat.rule.floor_mut()[cell] = v;
+        }
+        Ok(())
+    }
+
+    /// Holds one cell (C-order index) at `value`, or releases it with `None`.
+    ///
+    /// # Errors
+    /// [`CoreError::OutOfBounds`], or [`CoreError::NonFiniteValue`] for a non-finite value.
+    pub fn set_held(&mut self, cell: usize, value: Option<T>) -> Result<(), CoreError> {
+        self.check_index(cell)?;
+        if let Some(v) = value.filter(|v| !Cell::is_finite(*v)) {
+            return Err(CoreError::NonFiniteValue {
+                what: "held value",
+                cell: crate::grid::unravel(cell, &self.lat.halo.geom.shape),
+                value: v.to_f64(),
+            });
+        }
+        let held = self.held_at(cell);
+        if held == value.is_some() && value.is_none_or(|v| v == self.lat.state[cell]) {
+            return Ok(());
+        }
+        self.note(cell);
+        self.lat.rule.fixed_mut()[cell] = value.is_some();
+        if let Some(v) = value {
+            self.fresh_halo();
+            self.lat.state[cell] = v;
+            let src = self.lat.rule.source(v);
+            self.lat.halo.set(cell, src, &mut self.scratch);
+        }
+        Ok(())
+    }
+
+    /// Whether the state is the least fixed point of the inputs as they were at the last
+    /// repair (edits since then are pending).
+    pub fn is_repaired(&self) -> bool {
+        self.repair.least
+    }
+
+    /// What the rule gives `cell` (C-order index) if it were open, gain 1 and not held:
+    /// `max(v, max_kl (w_kl + f(x_kl)))` over the current state, centre tap included. For a
+    /// robot's cell under paper.md eq. 10 this is its value whether the robot is a −1 or an
+    /// obstacle 0. `None` outside the lattice.
+    pub fn open_value(&mut self, cell: usize) -> Option<T> {
+        if cell >= self.lat.state.len() {
+            return None;
+        }
+        self.fresh_halo();
+        let window = self.lat.window(cell);
+        let acc = self
+            .lat
+            .rule
+            .kernel
+            .accumulate_cell::<crate::MaxPlus>(T::neg_infinity(), &window);
+        Some(<crate::MaxPlus as crate::Semiring<T>>::add(
+            self.floor_at(cell),
+            acc,
+        ))
+    }
+
+    /// Brings the state to the least fixed point of the current inputs: the state that
+    /// [`Ordered::reset`] to the basal state (held cells at their values, 0 elsewhere)
+    /// followed by a step would reach, bit for bit.
+    ///
+    /// The first repair solves from scratch. Later ones recompute only what the edits since
+    /// the previous repair reach (see the module notes): under paper.md eq. 10, a robot that
+    /// moves (its gain −1 moving to another cell) costs a few cells, a new obstacle costs
+    /// the cells whose best path it cut.
+    ///
+    /// # Complexity
+    /// From scratch as a step. Otherwise O(E + (R + A) log R), E edits, R cells whose support
+    /// was removed, A cells expanded by the propagation.
+    pub fn repair(&mut self) -> Repair {
+        let edited = self.repair.edits.len();
+        let min_cost = self.costs().0;
+        let exact = min_cost > 0.0
+            && !has_zero_cost(&self.lat.rule)
+            && self.repair.scale * f64::EPSILON * 8.0 < min_cost;
+        if !self.repair.least || !exact {
+            return self.repair_from_scratch(edited);
+        }
+        if edited == 0 {
+            return Repair::default();
+        }
+        self.fresh_halo();
+        let abs = self.lat.rule.output() == Output::Abs;
+        let edits = std::mem::take(&mut self.repair.edits);
+        self.classify(&edits, abs);
+        let reset = self.mark();
+        self.seed();
+        let top = self
+            .seeds
+            .iter()
+            .map(|&c| self.lat.state[c as usize])
+            .fold(T::neg_infinity(), |m, v| if v > m { v } else { m });
+        let before = self.repair.touched.len();
+        if !self.seeds.is_empty() {
+            self.repair.scale = self.repair.scale.max(top.to_f64().abs());
+            self.run_queue::<true>(top);
+        }
+        let expanded = self.repair.touched.len() - before;
+        self.finish(&edits, abs);
+        self.repair.edits = edits;
+        self.repair.edits.clear();
+        self.solved = true;
+        Repair {
+            from_scratch: false,
+            edited,
+            reset,
+            expanded,
+        }
+    }
+
+    fn repair_from_scratch(&mut self, edited: usize) -> Repair {
+        let held = self.lat.rule.fixed.as_deref();
+        for (q, x) in self.lat.state.iter_mut().enumerate() {
+            if !held.is_some_and(|f| f[q]) {
+                *x = T::zero();
+            }
+        }
+        self.lat.refill();
+        self.halo_stale = false;
+        self.solved = false;
+        crate::Stepper::step(self);
+        self.lat.refill();
+        self.halo_stale = false;
+        self.expanded.iter_mut().for_each(|w| *w = 0);
+        let book = &mut self.repair;
+        book.forget();
+        let rule = &self.lat.rule;
+        book.negative.clear();
+        if let Some(gain) = &rule.gain {
+            book.negative.extend(
+                (0u32..)
+                    .zip(gain)
+                    .filter(|&(q, &u)| {
+                        u < T::zero() && !rule.fixed.as_ref().is_some_and(|f| f[q as usize])
+                    })
+                    .map(|(q, _)| q),
+            );
+        }
+        book.scale = self
+            .lat
+            .state
+            .iter()
+            .fold(0.0, |m: f64, &x| m.max(x.to_f64().abs()));
+        book.least = true;
+        Repair {
+            from_scratch: true,
+            edited,
+            reset: 0,
+            expanded: self.lat.state.len(),
+        }
+    }
+
+    /// Sorts the edits into roots (support lowered) and raises, updates the open bits, and
+    /// turns every cell that may hold −y into y.
+    fn classify(&mut self, edits: &[Edit<T>], abs: bool) {
+        let zero = T::zero();
+        let mut roots = std::mem::take(&mut self.repair.roots);
+        let mut raises = std::mem::take(&mut self.repair.raises);
+        let mut held = std::mem::take(&mut self.repair.held);
+        roots.clear();
+        raises.clear();
+        held.clear();
+        for e in edits {
+            let q = e.cell as usize;
+            let (u, v, h) = (self.gain_at(q), self.floor_at(q), self.held_at(q));
+            set_bit(&mut self.open, q, !h && u != zero);
+            if h {
+                held.push((e.cell, self.lat.state[q]));
+            }
+            let lower = e.held != h
+                || (h && e.value != self.lat.state[q])
+                || (e.gain != zero && u == zero)
+                || v < e.floor;
+            let raise = (e.gain == zero && u != zero) || v > e.floor;
+            let y_old = if abs { e.value.abs() } else { e.value };
+            if lower {
+                roots.push((e.cell, y_old));
+            } else if raise {
+                raises.push(e.cell);
+            }
+        }
+        if abs {
+            let state = &mut self.lat.state;
+            for &q in &self.repair.negative {
+                state[q as usize] = state[q as usize].abs();
+            }
+            for e in edits {
+                state[e.cell as usize] = state[e.cell as usize].abs();
+            }
+        }
+        self.repair.roots = roots;
+        self.repair.raises = raises;
+        self.repair.held = held;
+    }
+
+    /// What the non-centre taps and the floor give cell `q` from the halo as it stands.
+    fn support(&self, q: usize) -> T {
+        let rule = &self.lat.rule;
+        let window = self.lat.window(q);
+        let mut acc = self.floor_at(q);
+        for k in 0..rule.kernel.weights.len() {
+            if k == self.centre {
+                continue;
+            }
+            if let Some(w) = rule.kernel.link(k, q) {
+                let c = w + window.get(k);
+                if c > acc {
+                    acc = c;
+                }
+            }
+        }
+        acc
+    }
+
+    /// Resets the roots and, in order of decreasing value, every cell left without support;
+    /// returns how many.
+    fn mark(&mut self) -> usize {
+        let roots = std::mem::take(&mut self.repair.roots);
+        self.repair.touched.clear();
+        self.repair.candidates.clear();
+        for &(r, y_old) in &roots {
+            self.mark_one(r as usize, y_old);
+        }
+        while let Some(Entry(y, q)) = self.repair.candidates.pop() {
+            let q = q as usize;
+            if bit(&self.repair.marked, q) || self.lat.state[q] != y {
+                continue;
+            }
+            if self.support(q) >= y {
+                continue;
+            }
+            self.mark_one(q, y);
+        }
+        let zero = T::zero();
+        for &q in &self.repair.touched {
+            self.lat.state[q as usize] = zero;
+        }
+        // Held cells come back at their (new) values, as sources for the refill.
+        for &(q, v) in &self.repair.held {
+            let q = q as usize;
+            self.lat.state[q] = if self.lat.rule.output() == Output::Abs {
+                v.abs()
+            } else {
+                v
+            };
+            let src = self.lat.rule.source(v);
+            self.lat.halo.set(q, src, &mut self.scratch);
+        }
+        self.repair.roots = roots;
+        self.repair.touched.len()
+    }
+
+    /// Resets `q` (its halo now reads 0) and queues the readers it may have supported.
+    fn mark_one(&mut self, q: usize, y_old: T) {
+        set_bit(&mut self.repair.marked, q, true);
+        self.repair.touched.push(q as u32);
+        let zero = T::zero();
+        self.lat.halo.set(q, zero, &mut self.scratch);
+        let Ordered {
+            lat,
+            loffsets,
+            scratch,
+            open,
+            repair,
+            ..
+        } = self;
+        let state = &lat.state;
+        let marked = &repair.marked;
+        let candidates = &mut repair.candidates;
+        lat.halo.for_each_reader(
+            q,
+            lat.rule.neighbourhood(),
+            loffsets,
+            scratch,
+            &mut |r, _| {
+                let y = state[r];
+                if bit(open, r) && !bit(marked, r) && y < y_old && y > zero {
+                    candidates.push(Entry(y, r as u32));
+                }
+            },
+        );
+    }
+
+    /// Seeds the reset cells and the raised ones with what their neighbours give them now.
+    fn seed(&mut self) {
+        self.seeds.clear();
+        let touched = std::mem::take(&mut self.repair.touched);
+        let raises = std::mem::take(&mut self.repair.raises);
+        for &c in touched.iter().chain(&raises) {
+            let q = c as usize;
+            if self.held_at(q) {
+                self.seeds.push(c);
+                continue;
+            }
+            if !bit(&self.open, q) {
+                continue;
+            }
+            let key = self.support(q);
+            if key > self.lat.state[q] {
+                self.lat.state[q] = key;
+                self.seeds.push(c);
+            }
+        }
+        self.repair.touched = touched;
+        self.repair.raises = raises;
+    }
+
+    /// Brings the halo up to date on every touched cell, clears the marks, and turns y back
+    /// into x: −y where the gain is −1, the held values where cells are held.
+    fn finish(&mut self, edits: &[Edit<T>], abs: bool) {
+        let book = &mut self.repair;
+        for &q in &book.touched {
+            let q = q as usize;
+            let src = self.lat.rule.source(self.lat.state[q]);
+            self.lat.halo.set(q, src, &mut self.scratch);
+            set_bit(&mut self.expanded, q, false);
+            set_bit(&mut book.marked, q, false);
+        }
+        book.touched.clear();
+        let rule = &self.lat.rule;
+        let gain_below = |q: usize| {
+            rule.gain.as_ref().is_some_and(|g| g[q] < T::zero())
+                && !rule.fixed.as_ref().is_some_and(|f| f[q])
+        };
+        let edited = &book.edited;
+        book.negative
+            .retain(|&q| gain_below(q as usize) && !bit(edited, q as usize));
+        book.negative.extend(
+            edits
+                .iter()
+                .map(|e| e.cell)
+                .filter(|&q| gain_below(q as usize)),
+        );
+        for e in edits {
+            set_bit(&mut book.edited, e.cell as usize, false);
+        }
+        let state = &mut self.lat.state;
+        if abs {
+            for &q in &book.negative {
+                state[q as usize] = -state[q as usize];
+            }
+        }
+        for &(q, v) in &book.held {
+            state[q as usize] = v;
+        }
+    }
+
+    fn note(&mut self, cell: usize) {
+        self.solved = false;
+        if bit(&self.repair.edited, cell) {
+            return;
+        }
+        set_bit(&mut self.repair.edited, cell, true);
+        let edit = Edit {
+            cell: cell as u32,
+            gain: self.gain_at(cell),
+            floor: self.floor_at(cell),
+            held: self.held_at(cell),
+            value: self.lat.state[cell],
+        };
+        self.repair.edits.push(edit);
+    }
+
+    fn check_index(&self, cell: usize) -> Result<(), CoreError> {
+        if cell < self.lat.state.len() {
+            Ok(())
+        } else {
+            Err(CoreError::OutOfBounds {
+                cell: vec![cell],
+                shape: self.lat.halo.geom.shape.clone(),
+            })
+        }
+    }
+
+    fn costs(&mut self) -> (f64, f64) {
+        let rule = &self.lat.rule;
+        *self
+            .repair
+            .costs
+            .get_or_insert_with(|| super::cost_range(rule))
+    }
+
+    fn gain_at(&self, q: usize) -> T {
+        self.lat.rule.gain.as_ref().map_or(T::one(), |g| g[q])
+    }
+
+    fn floor_at(&self, q: usize) -> T {
+        self.lat
+            .rule
+            .floor
+            .as_ref()
+            .map_or(T::neg_infinity(), |v| v[q])
+    }
+
+    fn held_at(&self, q: usize) -> bool {
+        self.lat.rule.fixed.as_ref().is_some_and(|f| f[q])
+    }
+}

@@ -1,0 +1,274 @@
+//! Incremental repair of the ordered schedule: after any sequence of edits of u, v and the
+//! held cells, the repaired state equals a solve from nothing, bit for bit, and equals the
+//! dense synchronous schedule run from the basal state (an oracle that shares no code with
+//! the queue).
+
+use cnn_core::{
+    Boundary, CloningTemplate, CoreError, Execution, MaxPlusRule, Moore, Ordered, Output, Stepper,
+    StepperExt, Stop, Synchronous,
+};
+use ndarray::{ArrayD, IxDyn};
+use proptest::prelude::*;
+
+#[derive(Debug, Clone)]
+enum Edit {
+    Gain(usize, f64),
+    Floor(usize, f64),
+    Hold(usize, Option<f64>),
+}
+
+#[derive(Debug, Clone)]
+struct Case {
+    shape: Vec<usize>,
+    abs: bool,
+    boundary: Boundary<f64>,
+    costs: Vec<f64>,
+    u: Vec<f64>,
+    v: Vec<f64>,
+    batches: Vec<Vec<Edit>>,
+}
+
+fn edit(n: usize, abs: bool) -> impl Strategy<Value = Edit> {
+    let gains = if abs {
+        vec![-1.0, 0.0, 1.0]
+    } else {
+        vec![0.0, 1.0]
+    };
+    prop_oneof![
+        4 => (0..n, prop::sample::select(gains)).prop_map(|(c, u)| Edit::Gain(c, u)),
+        2 => (0..n, prop_oneof![Just(0.0), 0.0f64..40.0, Just(f64::NEG_INFINITY)])
+            .prop_map(|(c, v)| Edit::Floor(c, v)),
+        1 => (0..n, prop_oneof![Just(None), (0.0f64..40.0).prop_map(Some)])
+            .prop_map(|(c, h)| Edit::Hold(c, h)),
+    ]
+}
+
+fn case() -> impl Strategy<Value = Case> {
+    (prop::collection::vec(3usize..9, 1..=3), any::<bool>()).prop_flat_map(|(shape, abs)| {
+        let n: usize = shape.iter().product();
+        let taps = 3usize.pow(shape.len() as u32);
+        (
+            Just(shape),
+            Just(abs),
+            prop_oneof![
+                (0.0f64..3.0).prop_map(Boundary::Fixed),
+                Just(Boundary::ZeroFlux),
+                Just(Boundary::Periodic)
+            ],
+            prop::collection::vec(prop_oneof![5 => 0.2f64..3.0, 1 => Just(1.0)], taps),
+            prop::collection::vec(
+                prop::sample::select(if abs {
+                    vec![-1.0, 0.0, 1.0, 1.0, 1.0]
+                } else {
+                    vec![0.0, 1.0, 1.0, 1.0]
+                }),
+                n,
+            ),
+            prop::collection::vec(prop_oneof![6 => Just(0.0), 1 => 0.0f64..40.0], n),
+            prop::collection::vec(prop::collection::vec(edit(n, abs), 1..6), 1..8),
+        )
+            .prop_map(|(shape, abs, boundary, costs, u, v, batches)| Case {
+                shape,
+                abs,
+                boundary,
+                costs,
+                u,
+                v,
+                batches,
+            })
+    })
+}
+
+fn rule(case: &Case, u: &[f64], v: &[f64], held: &[Option<f64>]) -> MaxPlusRule<f64> {
+    let d = IxDyn(&case.shape);
+    let ndim = case.shape.len();
+    let mut k = 0;
+    let a = CloningTemplate::from_fn(Moore(1), ndim, |o| {
+        k += 1;
+        if o.iter().all(|&c| c == 0) {
+            0.0
+        } else {
+            -case.costs[k - 1]
+        }
+    })
+    .unwrap();
+    let arr = |x: &[f64]| ArrayD::from_shape_vec(d.clone(), x.to_vec()).unwrap();
+    let fixed =
+        ArrayD::from_shape_vec(d.clone(), held.iter().map(Option::is_some).collect()).unwrap();
+    let output = if case.abs {
+        Output::Abs
+    } else {
+        Output::Identity
+    };
+    let mut rule = MaxPlusRule::new(&a, d.clone())
+        .unwrap()
+        .with_output(output)
+        .with_gain(arr(u).view())
+        .unwrap()
+        .with_fixed(fixed.view())
+        .unwrap();
+    // Through the editing slice: `with_floor` takes finite values only, and −∞ is "no floor".
+    rule.floor_mut().copy_from_slice(v);
+    rule
+}
+
+/// The basal state: held cells at their values, 0 elsewhere.
+fn basal(shape: &[usize], held: &[Option<f64>]) -> ArrayD<f64> {
+    ArrayD::from_shape_vec(
+        IxDyn(shape),
+        held.iter().map(|h| h.unwrap_or(0.0)).collect(),
+    )
+    .unwrap()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    #[test]
+    fn repairs_equal_solves_from_nothing(case in case()) {
+        let n: usize = case.shape.iter().product();
+        let (mut u, mut v) = (case.u.clone(), case.v.clone());
+        let mut held: Vec<Option<f64>> = vec![None; n];
+        let mut field = Ordered::new(
+            rule(&case, &u, &v, &held),
+            basal(&case.shape, &held),
+            case.boundary,
+            Execution::Serial,
+        )
+        .unwrap();
+        prop_assert!(field.repair().from_scratch);
+        for batch in &case.batches {
+            for e in batch {
+                match *e {
+                    Edit::Gain(c, g) => {
+                        field.set_gain(c, g).unwrap();
+                        u[c] = g;
+                    }
+                    Edit::Floor(c, f) => {
+                        field.set_floor(c, f).unwrap();
+                        v[c] = f;
+                    }
+                    Edit::Hold(c, h) => {
+                        field.set_held(c, h).unwrap();
+                        held[c] = h;
+                    }
+                }
+            }
+            let report = field.repair();
+            prop_assert!(!report.from_scratch);
+            let mut fresh = Ordered::new(
+                rule(&case, &u, &v, &held),
+                basal(&case.shape, &held),
+                case.boundary,
+                Execution::Serial,
+            )
+            .unwrap();
+            fresh.step();
+            let mut dense = Synchronous::new(
+                rule(&case, &u, &v, &held),
+                basal(&case.shape, &held),
+                case.boundary,
+                Execution::Serial,
+            )
+            .unwrap();
+            dense.run_until_stable(&Stop::new(0.0, 10_000).unwrap()).unwrap();
+            for (q, ((a, b), c)) in field
+                .state()
+                .iter()
+                .zip(fresh.state().iter())
+                .zip(dense.state().iter())
+                .enumerate()
+            {
+                prop_assert_eq!(a.to_bits(), b.to_bits(), "cell {}: repaired {} fresh {}", q, a, b);
+                prop_assert_eq!(a.to_bits(), c.to_bits(), "cell {}: repaired {} dense {}", q, a, c);
+            }
+        }
+    }
+}
+
+#[test]
+fn a_robot_that_moves_costs_a_few_cells() {
+    // Eq. 10 on a 200 × 200 open lattice: a −1 gain moving about flips signs only.
+    let (rows, cols) = (200, 200);
+    let a = CloningTemplate::from_fn(Moore(1), 2, |o| {
+        -((o[0] * o[0] + o[1] * o[1]) as f64).sqrt()
+    })
+    .unwrap();
+    let mut v = ndarray::Array2::<f64>::zeros((rows, cols));
+    v[(100, 100)] = 1e4;
+    let rule = MaxPlusRule::new(&a, ndarray::Ix2(rows, cols))
+        .unwrap()
+        .with_output(Output::Abs)
+        .with_gain(ndarray::Array2::<f64>::ones((rows, cols)).view())
+        .unwrap()
+        .with_floor(v.view())
+        .unwrap();
+    let mut field = Ordered::new(
+        rule,
+        ndarray::Array2::zeros((rows, cols)),
+        Boundary::Fixed(0.0),
+        Execution::Serial,
+    )
+    .unwrap();
+    assert!(field.repair().from_scratch);
+    let before: Vec<f64> = field.state().iter().map(|x| x.abs()).collect();
+    let mut at = 5 * cols + 5;
+    field.set_gain(at, -1.0).unwrap();
+    for _ in 0..50 {
+        field.set_gain(at, 1.0).unwrap();
+        at += cols + 1;
+        field.set_gain(at, -1.0).unwrap();
+        let r = field.repair();
+        assert!(!r.from_scratch);
+        assert_eq!((r.edited, r.reset, r.expanded), (2, 0, 0), "{r:?}");
+    }
+    let after: Vec<f64> = field.state().iter().map(|x| x.abs()).collect();
+    assert_eq!(before, after);
+    assert!(field.state().iter().filter(|&&x| x < 0.0).count() == 1);
+    assert_eq!(field.open_value(at), Some(before[at]));
+}
+
+#[test]
+fn edits_are_checked() {
+    let a = CloningTemplate::from_fn(Moore(1), 1, |o| if o[0] == 0 { 0.0 } else { -1.0 }).unwrap();
+    let rule = MaxPlusRule::new(&a, ndarray::Ix1(4)).unwrap();
+    let mut field = Ordered::new(
+        rule,
+        ndarray::Array1::zeros(4),
+        Boundary::Fixed(0.0),
+        Execution::Serial,
+    )
+    .unwrap();
+    assert!(matches!(
+        field.set_gain(4, 1.0),
+        Err(CoreError::OutOfBounds { .. })
+    ));
+    // −1 needs the abs output.
+    assert!(matches!(
+        field.set_gain(0, -1.0),
+        Err(CoreError::NotMonotone { .. })
+    ));
+    assert!(matches!(
+        field.set_gain(0, 0.5),
+        Err(CoreError::NotMonotone { .. })
+    ));
+    assert!(matches!(
+        field.set_gain(0, f64::NAN),
+        Err(CoreError::NotMonotone { .. })
+    ));
+    for bad in [f64::NAN, f64::INFINITY] {
+        assert!(matches!(
+            field.set_floor(1, bad),
+            Err(CoreError::NonFiniteValue { .. })
+        ));
+        assert!(matches!(
+            field.set_held(1, Some(bad)),
+            Err(CoreError::NonFiniteValue { .. })
+        ));
+    }
+    field.set_floor(1, f64::NEG_INFINITY).unwrap();
+    field.set_held(0, Some(10.0)).unwrap();
+    field.repair();
+    assert_eq!(field.state().to_vec(), vec![10.0, 9.0, 8.0, 7.0]);
+    assert!(field.is_repaired());
+}
