@@ -9,7 +9,8 @@
 //! The default DIR is `out/`. One line of progress is printed per scenario, then a summary.
 
 use cnn::planning::{
-    AsciiMap, Behaviour, Diagonals, Formation, GoalMotion, RunReport, SimConfig, Simulator,
+    AsciiMap, CommonGoal, Diagonals, Formation, GoalMotion, InFormation, RunReport, SimConfig,
+    Simulator, Surround, Swarm,
 };
 use cnn::render::{self, Animation, Canvas};
 use std::path::{Path, PathBuf};
@@ -169,7 +170,7 @@ fn run() -> Result<Vec<Summary>> {
     let t = Instant::now();
     let w = AsciiMap::parse(FIG3)?;
     let goal = w.goal.ok_or("fig. 3 has no goal")?;
-    let mut sim = Simulator::new(&w.map, &w.robots, Behaviour::Goal { goal }, paper.clone())?;
+    let mut sim = Simulator::new(&w.map, &w.robots, CommonGoal::new(goal), paper.clone())?;
     let frames = record(&mut sim, "FIG 3 SINGLE ROBOT", 24)?;
     let field = sim.diffusion().single(goal)?;
     let cell = 24;
@@ -198,7 +199,7 @@ fn run() -> Result<Vec<Summary>> {
     let t = Instant::now();
     let w = AsciiMap::parse(FIG4)?;
     let goal = w.goal.ok_or("fig. 4 has no goal")?;
-    let mut sim = Simulator::new(&w.map, &w.robots, Behaviour::Goal { goal }, paper.clone())?;
+    let mut sim = Simulator::new(&w.map, &w.robots, CommonGoal::new(goal), paper.clone())?;
     let before = planned_paths(&sim, "FIG 4A TEAM BEFORE", cell, false)?;
     let frames = record(&mut sim, "FIG 4 TEAM", cell)?;
     save(&before, &out, "fig4a_team_before.png")?;
@@ -214,12 +215,7 @@ fn run() -> Result<Vec<Summary>> {
     let t = Instant::now();
     let w = AsciiMap::parse(FIG5)?;
     let goal = w.goal.ok_or("fig. 5 has no goal")?;
-    let mut sim = Simulator::new(
-        &w.map,
-        &w.robots,
-        Behaviour::Swarm { goal, ahead: 3 },
-        paper.clone(),
-    )?;
+    let mut sim = Simulator::new(&w.map, &w.robots, Swarm::new(goal, 3), paper.clone())?;
     let start = planned_paths(&sim, "FIG 5A SWARM, THE LEADER'S PATH", cell, true)?;
     let frames = record(&mut sim, "FIG 5 SWARM", cell)?;
     stages(&frames, &out, "fig5", &["a", "b", "c"])?;
@@ -246,11 +242,7 @@ fn run() -> Result<Vec<Summary>> {
         ("extended line formation", "LINE", "line", Formation::Line),
     ] {
         let t = Instant::now();
-        let behaviour = Behaviour::Formation {
-            goal,
-            formation,
-            epsilon: 0.01,
-        };
+        let behaviour = InFormation::new(goal, formation, 0.01);
         let mut sim = Simulator::new(&w.map, &w.robots, behaviour, paper.clone())?;
         let frames = record(&mut sim, label, cell)?;
         stages(&frames, &out, file, &["a", "b", "c", "d"])?;
@@ -262,11 +254,7 @@ fn run() -> Result<Vec<Summary>> {
     let t = Instant::now();
     let w = AsciiMap::parse(FIG7)?;
     let goal = w.goal.ok_or("fig. 7 has no goal")?;
-    let behaviour = Behaviour::Formation {
-        goal,
-        formation: Formation::Triangle,
-        epsilon: 0.01,
-    };
+    let behaviour = InFormation::new(goal, Formation::Triangle, 0.01);
     let mut sim = Simulator::new(&w.map, &w.robots, behaviour, paper.clone())?;
     let frames = record(&mut sim, "FIG 7 TRIANGLE", cell)?;
     stages(&frames, &out, "fig7", &["a", "b", "c", "d"])?;
@@ -281,11 +269,7 @@ fn run() -> Result<Vec<Summary>> {
         .map(|j| (start.0, j))
         .chain((start.0 + 1..start.0 + 4).map(|i| (i, start.1 + 4)))
         .collect();
-    let behaviour = Behaviour::Surround {
-        goal: start,
-        motion: GoalMotion::Scripted { path, every: 2 },
-        radius: 1,
-    };
+    let behaviour = Surround::new(start, GoalMotion::Scripted { path, every: 2 }, 1);
     let mut sim = Simulator::new(&w.map, &w.robots, behaviour, paper.clone())?;
     let frames = record(&mut sim, "MOVING GOAL", cell)?;
     stages(&frames, &out, "moving_goal", &["a", "b", "c"])?;
@@ -296,11 +280,7 @@ fn run() -> Result<Vec<Summary>> {
     let t = Instant::now();
     let w = AsciiMap::parse(OPEN)?;
     let goal = w.goal.ok_or("the open map has no goal")?;
-    let behaviour = Behaviour::Formation {
-        goal,
-        formation: Formation::Chain,
-        epsilon: 0.01,
-    };
+    let behaviour = InFormation::new(goal, Formation::Chain, 0.01);
     let mut sim = Simulator::new(&w.map, &w.robots, behaviour, paper.clone())?;
     sim.fail(2, 4)?;
     let frames = record(&mut sim, "ONE ROBOT FAILS", cell)?;
@@ -335,7 +315,7 @@ fn record(sim: &mut Simulator, title: &str, cell: i64) -> Result<Vec<Canvas>> {
             false,
         ));
         let report = sim.report();
-        if report.settled || report.steps >= 400 {
+        if report.settled() || report.steps >= 400 {
             return Ok(frames);
         }
     }
@@ -344,7 +324,7 @@ fn record(sim: &mut Simulator, title: &str, cell: i64) -> Result<Vec<Canvas>> {
 /// The start, with the paths planned on the common field (dotted): every robot's (fig. 4a),
 /// or only the leader's (fig. 5a).
 fn planned_paths(sim: &Simulator, title: &str, cell: i64, leader_only: bool) -> Result<Canvas> {
-    let field = sim.fields().goal.clone().ok_or("no field")?;
+    let field = sim.goal_field().ok_or("no field")?;
     let plans: Vec<Vec<_>> = sim
         .positions()
         .iter()

@@ -1,6 +1,6 @@
 //! Pictures decode to what was drawn, and runs render to frames.
 
-use cnn::planning::{AsciiMap, Behaviour, SimConfig, Simulator};
+use cnn::planning::{AsciiMap, CommonGoal, SimConfig, Simulator};
 use cnn::render::{self, Animation, Canvas};
 
 fn temp(name: &str) -> std::path::PathBuf {
@@ -47,9 +47,7 @@ fn a_run_animates_frame_by_frame() {
     let mut sim = Simulator::new(
         &w.map,
         &w.robots,
-        Behaviour::Goal {
-            goal: w.goal.unwrap(),
-        },
+        CommonGoal::new(w.goal.unwrap()),
         SimConfig::default(),
     )
     .unwrap();
@@ -90,7 +88,7 @@ fn the_field_picture_grows_brighter_towards_the_goal() {
     let sim = Simulator::new(
         &w.map,
         &[(0, 0)],
-        Behaviour::Goal { goal },
+        CommonGoal::new(goal),
         SimConfig::default(),
     )
     .unwrap();

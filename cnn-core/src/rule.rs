@@ -279,6 +279,18 @@ impl<T: Real> MaxPlusRule<T> {
         &self.shape
     }
 
+    /// What the rule gives the cell of `window` if the cell were open (gain 1, not fixed):
+    /// `max(v, max_kl (w_kl + f(x_kl)))`, the floor and every tap, centre included.
+    pub(crate) fn open_value(&self, window: &Window<'_, T>) -> T {
+        let acc = self
+            .kernel
+            .accumulate_cell::<MaxPlus>(T::neg_infinity(), window);
+        match &self.floor {
+            Some(v) => <MaxPlus as Semiring<T>>::add(v[window.cell], acc),
+            None => acc,
+        }
+    }
+
     fn kernel_len(&self) -> usize {
         self.shape.iter().product()
     }

@@ -472,6 +472,14 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
     }
 }
 
+impl<T: crate::Real, D: Dimension> ActiveSet<T, D, crate::MaxPlusRule<T>> {
+    /// What the rule gives `cell` (C-order index) if it were open, gain 1 and not fixed:
+    /// `max(v, max_kl (w_kl + f(x_kl)))` over the current state. `None` outside the lattice.
+    pub fn open_value(&self, cell: usize) -> Option<T> {
+        (cell < self.lat.state.len()).then(|| self.lat.rule.open_value(&self.lat.window(cell)))
+    }
+}
+
 impl<T: Cell, D: Dimension, R: LocalRule<T>> Stepper for ActiveSet<T, D, R> {
     type Cell = T;
 

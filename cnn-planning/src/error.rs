@@ -74,6 +74,16 @@ pub enum MapError {
         /// What is wrong.
         problem: String,
     },
+    /// A file could not be read or written.
+    #[error("{path}: {message}")]
+    Io {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What kind of failure.
+        kind: std::io::ErrorKind,
+        /// The system's message.
+        message: String,
+    },
     /// A marker that must appear exactly once (such as the goal `G`) is missing or repeated.
     #[error("marker {marker:?} appears {count} times; it must appear exactly once")]
     Marker {
@@ -162,6 +172,42 @@ pub enum PlanningError {
         value: f64,
         /// The rule it breaks.
         why: &'static str,
+    },
+    /// A count setting out of its range.
+    #[error("{what} = {value} is invalid: {why}")]
+    Count {
+        /// The setting.
+        what: &'static str,
+        /// Its value.
+        value: usize,
+        /// The rule it breaks.
+        why: &'static str,
+    },
+    /// Two cells of a path that should be neighbours are not.
+    #[error("{what} {to:?} is not next to the cell before it, {from:?}")]
+    NotAdjacent {
+        /// Which cell.
+        what: String,
+        /// The cell before.
+        from: Cell,
+        /// The cell.
+        to: Cell,
+    },
+    /// A formation that cannot be laid out.
+    #[error("bad formation: {why}")]
+    Formation {
+        /// What is wrong.
+        why: String,
+    },
+    /// Fewer cells than robots to place.
+    #[error("cannot place {wanted} robots: only {available} {what}")]
+    TooFewCells {
+        /// How many robots.
+        wanted: usize,
+        /// How many cells could take one.
+        available: usize,
+        /// Which cells.
+        what: &'static str,
     },
     /// A robot index that does not exist.
     #[error("robot {index} does not exist; there are {robots}")]

@@ -223,11 +223,7 @@ impl Diffusion {
             self.exec,
         )?;
         solver.step();
-        Ok(Field {
-            x: solver.state().to_owned(),
-            v: Some(v.clone()),
-            g: self.g,
-        })
+        Ok(Field::new(solver.state().to_owned(), self.g))
     }
 
     /// A field of eq. 10 that runs continually, for a dynamic world: it starts from 0 and
@@ -310,53 +306,46 @@ impl Diffusion {
         })
     }
 
-    /// The value a robot at `from` holds in `field`: `|x|` of its cell, or what the cell
-    /// would take if it were free, `max(v, max_kl(|x_kl| − a_kl))`, when it is held at 0.
-    pub fn own_value(&self, field: &Field, from: Cell) -> f64 {
-        let mut best = field.value(from).abs();
-        if let Some(v) = field.v.as_ref().and_then(|v| v.get(from)) {
-            best = best.max(*v);
-        }
-        for (to, cost) in self.moves(from) {
-            best = best.max(field.x[to].abs() - cost);
-        }
-        best
-    }
-
-    /// The move of paper.md §3: to the neighbour with the largest value, if it is larger than
-    /// the robot's own value. Cells for which `blocked` holds (other robots) are skipped. Ties
-    /// go to the cheaper move, then to the first in the template's order.
+    /// The best move from `from` by the paper's readout: to the neighbour (a tap of the
+    /// template open at `from`, on a free cell, not `blocked`) with the largest `value`; ties
+    /// go to the cheaper move, then to the first in the template's order. Returns the target
+    /// and the move's cost; whether the move is taken (the target must beat the robot's own
+    /// value) is the caller's rule.
     pub fn best_move(
         &self,
-        field: &Field,
         from: Cell,
+        value: impl Fn(Cell) -> f64,
         blocked: impl Fn(Cell) -> bool,
     ) -> Option<(Cell, f64)> {
-        let own = self.own_value(field, from);
         let mut best: Option<(Cell, f64, f64)> = None;
         for (to, cost) in self.moves(from) {
             if blocked(to) {
                 continue;
             }
-            let value = field.value(to);
+            let v = value(to);
             let better = match best {
                 None => true,
-                Some((_, bv, bc)) => value > bv || (value == bv && cost < bc),
+                Some((_, bv, bc)) => v > bv || (v == bv && cost < bc),
             };
             if better {
-                best = Some((to, value, cost));
+                best = Some((to, v, cost));
             }
         }
-        best.filter(|&(_, value, _)| value > own)
-            .map(|(to, _, cost)| (to, cost))
+        best.map(|(to, _, cost)| (to, cost))
     }
 
-    /// The path of greedy ascent from `from` in `field`, ignoring robots, up to `limit` moves.
+    /// The path of greedy ascent from `from` in `field`, ignoring robots, up to `limit` moves:
+    /// each move goes to the best neighbour if its value is larger than `|x|` where the path
+    /// is.
     pub fn ascent(&self, field: &Field, from: Cell, limit: usize) -> Vec<Cell> {
         let mut path = vec![from];
         let mut at = from;
         while path.len() <= limit {
-            match self.best_move(field, at, |_| false) {
+            let own = field.value(at).abs();
+            match self
+                .best_move(at, |c| field.value(c), |_| false)
+                .filter(|&(to, _)| field.value(to) > own)
+            {
                 Some((to, _)) => {
                     path.push(to);
                     at = to;
@@ -365,6 +354,32 @@ impl Diffusion {
             }
         }
         path
+    }
+
+    /// The exact field of eq. 10 on this map, for the simulator: u from the map, v = 0, the
+    /// abs output, the least fixed point kept by [`Ordered::repair`].
+    pub(crate) fn exact_solver(&self) -> Result<Ordered<f64, Ix2>, PlanningError> {
+        let dim = self.map.free().raw_dim();
+        let rule = self.rule(&self.steady, &self.free_gain(), &Array2::zeros(dim))?;
+        Ok(Ordered::new(
+            rule,
+            Array2::zeros(dim),
+            Boundary::Fixed(0.0),
+            self.exec,
+        )?)
+    }
+
+    /// The continual field of eq. 10 on this map (the decaying template), from 0.
+    pub(crate) fn continual_solver(
+        &self,
+    ) -> Result<ActiveSet<f64, Ix2, MaxPlusRule<f64>>, PlanningError> {
+        let dim = self.map.free().raw_dim();
+        let rule = self.rule(&self.decaying, &self.free_gain(), &Array2::zeros(dim))?;
+        Ok(ActiveSet::new(
+            rule,
+            Array2::zeros(dim),
+            Boundary::Fixed(0.0),
+        )?)
     }
 }
 
@@ -411,11 +426,7 @@ impl GoalFields<'_> {
 
     /// The last solved field, copied out.
     pub fn field(&self) -> Field {
-        Field {
-            x: self.solver.state().to_owned(),
-            v: None,
-            g: self.diffusion.g,
-        }
+        Field::new(self.solver.state().to_owned(), self.diffusion.g)
     }
 }
 
@@ -423,11 +434,14 @@ impl GoalFields<'_> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Field {
     x: Array2<f64>,
-    v: Option<Array2<f64>>,
     g: f64,
 }
 
 impl Field {
+    pub(crate) fn new(x: Array2<f64>, g: f64) -> Self {
+        Field { x, g }
+    }
+
     /// The cell values x.
     pub fn values(&self) -> &Array2<f64> {
         &self.x
@@ -529,11 +543,7 @@ impl ContinualField {
 
     /// The field as it stands.
     pub fn field(&self) -> Field {
-        Field {
-            x: self.sim.state().to_owned(),
-            v: Some(self.v.clone()),
-            g: self.g,
-        }
+        Field::new(self.sim.state().to_owned(), self.g)
     }
 
     /// Diffusion steps taken so far.
@@ -555,9 +565,9 @@ impl ContinualField {
 /// [`PlanningError::Setting`] for a width of 0.
 pub fn dilate(map: &GridMap, width: usize) -> Result<GridMap, PlanningError> {
     if width == 0 {
-        return Err(PlanningError::Setting {
+        return Err(PlanningError::Count {
             what: "robot width",
-            value: 0.0,
+            value: 0,
             why: "a robot is at least 1 cell wide",
         });
     }
@@ -579,5 +589,5 @@ pub fn dilate(map: &GridMap, width: usize) -> Result<GridMap, PlanningError> {
         Boundary::Fixed(1.0),
         Execution::Parallel,
     )?;
-    Ok(GridMap::new(bias.mapv(|w| w < 0.0))?)
+    Ok(GridMap::new(bias.mapv(|w| w < 0.0))?.with_origin(map.origin()))
 }

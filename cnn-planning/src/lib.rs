@@ -3,16 +3,25 @@
 #![forbid(unsafe_code)]
 #![deny(clippy::unwrap_used, clippy::expect_used)]
 
+mod behaviour;
 mod error;
 mod field;
 mod formation;
+mod layer;
 mod map;
 mod sim;
+mod trajectory;
 
+pub use behaviour::{
+    Behaviour, CommonGoal, FollowerFate, FormationReport, GoalMotion, InFormation, Inputs,
+    Occupancy, SlotProblem, SlotReport, Surround, Swarm, World,
+};
 pub use error::{Cell, MapError, PlanningError};
 pub use field::{ContinualField, Diagonals, Diffusion, Field, FieldMode, GoalFields, dilate};
 pub use formation::{Formation, assignment_error, check_epsilon};
-pub use map::{AsciiMap, GridMap, MAX_CELLS, ScenarioRow, parse_scenarios};
-pub use sim::{
-    Behaviour, Fields, GoalMotion, RobotReport, RunReport, SimConfig, Simulator, count_collisions,
+pub use layer::LayerUpdate;
+pub use map::{
+    AsciiMap, GridMap, MAX_CELLS, MapOrigin, ScenarioRow, parse_scenarios, read_scenarios,
 };
+pub use sim::{Outcome, RobotReport, RunReport, SimConfig, Simulator, TickStats, count_collisions};
+pub use trajectory::{random_starts, scenario_starts, write_trajectories};

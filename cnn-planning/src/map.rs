@@ -6,10 +6,24 @@ use ndarray::Array2;
 /// The largest map accepted by the parsers, in cells (2²⁶ ≈ 67 million, an 8192² map).
 pub const MAX_CELLS: usize = 1 << 26;
 
+/// Where a map came from, which decides its default movement rule
+/// ([`crate::SimConfig::for_map`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum MapOrigin {
+    /// Built from an array.
+    #[default]
+    Array,
+    /// The plain ASCII form of the paper's figures ([`AsciiMap`]).
+    Ascii,
+    /// A Moving AI `.map` file.
+    MovingAi,
+}
+
 /// An occupancy grid: which cells are free. Indexing is `(row, col)`, (0, 0) at the top left.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct GridMap {
     free: Array2<bool>,
+    origin: MapOrigin,
 }
 
 impl GridMap {
@@ -20,7 +34,30 @@ impl GridMap {
     pub fn new(free: Array2<bool>) -> Result<Self, MapError> {
         let (rows, cols) = free.dim();
         check_size(rows, cols)?;
-        Ok(GridMap { free })
+        Ok(GridMap {
+            free,
+            origin: MapOrigin::Array,
+        })
+    }
+
+    /// Reads a Moving AI `.map` file ([`GridMap::parse_movingai`]).
+    ///
+    /// # Errors
+    /// [`MapError::Io`] naming the file, or the parser's error.
+    pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<Self, MapError> {
+        let text = read_text(path.as_ref())?;
+        Self::parse_movingai(&text)
+    }
+
+    /// Where the map came from.
+    pub fn origin(&self) -> MapOrigin {
+        self.origin
+    }
+
+    /// The same map, marked as coming from `origin`.
+    pub fn with_origin(mut self, origin: MapOrigin) -> Self {
+        self.origin = origin;
+        self
     }
 
     /// Reads a Moving AI `.map` file (`type`, `height`, `width`, `map`, then the rows).
@@ -135,6 +172,7 @@ impl GridMap {
         }
         Ok(GridMap {
             free: Array2::from_shape_vec((rows, cols), free).map_err(|_| size_error(rows, cols))?,
+            origin: MapOrigin::MovingAi,
         })
     }
 
@@ -285,9 +323,10 @@ impl AsciiMap {
             });
         }
         robots.sort_by_key(|&(k, cell)| (k, cell));
-        let map = GridMap::new(
+        let mut map = GridMap::new(
             Array2::from_shape_vec((rows, cols), free).map_err(|_| size_error(rows, cols))?,
         )?;
+        map.origin = MapOrigin::Ascii;
         Ok(AsciiMap {
             map,
             goal: goals.first().copied(),
@@ -313,6 +352,23 @@ pub struct ScenarioRow {
     pub goal: Cell,
     /// The published optimal octile length (no corner cutting).
     pub optimal: f64,
+}
+
+/// Reads the text of a file, with any I/O error as a [`MapError::Io`] naming the file.
+pub(crate) fn read_text(path: &std::path::Path) -> Result<String, MapError> {
+    std::fs::read_to_string(path).map_err(|e| MapError::Io {
+        path: path.to_path_buf(),
+        kind: e.kind(),
+        message: e.to_string(),
+    })
+}
+
+/// Reads a Moving AI `.scen` file from disk ([`parse_scenarios`]).
+///
+/// # Errors
+/// [`MapError::Io`] naming the file, or the parser's error.
+pub fn read_scenarios(path: impl AsRef<std::path::Path>) -> Result<Vec<ScenarioRow>, MapError> {
+    parse_scenarios(&read_text(path.as_ref())?)
 }
 
 /// Reads a Moving AI `.scen` file (`version 1`, then 9 tab-separated fields a row).

@@ -1,15 +1,19 @@
 //! Every behaviour of the paper, run end to end on small maps.
 
 use cnn_planning::{
-    AsciiMap, Behaviour, Diagonals, FieldMode, Formation, GoalMotion, PlanningError, RunReport,
-    SimConfig, Simulator,
+    AsciiMap, Behaviour, CommonGoal, Diagonals, FieldMode, Formation, GoalMotion, InFormation,
+    PlanningError, RunReport, SimConfig, Simulator, SlotProblem, Surround, Swarm,
 };
 
 fn world(text: &str) -> AsciiMap {
     AsciiMap::parse(text).unwrap()
 }
 
-fn run(w: &AsciiMap, behaviour: Behaviour, config: SimConfig) -> (Simulator, RunReport) {
+fn run(
+    w: &AsciiMap,
+    behaviour: impl Behaviour + 'static,
+    config: SimConfig,
+) -> (Simulator, RunReport) {
     let mut sim = Simulator::new(&w.map, &w.robots, behaviour, config).unwrap();
     let report = sim.run().unwrap();
     (sim, report)
@@ -53,7 +57,7 @@ fn a_single_robot_follows_a_strictly_improving_path() {
     ",
     );
     let goal = w.goal.unwrap();
-    let (sim, report) = run(&w, Behaviour::Goal { goal }, SimConfig::default());
+    let (sim, report) = run(&w, CommonGoal::new(goal), SimConfig::default());
     assert_clean(&w, &sim, &report);
     assert!(report.robots[0].reached);
     assert_eq!(sim.positions()[0], goal);
@@ -78,13 +82,7 @@ fn an_unreachable_goal_is_reported_not_wandered_towards() {
         ...#...
     ",
     );
-    let (sim, report) = run(
-        &w,
-        Behaviour::Goal {
-            goal: w.goal.unwrap(),
-        },
-        SimConfig::default(),
-    );
+    let (sim, report) = run(&w, CommonGoal::new(w.goal.unwrap()), SimConfig::default());
     assert!(report.robots[0].unreachable);
     assert!(!report.robots[0].reached);
     assert_eq!(report.robots[0].moves, 0);
@@ -98,14 +96,14 @@ fn a_team_with_a_common_goal_surrounds_it() {
     for diagonals in [Diagonals::All, Diagonals::NoCornerCutting] {
         let (sim, report) = run(
             &w,
-            Behaviour::Goal { goal },
+            CommonGoal::new(goal),
             SimConfig {
                 diagonals,
                 ..SimConfig::default()
             },
         );
         assert_clean(&w, &sim, &report);
-        assert!(report.settled);
+        assert!(report.settled());
         assert_eq!(report.reached(), 4, "{report:?}");
         assert!(sim.positions().contains(&goal));
     }
@@ -119,7 +117,7 @@ fn the_team_also_gets_there_with_a_continual_field() {
         mode: FieldMode::Continual { steps_per_move: 3 },
         ..SimConfig::default()
     };
-    let (sim, report) = run(&w, Behaviour::Goal { goal }, config);
+    let (sim, report) = run(&w, CommonGoal::new(goal), config);
     assert_clean(&w, &sim, &report);
     assert_eq!(report.reached(), 4, "{report:?}");
 }
@@ -128,11 +126,7 @@ fn the_team_also_gets_there_with_a_continual_field() {
 fn a_swarm_forms_behind_the_leader() {
     let w = world(OPEN);
     let goal = w.goal.unwrap();
-    let (sim, report) = run(
-        &w,
-        Behaviour::Swarm { goal, ahead: 3 },
-        SimConfig::default(),
-    );
+    let (sim, report) = run(&w, Swarm::new(goal, 3), SimConfig::default());
     assert_clean(&w, &sim, &report);
     // Robot 3 is nearest to the goal, so it leads.
     assert_eq!(report.leader, Some(3));
@@ -155,11 +149,11 @@ fn wide_robots_plan_on_dilated_obstacles() {
     );
     let goal = w.goal.unwrap();
     // One cell wide, the robot passes the one-cell gap; three cells wide, it cannot.
-    let (_, narrow) = run(&w, Behaviour::Goal { goal }, SimConfig::default());
+    let (_, narrow) = run(&w, CommonGoal::new(goal), SimConfig::default());
     assert!(narrow.robots[0].reached);
     let (sim, wide) = run(
         &w,
-        Behaviour::Goal { goal },
+        CommonGoal::new(goal),
         SimConfig {
             robot_width: 3,
             ..SimConfig::default()
@@ -171,7 +165,7 @@ fn wide_robots_plan_on_dilated_obstacles() {
     let w3 = world(&w_text_with_gap());
     let (sim, wide) = run(
         &w3,
-        Behaviour::Goal { goal },
+        CommonGoal::new(goal),
         SimConfig {
             robot_width: 3,
             ..SimConfig::default()
@@ -203,7 +197,7 @@ fn wide_robots_plan_on_dilated_obstacles() {
         Simulator::new(
             &w.map,
             &[(0, 0)],
-            Behaviour::Goal { goal },
+            CommonGoal::new(goal),
             SimConfig {
                 robot_width: 3,
                 ..SimConfig::default()
@@ -239,11 +233,7 @@ fn robots_surround_a_scripted_moving_goal() {
     ",
     );
     let path: Vec<_> = (2..=8).map(|j| (3, j)).chain([(4, 8), (5, 8)]).collect();
-    let behaviour = Behaviour::Surround {
-        goal: (3, 1),
-        motion: GoalMotion::Scripted { path, every: 2 },
-        radius: 1,
-    };
+    let behaviour = Surround::new((3, 1), GoalMotion::Scripted { path, every: 2 }, 1);
     let (sim, report) = run(&w, behaviour, SimConfig::default());
     assert_clean(&w, &sim, &report);
     assert_eq!(
@@ -269,11 +259,7 @@ fn robots_corner_an_evading_goal() {
         1.......2
     ",
     );
-    let behaviour = Behaviour::Surround {
-        goal: w.goal.unwrap(),
-        motion: GoalMotion::Evading { every: 2 },
-        radius: 1,
-    };
+    let behaviour = Surround::new(w.goal.unwrap(), GoalMotion::Evading { every: 2 }, 1);
     let config = SimConfig {
         max_ticks: 200,
         ..SimConfig::default()
@@ -323,11 +309,7 @@ fn every_formation_forms_at_the_goal() {
         Formation::Line,
         Formation::Custom(vec![(1, 1), (1, -1), (2, 2), (2, -2), (3, 0), (2, 0)]),
     ] {
-        let behaviour = Behaviour::Formation {
-            goal,
-            formation: formation.clone(),
-            epsilon: 0.01,
-        };
+        let behaviour = InFormation::new(goal, formation.clone(), 0.01);
         let (sim, report) = run(&w, behaviour, SimConfig::default());
         assert_clean(&w, &sim, &report);
         assert_eq!(
@@ -360,20 +342,24 @@ fn a_triangle_squeezes_through_a_passage_and_forms_again() {
     ",
     );
     let goal = w.goal.unwrap();
-    let behaviour = Behaviour::Formation {
-        goal,
-        formation: Formation::Triangle,
-        epsilon: 0.01,
-    };
+    let behaviour = InFormation::new(goal, Formation::Triangle, 0.01);
     let mut sim = Simulator::new(&w.map, &w.robots, behaviour, SimConfig::default()).unwrap();
     let mut broken = false;
     while sim.tick() < 300 {
         sim.step().unwrap();
-        let slots = sim.slots();
-        if sim.positions().iter().any(|p| p.0 == 4) && slots.iter().any(|&s| !w.map.is_free(s)) {
-            broken = true; // the formation cannot be kept in the passage (fig. 7c)
+        let report = sim.report();
+        let slots = report.formation.as_ref().unwrap().slots.clone();
+        // The formation cannot be kept in the passage (fig. 7c): slots fall on the walls and
+        // are moved to the nearest cells that can hold them.
+        if sim.positions().iter().any(|p| p.0 == 4)
+            && slots
+                .iter()
+                .any(|s| s.problem == Some(SlotProblem::Obstacle) && s.cell.is_some())
+        {
+            broken = true;
         }
-        if sim.report().settled {
+        assert!(sim.slots().iter().all(|&c| w.map.is_free(c)), "{slots:?}");
+        if report.settled() {
             break;
         }
     }
@@ -391,11 +377,7 @@ fn a_triangle_squeezes_through_a_passage_and_forms_again() {
 #[test]
 fn epsilon_must_keep_constraint_16() {
     let w = formation_world();
-    let behaviour = Behaviour::Formation {
-        goal: w.goal.unwrap(),
-        formation: Formation::Chain,
-        epsilon: 0.5,
-    };
+    let behaviour = InFormation::new(w.goal.unwrap(), Formation::Chain, 0.5);
     match Simulator::new(&w.map, &w.robots, behaviour, SimConfig::default()) {
         Err(PlanningError::Epsilon {
             epsilon,
@@ -406,11 +388,7 @@ fn epsilon_must_keep_constraint_16() {
         }
         other => panic!("expected an epsilon error, got {other:?}"),
     }
-    let behaviour = Behaviour::Formation {
-        goal: w.goal.unwrap(),
-        formation: Formation::Chain,
-        epsilon: f64::NAN,
-    };
+    let behaviour = InFormation::new(w.goal.unwrap(), Formation::Chain, f64::NAN);
     assert!(matches!(
         Simulator::new(&w.map, &w.robots, behaviour, SimConfig::default()),
         Err(PlanningError::Setting { .. })
@@ -422,26 +400,21 @@ fn epsilon_must_keep_constraint_16() {
 fn a_robot_that_stops_working_does_not_stop_the_others() {
     let w = formation_world();
     let goal = w.goal.unwrap();
-    let behaviours = [
-        Behaviour::Goal { goal },
-        Behaviour::Swarm { goal, ahead: 3 },
-        Behaviour::Surround {
-            goal: (5, 7),
-            motion: GoalMotion::Scripted {
+    let behaviours: [Box<dyn Behaviour>; 4] = [
+        Box::new(CommonGoal::new(goal)),
+        Box::new(Swarm::new(goal, 3)),
+        Box::new(Surround::new(
+            (5, 7),
+            GoalMotion::Scripted {
                 path: vec![(5, 8), (5, 9)],
                 every: 3,
             },
-            radius: 1,
-        },
-        Behaviour::Formation {
-            goal,
-            formation: Formation::Chain,
-            epsilon: 0.01,
-        },
+            1,
+        )),
+        Box::new(InFormation::new(goal, Formation::Chain, 0.01)),
     ];
     for behaviour in behaviours {
-        let mut sim =
-            Simulator::new(&w.map, &w.robots, behaviour.clone(), SimConfig::default()).unwrap();
+        let mut sim = Simulator::new(&w.map, &w.robots, behaviour, SimConfig::default()).unwrap();
         sim.fail(2, 3).unwrap();
         let report = sim.run().unwrap();
         assert_clean(&w, &sim, &report);
@@ -458,7 +431,8 @@ fn a_robot_that_stops_working_does_not_stop_the_others() {
         assert_eq!(
             others,
             5,
-            "{behaviour:?}: {report:?} at {:?}",
+            "{:?}: {report:?} at {:?}",
+            sim.behaviour(),
             sim.positions()
         );
         if let Some(e) = report.formation_error {
@@ -468,7 +442,7 @@ fn a_robot_that_stops_working_does_not_stop_the_others() {
     let mut sim = Simulator::new(
         &w.map,
         &w.robots,
-        Behaviour::Goal { goal },
+        CommonGoal::new(goal),
         SimConfig::default(),
     )
     .unwrap();
@@ -486,14 +460,14 @@ fn bad_setups_are_refused() {
     let w = world(OPEN);
     let goal = w.goal.unwrap();
     assert!(matches!(
-        Simulator::new(&w.map, &[], Behaviour::Goal { goal }, SimConfig::default()),
+        Simulator::new(&w.map, &[], CommonGoal::new(goal), SimConfig::default()),
         Err(PlanningError::NoRobots)
     ));
     assert!(matches!(
         Simulator::new(
             &w.map,
             &[(0, 0), (0, 0)],
-            Behaviour::Goal { goal },
+            CommonGoal::new(goal),
             SimConfig::default()
         ),
         Err(PlanningError::SharedStart {
@@ -506,7 +480,7 @@ fn bad_setups_are_refused() {
         Simulator::new(
             &w.map,
             &[(2, 4)],
-            Behaviour::Goal { goal },
+            CommonGoal::new(goal),
             SimConfig::default()
         ),
         Err(PlanningError::OnObstacle { .. })
@@ -515,16 +489,12 @@ fn bad_setups_are_refused() {
         Simulator::new(
             &w.map,
             &[(0, 0)],
-            Behaviour::Goal { goal: (9, 99) },
+            CommonGoal::new((9, 99)),
             SimConfig::default()
         ),
         Err(PlanningError::OutsideMap { .. })
     ));
-    let zero = Behaviour::Surround {
-        goal,
-        motion: GoalMotion::Evading { every: 1 },
-        radius: 0,
-    };
+    let zero = Surround::new(goal, GoalMotion::Evading { every: 1 }, 0);
     assert!(matches!(
         Simulator::new(&w.map, &[(0, 0)], zero, SimConfig::default()),
         Err(PlanningError::Setting { what: "radius", .. })
@@ -537,16 +507,17 @@ fn moves_from_outside_the_map_are_none() {
     let sim = Simulator::new(
         &w.map,
         &w.robots,
-        Behaviour::Goal {
-            goal: w.goal.unwrap(),
-        },
+        CommonGoal::new(w.goal.unwrap()),
         SimConfig::default(),
     )
     .unwrap();
     let d = sim.diffusion();
     assert_eq!(d.moves((99, 99)).count(), 0);
-    let field = sim.fields().goal.clone().unwrap();
-    assert_eq!(d.own_value(&field, (99, 99)), 0.0);
-    assert!(d.best_move(&field, (99, 99), |_| false).is_none());
-    assert!(!sim.working(42) && !sim.reached(42));
+    let field = sim.goal_field().unwrap();
+    assert!(
+        d.best_move((99, 99), |c| field.value(c), |_| false)
+            .is_none()
+    );
+    assert_eq!(d.ascent(&field, (99, 99), 10), vec![(99, 99)]);
+    assert!(!sim.working(42));
 }

@@ -5,13 +5,13 @@
 mod common;
 
 use cnn_planning::{
-    Behaviour, Diagonals, FieldMode, Formation, GoalMotion, GridMap, SimConfig, Simulator,
-    assignment_error, count_collisions,
+    Behaviour, CommonGoal, Diagonals, FieldMode, Formation, GoalMotion, GridMap, InFormation,
+    SimConfig, Simulator, Surround, Swarm, assignment_error, count_collisions,
 };
 use ndarray::Array2;
 use proptest::prelude::*;
 
-fn behaviour(kind: u8, goal: (usize, usize), formation: u8) -> Behaviour {
+fn behaviour(kind: u8, goal: (usize, usize), formation: u8) -> Box<dyn Behaviour> {
     let formation = match formation % 4 {
         0 => Formation::Chain,
         1 => Formation::Triangle,
@@ -19,26 +19,18 @@ fn behaviour(kind: u8, goal: (usize, usize), formation: u8) -> Behaviour {
         _ => Formation::Line,
     };
     match kind % 5 {
-        0 => Behaviour::Goal { goal },
-        1 => Behaviour::Swarm { goal, ahead: 2 },
-        2 => Behaviour::Surround {
+        0 => Box::new(CommonGoal::new(goal)),
+        1 => Box::new(Swarm::new(goal, 2)),
+        2 => Box::new(Surround::new(goal, GoalMotion::Evading { every: 2 }, 1)),
+        3 => Box::new(Surround::new(
             goal,
-            motion: GoalMotion::Evading { every: 2 },
-            radius: 1,
-        },
-        3 => Behaviour::Surround {
-            goal,
-            motion: GoalMotion::Scripted {
+            GoalMotion::Scripted {
                 path: vec![goal],
                 every: 1,
             },
-            radius: 2,
-        },
-        _ => Behaviour::Formation {
-            goal,
-            formation,
-            epsilon: 0.001,
-        },
+            2,
+        )),
+        _ => Box::new(InFormation::new(goal, formation, 0.001)),
     }
 }
 
@@ -153,7 +145,7 @@ fn a_single_robot_gets_strictly_closer_with_every_move() {
                     ..SimConfig::default()
                 };
                 let mut sim =
-                    Simulator::new(&map, &[start], Behaviour::Goal { goal }, config).unwrap();
+                    Simulator::new(&map, &[start], CommonGoal::new(goal), config).unwrap();
                 let report = sim.run().unwrap();
                 let field = sim.diffusion().single(goal).unwrap();
                 let oracle = common::dijkstra(&free, goal, !no_cutting);

@@ -196,16 +196,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             return None;
         }
         self.fresh_halo();
-        let window = self.lat.window(cell);
-        let acc = self
-            .lat
-            .rule
-            .kernel
-            .accumulate_cell::<crate::MaxPlus>(T::neg_infinity(), &window);
-        Some(<crate::MaxPlus as crate::Semiring<T>>::add(
-            self.floor_at(cell),
-            acc,
-        ))
+        Some(self.lat.rule.open_value(&self.lat.window(cell)))
     }
 
     /// Brings the state to the least fixed point of the current inputs: the state that
@@ -320,8 +311,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             if h {
                 held.push((e.cell, self.lat.state[q]));
             }
+            // A held value written and released again leaves a state the inputs no longer
+            // hold: that is a change too.
             let lower = e.held != h
-                || (h && e.value != self.lat.state[q])
+                || e.value != self.lat.state[q]
                 || (e.gain != zero && u == zero)
                 || v < e.floor;
             let raise = (e.gain == zero && u != zero) || v > e.floor;

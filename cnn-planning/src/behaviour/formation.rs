@@ -1,0 +1,407 @@
+//! Moving in formation (paper.md §5, eqs. 15–16), with slots that adapt to the map.
+
+use super::{Behaviour, Inputs, World, check_free, elect};
+use crate::error::{Cell, PlanningError};
+use crate::formation::{Formation, assignment_error, check_epsilon};
+use crate::sim::{Outcome, RunReport};
+use std::collections::HashSet;
+
+/// Why a slot of the formation could not stay where the formation puts it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum SlotProblem {
+    /// The slot falls outside the map.
+    OffMap,
+    /// The slot falls on an obstacle.
+    Obstacle,
+    /// The slot is free but the goal cannot be reached from it.
+    Unreachable,
+    /// The slot is free, but a wall stands between it and the leader (no straight line of
+    /// free cells): a robot there would not be with the team.
+    Hidden,
+}
+
+/// Where one slot of the formation is, and why it moved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlotReport {
+    /// Where the formation puts it, relative to the map (it may lie outside).
+    pub ideal: (isize, isize),
+    /// The cell it was given: the ideal one, the nearest cell that can hold it, or `None`
+    /// when no cell near enough could (the slot is dropped).
+    pub cell: Option<Cell>,
+    /// Why it is not on its ideal cell.
+    pub problem: Option<SlotProblem>,
+    /// The follower on it, if any.
+    pub robot: Option<usize>,
+}
+
+/// What became of one follower at the end of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FollowerFate {
+    /// On slot `slot` (an index into [`FormationReport::slots`]).
+    InSlot {
+        /// The slot.
+        slot: usize,
+    },
+    /// It stopped working.
+    Failed,
+    /// The goal cannot be reached from where it is.
+    Unreachable,
+    /// Every slot that could be placed is held by another follower.
+    NoSlot,
+    /// A slot is free, but the run ended at its tick limit before the robot got there.
+    TimedOut,
+    /// A slot is free, but the robot is stuck: no neighbour is better (other robots block the
+    /// way).
+    Stuck,
+}
+
+/// The formation at the end of a run: every slot's fate and every follower's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FormationReport {
+    /// The slots, nearest to the leader first.
+    pub slots: Vec<SlotReport>,
+    /// Every robot but the leader, with its fate.
+    pub followers: Vec<(usize, FollowerFate)>,
+}
+
+/// The leader (the robot with the shortest path) heads for the goal on the field of eqs. 8–10
+/// (layer 0); the followers ascend a second field (layer 1):
+///
+/// - v = G − ε·dist_ij on the slot set S around the leader, dist_ij the slot's distance from
+///   the leader in the formation (eq. 15), with ε·dist ≪ a (constraint 16, checked);
+/// - u = 1 free, 0 obstacle or robot (eq. 14).
+///
+/// Slots that fall off the map, on an obstacle, out of the goal's reach or out of the leader's
+/// sight are moved to the nearest cell that can hold them (the robots change their
+/// configuration where the formation cannot be kept, fig. 7c), or dropped if none is near;
+/// the report says which, per slot, and what became of every follower.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InFormation {
+    goal: Cell,
+    formation: Formation,
+    epsilon: f64,
+    leader: Option<usize>,
+    heading: (isize, isize),
+    slots: Vec<SlotReport>,
+    dists: Vec<f64>,
+    /// Per tick: whether every follower was on a slot or every slot held a follower.
+    formed: Vec<bool>,
+}
+
+impl InFormation {
+    /// A team moving to `goal` in `formation`, with ε = `epsilon` in eq. 15.
+    pub fn new(goal: Cell, formation: Formation, epsilon: f64) -> Self {
+        InFormation {
+            goal,
+            formation,
+            epsilon,
+            leader: None,
+            heading: (-1, 0),
+            slots: Vec::new(),
+            dists: Vec::new(),
+            formed: Vec::new(),
+        }
+    }
+
+    fn followers(&self, world: &World<'_>) -> Vec<usize> {
+        (0..world.robots().len())
+            .filter(|&i| Some(i) != self.leader && world.working(i))
+            .collect()
+    }
+
+    /// Places the slots around the leader at `at`.
+    fn place(&mut self, world: &World<'_>, at: Cell) {
+        let count = self.followers(world).len();
+        let ideal = self.formation.ideal_slots(at, self.heading, count);
+        let map = world.map();
+        let extent = ideal
+            .iter()
+            .map(|&((i, j), _)| (i - at.0 as isize).abs().max((j - at.1 as isize).abs()))
+            .max()
+            .unwrap_or(0);
+        let mut taken: HashSet<Cell> = HashSet::with_capacity(ideal.len() + 1);
+        taken.insert(at);
+        let problem = |(i, j): (isize, isize)| -> Option<SlotProblem> {
+            if i < 0 || j < 0 || i as usize >= map.rows() || j as usize >= map.cols() {
+                return Some(SlotProblem::OffMap);
+            }
+            let cell = (i as usize, j as usize);
+            if !map.is_free(cell) {
+                Some(SlotProblem::Obstacle)
+            } else if world.path_length(0, cell).is_none() {
+                Some(SlotProblem::Unreachable)
+            } else if !in_sight(world, at, cell) {
+                Some(SlotProblem::Hidden)
+            } else {
+                None
+            }
+        };
+        self.slots.clear();
+        self.dists.clear();
+        for (pos, dist) in ideal {
+            let why = problem(pos);
+            let cell = match why {
+                None => Some((pos.0 as usize, pos.1 as usize)).filter(|c| !taken.contains(c)),
+                Some(_) => None,
+            };
+            let cell = cell.or_else(|| {
+                nearest(pos, extent + 2, |(i, j)| {
+                    i >= 0
+                        && j >= 0
+                        && problem((i, j)).is_none()
+                        && !taken.contains(&(i as usize, j as usize))
+                })
+            });
+            if let Some(c) = cell {
+                taken.insert(c);
+            }
+            self.slots.push(SlotReport {
+                ideal: pos,
+                cell,
+                problem: why,
+                robot: None,
+            });
+            self.dists.push(dist);
+        }
+    }
+
+    /// Who holds which slot now.
+    fn occupants(&self, world: &World<'_>) -> Vec<Option<usize>> {
+        self.slots
+            .iter()
+            .map(|s| {
+                s.cell
+                    .and_then(|c| world.robot_at(c))
+                    .filter(|&r| Some(r) != self.leader && world.working(r))
+            })
+            .collect()
+    }
+}
+
+/// Whether a straight line from `a` to `b` (Bresenham's) crosses only free cells.
+fn in_sight(world: &World<'_>, a: Cell, b: Cell) -> bool {
+    let map = world.map();
+    let (mut x, mut y) = (a.1 as isize, a.0 as isize);
+    let (x1, y1) = (b.1 as isize, b.0 as isize);
+    let (dx, dy) = ((x1 - x).abs(), -(y1 - y).abs());
+    let (sx, sy) = ((x1 - x).signum(), (y1 - y).signum());
+    let mut err = dx + dy;
+    loop {
+        if !map.is_free((y as usize, x as usize)) {
+            return false;
+        }
+        if (x, y) == (x1, y1) {
+            return true;
+        }
+        let e2 = 2 * err;
+        if e2 >= dy {
+            err += dy;
+            x += sx;
+        }
+        if e2 <= dx {
+            err += dx;
+            y += sy;
+        }
+    }
+}
+
+/// The cell nearest to `centre` (Euclidean; ties by row, then column) within Chebyshev
+/// distance `radius` for which `ok` holds.
+fn nearest(
+    centre: (isize, isize),
+    radius: isize,
+    ok: impl Fn((isize, isize)) -> bool,
+) -> Option<Cell> {
+    let mut best: Option<((isize, isize), isize)> = None;
+    for r in 1..=radius {
+        // Nothing in ring r or beyond is nearer than r.
+        if best.is_some_and(|(_, d2)| d2 < r * r) {
+            break;
+        }
+        for di in -r..=r {
+            for dj in -r..=r {
+                if di.abs() != r && dj.abs() != r {
+                    continue;
+                }
+                let c = (centre.0 + di, centre.1 + dj);
+                let d2 = di * di + dj * dj;
+                let better = best.is_none_or(|(b, bd)| (d2, c) < (bd, b));
+                if better && ok(c) {
+                    best = Some((c, d2));
+                }
+            }
+        }
+    }
+    best.map(|((i, j), _)| (i as usize, j as usize))
+}
+
+impl Behaviour for InFormation {
+    fn layers(&self) -> usize {
+        2
+    }
+
+    fn goal(&self) -> Cell {
+        self.goal
+    }
+
+    fn check(&self, world: &World<'_>) -> Result<(), PlanningError> {
+        check_free(world, "goal", self.goal)?;
+        let followers = world.robots().len().saturating_sub(1);
+        if let Formation::Custom(offsets) = &self.formation {
+            if offsets.is_empty() && followers > 0 {
+                return Err(PlanningError::Formation {
+                    why: format!("a custom formation without offsets for {followers} followers"),
+                });
+            }
+            for (k, o) in offsets.iter().enumerate() {
+                if *o == (0, 0) {
+                    return Err(PlanningError::Formation {
+                        why: format!("custom offset {k} is (0, 0), the leader's own cell"),
+                    });
+                }
+                if offsets[..k].contains(o) {
+                    return Err(PlanningError::Formation {
+                        why: format!("custom offset {k} {o:?} is repeated"),
+                    });
+                }
+            }
+        }
+        let max_dist = self
+            .formation
+            .offsets(followers)
+            .iter()
+            .map(|&(r, c)| ((r * r + c * c) as f64).sqrt())
+            .fold(0.0, f64::max);
+        check_epsilon(
+            self.epsilon,
+            max_dist,
+            world.diffusion().distances().min_step(),
+        )
+    }
+
+    fn inputs(
+        &mut self,
+        layer: usize,
+        world: &World<'_>,
+        inputs: &mut Inputs,
+    ) -> Result<(), PlanningError> {
+        if layer == 0 {
+            inputs.robots_as_minus_one(world)?;
+            return inputs.floor(self.goal, world.g());
+        }
+        inputs.robots_as_obstacles(world)?;
+        if self.leader.is_none_or(|l| !world.working(l)) {
+            self.leader = elect(world, 0);
+            if let Some(l) = self.leader {
+                let at = world.robots()[l];
+                if let Some(&next) = world.ascent(0, at, 1).get(1) {
+                    self.heading = quantise(at, next);
+                }
+            }
+        }
+        let Some(l) = self.leader else {
+            self.slots.clear();
+            return Ok(());
+        };
+        self.place(world, world.robots()[l]);
+        let g = world.g();
+        for (slot, &d) in self.slots.iter().zip(&self.dists) {
+            if let Some(c) = slot.cell {
+                inputs.floor(c, g - self.epsilon * d)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn layer_of(&self, robot: usize, _world: &World<'_>) -> Option<usize> {
+        Some(if Some(robot) == self.leader { 0 } else { 1 })
+    }
+
+    fn leader(&self) -> Option<usize> {
+        self.leader
+    }
+
+    fn moved(&mut self, robot: usize, from: Cell, to: Cell) {
+        if Some(robot) == self.leader {
+            self.heading = quantise(from, to);
+        }
+    }
+
+    fn end_tick(&mut self, world: &World<'_>) {
+        let held = self.occupants(world).iter().flatten().count();
+        let placed = self.slots.iter().filter(|s| s.cell.is_some()).count();
+        let followers = self.followers(world).len();
+        self.formed.push(held == placed.min(followers));
+    }
+
+    fn reached(&self, world: &World<'_>) -> Vec<bool> {
+        let n = world.robots().len();
+        let Some(l) = self.leader.filter(|&l| world.robots()[l] == self.goal) else {
+            return vec![false; n];
+        };
+        let mut out = vec![false; n];
+        out[l] = world.working(l);
+        for r in self.occupants(world).into_iter().flatten() {
+            out[r] = true;
+        }
+        out
+    }
+
+    fn marks(&self) -> Vec<Cell> {
+        self.slots.iter().filter_map(|s| s.cell).collect()
+    }
+
+    fn report(&self, world: &World<'_>, report: &mut RunReport) {
+        report.leader = self.leader;
+        let occupants = self.occupants(world);
+        let mut slots = self.slots.clone();
+        for (s, &r) in slots.iter_mut().zip(&occupants) {
+            s.robot = r;
+        }
+        let free_slot = occupants
+            .iter()
+            .zip(&slots)
+            .any(|(r, s)| r.is_none() && s.cell.is_some());
+        let followers = (0..world.robots().len())
+            .filter(|&i| Some(i) != self.leader)
+            .map(|i| {
+                let fate = if let Some(k) = occupants.iter().position(|&r| r == Some(i)) {
+                    FollowerFate::InSlot { slot: k }
+                } else if !world.working(i) {
+                    FollowerFate::Failed
+                } else if world.path_length(0, world.robots()[i]).is_none() {
+                    FollowerFate::Unreachable
+                } else if !free_slot {
+                    FollowerFate::NoSlot
+                } else if report.outcome == Outcome::TickLimit {
+                    FollowerFate::TimedOut
+                } else {
+                    FollowerFate::Stuck
+                };
+                (i, fate)
+            })
+            .collect();
+        let at = |c: Cell| (c.0 as isize, c.1 as isize);
+        let robots: Vec<_> = self
+            .followers(world)
+            .into_iter()
+            .map(|i| at(world.robots()[i]))
+            .collect();
+        let cells: Vec<_> = slots.iter().filter_map(|s| s.cell).map(at).collect();
+        report.formation_error = self.leader.map(|_| assignment_error(&robots, &cells));
+        report.time_to_form = match self.formed.iter().rposition(|&f| !f) {
+            None if !self.formed.is_empty() => Some(1),
+            Some(k) if k + 1 < self.formed.len() => Some(k + 2),
+            _ => None,
+        };
+        report.formation = Some(FormationReport { slots, followers });
+    }
+}
+
+/// The unit direction of the move `from → to`, quantised to the four axes (a diagonal move
+/// counts as vertical).
+fn quantise(from: Cell, to: Cell) -> (isize, isize) {
+    let dr = (to.0 as isize - from.0 as isize).signum();
+    let dc = (to.1 as isize - from.1 as isize).signum();
+    if dr != 0 { (dr, 0) } else { (0, dc) }
+}

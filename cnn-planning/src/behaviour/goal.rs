@@ -1,0 +1,50 @@
+//! A team with a common goal (paper.md §3 for one robot, §4 for a team: eqs. 8–10).
+
+use super::{Behaviour, Inputs, World, check_free};
+use crate::error::{Cell, PlanningError};
+
+/// Every robot heads for one goal, on one field:
+///
+/// - v = G at the goal, 0 elsewhere (eq. 8);
+/// - u = 1 free, 0 obstacle, −1 robot (eq. 9), a robot that stopped working is an obstacle;
+/// - `x = u · max(v, max_kl(|x_kl| − a_kl))` (eq. 10).
+///
+/// Under eq. 10 a robot's −1 only flips the sign of its own cell, so the field barely changes
+/// from tick to tick and its repair costs about as much as the robots' moves. The team ends
+/// packed around the goal: a robot has reached it when it is on the goal or joined to it
+/// through 8-adjacent robots.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CommonGoal {
+    goal: Cell,
+}
+
+impl CommonGoal {
+    /// The behaviour of a team heading for `goal`.
+    pub fn new(goal: Cell) -> Self {
+        CommonGoal { goal }
+    }
+}
+
+impl Behaviour for CommonGoal {
+    fn goal(&self) -> Cell {
+        self.goal
+    }
+
+    fn check(&self, world: &World<'_>) -> Result<(), PlanningError> {
+        check_free(world, "goal", self.goal)
+    }
+
+    fn inputs(
+        &mut self,
+        _layer: usize,
+        world: &World<'_>,
+        inputs: &mut Inputs,
+    ) -> Result<(), PlanningError> {
+        inputs.robots_as_minus_one(world)?;
+        inputs.floor(self.goal, world.g())
+    }
+
+    fn reached(&self, world: &World<'_>) -> Vec<bool> {
+        world.joined(|c| c == self.goal)
+    }
+}

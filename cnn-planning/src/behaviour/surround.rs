@@ -1,0 +1,196 @@
+//! Surrounding a moving goal (paper.md §4.2, eqs. 13–14).
+
+use super::{Behaviour, Inputs, Occupancy, World, check_free};
+use crate::error::{Cell, PlanningError};
+use cnn_core::{Moore, Neighbourhood};
+
+/// How a moving goal moves (paper.md §4.2).
+#[derive(Debug, Clone, PartialEq)]
+pub enum GoalMotion {
+    /// Along a scripted list of cells, one cell every `every` ticks, then it stays at the end.
+    /// It waits while the next cell holds a robot.
+    Scripted {
+        /// The cells, each 8-adjacent to the one before (the first to the start).
+        path: Vec<Cell>,
+        /// Ticks per goal move (1 = as fast as the robots).
+        every: usize,
+    },
+    /// Away from the robots: every `every` ticks the goal moves to the free neighbour farthest
+    /// from the nearest robot, as a second field tells, with the robots as its sources.
+    Evading {
+        /// Ticks per goal move.
+        every: usize,
+    },
+}
+
+/// The robots surround a goal that moves:
+///
+/// - v = G on N_r(goal), the cells of the Moore neighbourhood of radius r around the goal,
+///   taken from the engine's [`Moore`] offsets (eq. 13);
+/// - u = 1 free, 0 on obstacles, robots and the goal itself (eq. 14).
+///
+/// An evading goal reads a second field (layer 0), with v = G on every robot, to find the
+/// neighbour farthest from them; the robots then ascend layer 1. A robot has reached the goal
+/// when it is in N_r(goal).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Surround {
+    goal: Cell,
+    motion: GoalMotion,
+    radius: usize,
+    script: usize,
+    moved: bool,
+}
+
+impl Surround {
+    /// Robots surrounding `goal`, which moves by `motion`, within N_`radius`.
+    pub fn new(goal: Cell, motion: GoalMotion, radius: usize) -> Self {
+        Surround {
+            goal,
+            motion,
+            radius,
+            script: 0,
+            moved: false,
+        }
+    }
+
+    fn main(&self) -> usize {
+        self.layers() - 1
+    }
+
+    /// Moves the goal, at ticks ≥ 1, by its motion.
+    fn step_goal(&mut self, world: &World<'_>) {
+        self.moved = false;
+        let t = world.tick();
+        match &self.motion {
+            GoalMotion::Scripted { path, every } => {
+                if t > 0 && t % every == 0 {
+                    if let Some(&next) = path.get(self.script) {
+                        if world.robot_at(next).is_none() {
+                            self.goal = next;
+                            self.script += 1;
+                            self.moved = true;
+                        }
+                    }
+                }
+            }
+            GoalMotion::Evading { every } => {
+                if t > 0 && t % every == 0 {
+                    let danger = |c: Cell| world.value(0, c);
+                    let here = self.goal;
+                    let mut best = (here, danger(here));
+                    for (to, _) in world.diffusion().moves(here) {
+                        if world.robot_at(to).is_none() && danger(to) < best.1 {
+                            best = (to, danger(to));
+                        }
+                    }
+                    self.moved = best.0 != here;
+                    self.goal = best.0;
+                }
+            }
+        }
+    }
+}
+
+impl Behaviour for Surround {
+    fn layers(&self) -> usize {
+        match self.motion {
+            GoalMotion::Scripted { .. } => 1,
+            GoalMotion::Evading { .. } => 2,
+        }
+    }
+
+    fn goal(&self) -> Cell {
+        self.goal
+    }
+
+    fn goal_layer(&self) -> usize {
+        self.main()
+    }
+
+    fn check(&self, world: &World<'_>) -> Result<(), PlanningError> {
+        check_free(world, "goal", self.goal)?;
+        if self.radius == 0 {
+            return Err(PlanningError::Setting {
+                what: "radius",
+                value: 0.0,
+                why: "N_r(goal) needs r >= 1",
+            });
+        }
+        match &self.motion {
+            GoalMotion::Scripted { every: 0, .. } | GoalMotion::Evading { every: 0 } => {
+                Err(PlanningError::Setting {
+                    what: "every",
+                    value: 0.0,
+                    why: "the goal moves at most once per tick",
+                })
+            }
+            GoalMotion::Scripted { path, .. } => {
+                let mut last = self.goal;
+                for (k, &c) in path.iter().enumerate() {
+                    check_free(world, &format!("scripted goal cell {k}"), c)?;
+                    if c.0.abs_diff(last.0) > 1 || c.1.abs_diff(last.1) > 1 {
+                        return Err(PlanningError::NotAdjacent {
+                            what: format!("scripted goal cell {k}"),
+                            from: last,
+                            to: c,
+                        });
+                    }
+                    last = c;
+                }
+                Ok(())
+            }
+            GoalMotion::Evading { .. } => Ok(()),
+        }
+    }
+
+    fn inputs(
+        &mut self,
+        layer: usize,
+        world: &World<'_>,
+        inputs: &mut Inputs,
+    ) -> Result<(), PlanningError> {
+        if layer < self.main() {
+            // The evading goal's field: distance to the nearest robot.
+            for &p in world.robots() {
+                inputs.floor(p, world.g())?;
+            }
+            return Ok(());
+        }
+        self.step_goal(world);
+        inputs.robots_as_obstacles(world)?;
+        inputs.occupy(self.goal, Occupancy::Obstacle)?;
+        let map = world.map();
+        let offsets = Moore(self.radius).offsets(2)?;
+        for o in offsets.iter() {
+            let cell = (
+                self.goal.0.wrapping_add_signed(o[0]),
+                self.goal.1.wrapping_add_signed(o[1]),
+            );
+            if o != [0, 0] && map.is_free(cell) {
+                inputs.floor(cell, world.g())?;
+            }
+        }
+        Ok(())
+    }
+
+    fn layer_of(&self, _robot: usize, _world: &World<'_>) -> Option<usize> {
+        Some(self.main())
+    }
+
+    fn at_rest(&self) -> bool {
+        match &self.motion {
+            GoalMotion::Scripted { path, .. } => !self.moved && self.script >= path.len(),
+            GoalMotion::Evading { .. } => !self.moved,
+        }
+    }
+
+    fn reached(&self, world: &World<'_>) -> Vec<bool> {
+        let g = self.goal;
+        (0..world.robots().len())
+            .map(|i| {
+                let p = world.robots()[i];
+                world.working(i) && p.0.abs_diff(g.0).max(p.1.abs_diff(g.1)) <= self.radius
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,220 @@
+//! One diffusion field of a behaviour, built once per simulator and kept from tick to tick.
+
+use crate::behaviour::Inputs;
+use crate::error::{Cell, PlanningError};
+use crate::field::{Diffusion, Field, FieldMode};
+use cnn_core::{ActiveSet, MaxPlusRule, Ordered, Repair, Stepper};
+use ndarray::Ix2;
+
+/// How a layer follows its inputs.
+#[derive(Debug, Clone)]
+enum Solver {
+    /// The least fixed point, repaired after every change (paper.md eq. 7).
+    Exact(Box<Ordered<f64, Ix2>>),
+    /// The paper's dynamic environment: `steps` synchronous steps per tick.
+    Continual {
+        sim: Box<ActiveSet<f64, Ix2, MaxPlusRule<f64>>>,
+        steps: usize,
+    },
+}
+
+/// What one update of a layer did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LayerUpdate {
+    /// The exact field's repair (zero for a continual field).
+    pub repair: Repair,
+    /// Whether any value changed.
+    pub changed: bool,
+}
+
+/// A field and the inputs it holds now, as overrides of eq. 5's u (1 free, 0 obstacle) and of
+/// v = 0, sorted by cell.
+#[derive(Debug, Clone)]
+pub(crate) struct Layer {
+    solver: Solver,
+    cols: usize,
+    gain: Vec<(usize, f64)>,
+    floor: Vec<(usize, f64)>,
+    scratch: Vec<(usize, f64)>,
+    edits: Vec<(usize, f64)>,
+    /// Inputs edited since the last update.
+    dirty: bool,
+}
+
+impl Layer {
+    pub(crate) fn new(diffusion: &Diffusion, mode: FieldMode) -> Result<Self, PlanningError> {
+        let solver = match mode {
+            FieldMode::Converge => Solver::Exact(Box::new(diffusion.exact_solver()?)),
+            FieldMode::Continual { steps_per_move } => Solver::Continual {
+                sim: Box::new(diffusion.continual_solver()?),
+                steps: steps_per_move,
+            },
+        };
+        Ok(Layer {
+            solver,
+            cols: diffusion.map().cols(),
+            gain: Vec::new(),
+            floor: Vec::new(),
+            scratch: Vec::new(),
+            edits: Vec::new(),
+            dirty: true,
+        })
+    }
+
+    /// Brings the solver's inputs to `inputs`, editing only the cells that differ.
+    pub(crate) fn apply(
+        &mut self,
+        inputs: &Inputs,
+        diffusion: &Diffusion,
+    ) -> Result<(), PlanningError> {
+        let map = diffusion.map();
+        let cols = self.cols;
+        let free = |q: usize| {
+            if map.is_free((q / cols, q % cols)) {
+                1.0
+            } else {
+                0.0
+            }
+        };
+        let mut edits = std::mem::take(&mut self.edits);
+        for floor in [false, true] {
+            edits.clear();
+            let (wanted, old) = if floor {
+                (inputs.floors(), &mut self.floor)
+            } else {
+                (inputs.gains(), &mut self.gain)
+            };
+            let base = |q: usize| if floor { 0.0 } else { free(q) };
+            let new = &mut self.scratch;
+            new.clear();
+            new.extend(wanted.iter().map(|&((i, j), v)| (i * cols + j, v)));
+            // Stable: for a cell written twice, the later write comes last and wins.
+            new.sort_by_key(|&(q, _)| q);
+            new.dedup_by(|later, kept| {
+                let same = later.0 == kept.0;
+                if same {
+                    kept.1 = later.1;
+                }
+                same
+            });
+            diff(old, new, base, &mut edits);
+            std::mem::swap(old, new);
+            self.dirty |= !edits.is_empty();
+            for &(q, v) in &edits {
+                self.edit(q, v, floor)?;
+            }
+        }
+        self.edits = edits;
+        Ok(())
+    }
+
+    fn edit(&mut self, q: usize, v: f64, floor: bool) -> Result<(), PlanningError> {
+        match &mut self.solver {
+            Solver::Exact(o) => {
+                if floor {
+                    o.set_floor(q, v)?;
+                } else {
+                    o.set_gain(q, v)?;
+                }
+            }
+            Solver::Continual { sim, .. } => {
+                let rule = sim.rule_mut();
+                if floor {
+                    rule.floor_mut()[q] = v;
+                } else {
+                    rule.gain_mut()[q] = v;
+                }
+                sim.touch(q);
+            }
+        }
+        Ok(())
+    }
+
+    /// Repairs the exact field, or takes the continual field's steps.
+    pub(crate) fn update(&mut self) -> LayerUpdate {
+        match &mut self.solver {
+            Solver::Exact(o) => {
+                let repair = o.repair();
+                let changed = std::mem::take(&mut self.dirty);
+                LayerUpdate { repair, changed }
+            }
+            Solver::Continual { sim, steps } => {
+                let mut changed = false;
+                for _ in 0..*steps {
+                    changed |= sim.step() != 0.0;
+                }
+                LayerUpdate {
+                    repair: Repair::default(),
+                    changed: changed || std::mem::take(&mut self.dirty),
+                }
+            }
+        }
+    }
+
+    /// x at `cell` (0 outside the map).
+    pub(crate) fn value(&self, cell: Cell) -> f64 {
+        let state = match &self.solver {
+            Solver::Exact(o) => o.state(),
+            Solver::Continual { sim, .. } => sim.state(),
+        };
+        state.get(cell).copied().unwrap_or(0.0)
+    }
+
+    /// What the engine's rule gives `cell` if it were open: the value of a robot standing
+    /// there, whether its input is −1 (eq. 9) or 0 (eq. 14). 0 outside the map.
+    pub(crate) fn open_value(&mut self, cell: Cell) -> f64 {
+        if cell.1 >= self.cols {
+            return 0.0;
+        }
+        let q = cell.0.saturating_mul(self.cols).saturating_add(cell.1);
+        match &mut self.solver {
+            Solver::Exact(o) => o.open_value(q),
+            Solver::Continual { sim, .. } => sim.open_value(q),
+        }
+        .unwrap_or(0.0)
+    }
+
+    /// The field as it stands, copied out.
+    pub(crate) fn field(&self, g: f64) -> Field {
+        let state = match &self.solver {
+            Solver::Exact(o) => o.state(),
+            Solver::Continual { sim, .. } => sim.state(),
+        };
+        Field::new(state.to_owned(), g)
+    }
+}
+
+/// The edits that turn the overrides `old` into `new` (both sorted by cell, one entry a
+/// cell): cells only in `old` go back to `base`, cells new or changed take their new value.
+fn diff(
+    old: &[(usize, f64)],
+    new: &[(usize, f64)],
+    base: impl Fn(usize) -> f64,
+    edits: &mut Vec<(usize, f64)>,
+) {
+    let (mut a, mut b) = (0, 0);
+    loop {
+        match (old.get(a), new.get(b)) {
+            (Some(&(qo, vo)), Some(&(qn, vn))) if qo == qn => {
+                if vo != vn {
+                    edits.push((qn, vn));
+                }
+                a += 1;
+                b += 1;
+            }
+            (Some(&(qo, _)), Some(&(qn, _))) if qo < qn => {
+                edits.push((qo, base(qo)));
+                a += 1;
+            }
+            (Some(&(qo, _)), None) => {
+                edits.push((qo, base(qo)));
+                a += 1;
+            }
+            (_, Some(&(qn, vn))) => {
+                edits.push((qn, vn));
+                b += 1;
+            }
+            (None, None) => break,
+        }
+    }
+}
