@@ -19,6 +19,12 @@ use std::collections::BinaryHeap;
 mod repair;
 pub use repair::Repair;
 
+/// Queue runs: a full solve, a repair that records the cells it expands, a bounded solve that
+/// records the cells it writes and stops once its settle set is done.
+const FULL: u8 = 0;
+const TRACK: u8 = 1;
+const BOUNDED: u8 = 2;
+
 /// The most buckets the bucket queue may use before the solver switches to a binary heap.
 const MAX_BUCKETS: f64 = 65_536.0;
 
@@ -246,6 +252,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// the type's documentation).
     fn solve(&mut self) -> f64 {
         self.repair.forget();
+        self.repair.open_valid = true;
         self.fresh_halo();
         self.before.clear();
         self.before.extend_from_slice(&self.lat.state);
@@ -264,16 +271,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             rule.floor.as_deref(),
         );
         let zero = T::zero();
-        // Cells that accept propagation: not fixed, gain ≠ 0.
-        for (w, word) in open.iter_mut().enumerate() {
-            let mut bits = 0u64;
-            for b in 0..64.min(n - w * 64) {
-                let q = w * 64 + b;
-                let accepts = !fixed.is_some_and(|f| f[q]) && gain.is_none_or(|g| g[q] != zero);
-                bits |= u64::from(accepts) << b;
-            }
-            *word = bits;
-        }
+        fill_open(open, n, fixed, gain);
         // The keys, in simple passes that vectorise: the centre self-link of weight 0 and the
         // floor; cells with u = 0, read as y0 by the first step and as 0 ever after; fixed cells.
         let keys = &mut lat.state;
@@ -332,7 +330,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 .filter(|&(_, &v)| v > seed)
                 .map(|(c, _)| c),
         );
-        self.run_queue::<false>(top);
+        self.run_queue::<FULL>(top);
         // Back from y to x: robots (u = −1) hold −y, cells with u = 0 hold 0, and fixed cells
         // keep their value.
         let rule = &self.lat.rule;
@@ -365,14 +363,14 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
 
     /// Propagates from `self.seeds` in order of value, with a bucket queue when the costs
     /// allow one and a binary heap otherwise; `top` is the largest seed value.
-    fn run_queue<const TRACK: bool>(&mut self, top: T) {
+    fn run_queue<const MODE: u8>(&mut self, top: T) {
         let rule = &self.lat.rule;
         let (min_cost, max_cost) = *self.repair.costs.get_or_insert_with(|| cost_range(rule));
         if min_cost > 0.0 && max_cost.is_finite() && max_cost / min_cost <= MAX_BUCKETS {
             let count = (max_cost / min_cost).ceil() as usize + 2;
-            self.run_buckets::<TRACK>(top, count, min_cost);
+            self.run_buckets::<MODE>(top, count, min_cost);
         } else {
-            self.run_heap::<TRACK>();
+            self.run_heap::<MODE>();
         }
     }
 
@@ -457,9 +455,11 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         fresh
     }
 
-    /// Runs the bucket queue from `self.seeds`; with `TRACK`, every expanded cell is also
-    /// recorded in the repair's list of touched cells.
-    fn run_buckets<const TRACK: bool>(&mut self, top: T, count: usize, width: f64) {
+    /// Runs the bucket queue from `self.seeds`. With `MODE` [`TRACK`], every expanded cell is
+    /// also recorded in the repair's list of touched cells; with [`BOUNDED`], every improved
+    /// cell is recorded in its list of written cells, and the run stops once every cell of
+    /// the settle set has been expanded.
+    fn run_buckets<const MODE: u8>(&mut self, top: T, count: usize, width: f64) {
         // A power of two, so that the circular index is a mask.
         let count = count.next_power_of_two();
         let mask = count as u64 - 1;
@@ -491,13 +491,22 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             ..
         } = self;
         let centre = *centre;
-        let touched = &mut repair.touched;
+        let repair::Bounds {
+            touched,
+            written,
+            settle,
+            remaining,
+        } = repair.bounds();
         let crate::schedule::Lattice {
             rule, state, halo, ..
         } = lat;
         let (rule, halo) = (&*rule, &*halo);
         let fast = fast_taps(&rule.kernel.weights, loffsets, centre);
-        while live > 0 {
+        // A seed far below the top can share a slot of the ring with the current bucket. The
+        // full solve expands it early and again once it improves; a bounded solve must expand
+        // every cell at its final value, so it defers the seed to its own lap.
+        let mut deferred: Vec<u32> = Vec::new();
+        'run: while live > 0 {
             let slot = (current & mask) as usize;
             while let Some(c) = buckets[slot].pop() {
                 live -= 1;
@@ -506,14 +515,28 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 if expanded[word] & bit != 0 {
                     continue;
                 }
+                if MODE == BOUNDED && index(state[c]) > current {
+                    deferred.push(c as u32);
+                    live += 1;
+                    continue;
+                }
                 expanded[word] |= bit;
-                if TRACK {
+                if MODE == TRACK {
                     touched.push(c as u32);
+                }
+                if MODE == BOUNDED && settle[word] & open[word] & bit != 0 {
+                    *remaining -= 1;
+                    if *remaining == 0 {
+                        break 'run;
+                    }
                 }
                 let yc = state[c];
                 let mut improve = |q: usize, w: T, buckets: &mut Vec<Vec<u32>>| {
                     let candidate = w + yc;
                     if candidate > state[q] {
+                        if MODE == BOUNDED {
+                            written.push(q as u32);
+                        }
                         state[q] = candidate;
                         expanded[q / 64] &= !(1u64 << (q % 64));
                         // A child never lands before the current bucket; rounding or a zero
@@ -553,26 +576,53 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                     }
                 }
             }
+            if MODE == BOUNDED {
+                buckets[slot].append(&mut deferred);
+            }
             current += 1;
         }
     }
 
-    /// Runs the binary heap from `self.seeds`; `TRACK` as for [`Ordered::run_buckets`].
-    fn run_heap<const TRACK: bool>(&mut self) {
+    /// Runs the binary heap from `self.seeds`; `MODE` as for [`Ordered::run_buckets`].
+    fn run_heap<const MODE: u8>(&mut self) {
         self.heap.clear();
         for &c in &self.seeds {
             self.heap.push(Entry(self.lat.state[c as usize], c));
         }
+        let mut written = std::mem::take(&mut self.repair.written);
         while let Some(Entry(_, c)) = self.heap.pop() {
             let c = c as usize;
             if !self.take(c) {
                 continue;
             }
-            if TRACK {
+            if MODE == TRACK {
                 self.repair.touched.push(c as u32);
             }
-            self.relax(c, |_, heap, q, v| heap.push(Entry(v, q as u32)));
+            if MODE == BOUNDED && crate::kernel::bit(&self.open, c) && self.repair.settled(c) {
+                break;
+            }
+            self.relax(c, |_, heap, q, v| {
+                if MODE == BOUNDED {
+                    written.push(q as u32);
+                }
+                heap.push(Entry(v, q as u32))
+            });
         }
+        self.repair.written = written;
+    }
+}
+
+/// Sets the bit of every cell that accepts propagation: not fixed, gain ≠ 0.
+fn fill_open<T: Real>(open: &mut [u64], n: usize, fixed: Option<&[bool]>, gain: Option<&[T]>) {
+    let zero = T::zero();
+    for (w, word) in open.iter_mut().enumerate() {
+        let mut bits = 0u64;
+        for b in 0..64.min(n - w * 64) {
+            let q = w * 64 + b;
+            let accepts = !fixed.is_some_and(|f| f[q]) && gain.is_none_or(|g| g[q] != zero);
+            bits |= u64::from(accepts) << b;
+        }
+        *word = bits;
     }
 }
 

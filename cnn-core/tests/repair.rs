@@ -155,7 +155,9 @@ proptest! {
                 }
             }
             let report = field.repair();
-            prop_assert!(!report.from_scratch);
+            // Only a change that reaches more than an eighth of the lattice (plus 64 cells)
+            // is solved from scratch instead.
+            prop_assert!(!report.from_scratch || n > 64, "{:?}", report);
             let mut fresh = Ordered::new(
                 rule(&case, &u, &v, &held),
                 basal(&case.shape, &held),
@@ -183,6 +185,86 @@ proptest! {
                 prop_assert_eq!(a.to_bits(), c.to_bits(), "cell {}: repaired {} dense {}", q, a, c);
             }
         }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(150))]
+
+    /// Bounded solves, repairs and their mix: the cells asked for hold their final values,
+    /// every other cell a lower bound, and a repair afterwards is exact again.
+    #[test]
+    fn bounded_solves_settle_what_they_are_asked_for(
+        case in case(),
+        picks in prop::collection::vec(prop::collection::vec(any::<prop::sample::Index>(), 0..6), 8),
+    ) {
+        let n: usize = case.shape.iter().product();
+        let (mut u, mut v) = (case.u.clone(), case.v.clone());
+        let mut held: Vec<Option<f64>> = vec![None; n];
+        let mut field = Ordered::new(
+            rule(&case, &u, &v, &held),
+            basal(&case.shape, &held),
+            case.boundary,
+            Execution::Serial,
+        )
+        .unwrap();
+        for (k, batch) in case.batches.iter().enumerate() {
+            for e in batch {
+                match *e {
+                    Edit::Gain(c, g) => {
+                        field.set_gain(c, g).unwrap();
+                        u[c] = g;
+                    }
+                    Edit::Floor(c, f) => {
+                        field.set_floor(c, f).unwrap();
+                        v[c] = f;
+                    }
+                    Edit::Hold(c, h) => {
+                        field.set_held(c, h).unwrap();
+                        held[c] = h;
+                    }
+                }
+            }
+            let mut fresh = Ordered::new(
+                rule(&case, &u, &v, &held),
+                basal(&case.shape, &held),
+                case.boundary,
+                Execution::Serial,
+            )
+            .unwrap();
+            fresh.step();
+            let settle: Vec<usize> = picks[k % picks.len()].iter().map(|i| i.index(n)).collect();
+            if k % 3 == 2 {
+                field.repair();
+                prop_assert_eq!(field.state(), fresh.state());
+                continue;
+            }
+            field.solve_until(&settle);
+            for (q, (a, b)) in field.state().iter().zip(fresh.state().iter()).enumerate() {
+                if settle.contains(&q) {
+                    // Equal values (a robot's unreached cell may read 0 where a full solve
+                    // writes −0).
+                    prop_assert!(a == b, "settled cell {}: {} vs {}", q, a, b);
+                } else {
+                    prop_assert!(a.abs() <= b.abs(), "cell {}: {} above the fixed point {}", q, a, b);
+                }
+            }
+            // An open cell's own value comes from neighbours with larger values, all settled
+            // before it: the readout there is exact too.
+            for &q in settle.iter().filter(|&&q| u[q] != 0.0 && held[q].is_none()) {
+                prop_assert_eq!(field.open_value(q), fresh.open_value(q), "open value at {}", q);
+            }
+        }
+        field.repair();
+        let mut fresh = Ordered::new(
+            rule(&case, &u, &v, &held),
+            basal(&case.shape, &held),
+            case.boundary,
+            Execution::Serial,
+        )
+        .unwrap();
+        fresh.step();
+        prop_assert_eq!(field.state(), fresh.state());
     }
 }
 

@@ -25,9 +25,15 @@ pub enum Diagonals {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum FieldMode {
     /// Solve to the fixed point (paper.md eq. 7) before every move, with the exact ordered
-    /// schedule of `cnn-core`.
+    /// schedule of `cnn-core`, incrementally: a field whose sources stay put is repaired where
+    /// its inputs changed ([`cnn_core::Ordered::repair`]); a field whose sources move is solved
+    /// afresh only as far as the robots' cells and their neighbours
+    /// ([`cnn_core::Ordered::solve_until`]). What the robots read is exact either way.
     #[default]
     Converge,
+    /// Every field solved from nothing before every move: the slow reference that the
+    /// incremental [`FieldMode::Converge`] is tested against (the runs are identical).
+    FromScratch,
     /// The paper's dynamic environment: the diffusion runs continually, this many synchronous
     /// steps per robot move (active-set schedule).
     Continual {

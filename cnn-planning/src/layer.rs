@@ -32,11 +32,20 @@ pub struct LayerUpdate {
 #[derive(Debug, Clone)]
 pub(crate) struct Layer {
     solver: Solver,
+    /// Solve every field from nothing every tick (the reference).
+    from_scratch: bool,
+    /// The last update was a bounded solve, settling `settled` only.
+    bounded: bool,
+    settled: Vec<usize>,
+    /// Floors edited, or cells opened or closed, since the last update.
+    sources_moved: bool,
+    /// No update yet.
+    first: bool,
     cols: usize,
     gain: Vec<(usize, f64)>,
     floor: Vec<(usize, f64)>,
     scratch: Vec<(usize, f64)>,
-    edits: Vec<(usize, f64)>,
+    edits: Vec<(usize, f64, f64)>,
     /// Inputs edited since the last update.
     dirty: bool,
 }
@@ -44,7 +53,9 @@ pub(crate) struct Layer {
 impl Layer {
     pub(crate) fn new(diffusion: &Diffusion, mode: FieldMode) -> Result<Self, PlanningError> {
         let solver = match mode {
-            FieldMode::Converge => Solver::Exact(Box::new(diffusion.exact_solver()?)),
+            FieldMode::Converge | FieldMode::FromScratch => {
+                Solver::Exact(Box::new(diffusion.exact_solver()?))
+            }
             FieldMode::Continual { steps_per_move } => Solver::Continual {
                 sim: Box::new(diffusion.continual_solver()?),
                 steps: steps_per_move,
@@ -52,6 +63,11 @@ impl Layer {
         };
         Ok(Layer {
             solver,
+            from_scratch: mode == FieldMode::FromScratch,
+            bounded: false,
+            settled: Vec::new(),
+            sources_moved: false,
+            first: true,
             cols: diffusion.map().cols(),
             gain: Vec::new(),
             floor: Vec::new(),
@@ -100,7 +116,12 @@ impl Layer {
             diff(old, new, base, &mut edits);
             std::mem::swap(old, new);
             self.dirty |= !edits.is_empty();
-            for &(q, v) in &edits {
+            // Moved sources, and cells that open or close (a robot as an obstacle), change
+            // the field wherever their shadow falls; a −1 that moves only flips signs.
+            self.sources_moved |= edits
+                .iter()
+                .any(|&(_, was, now)| floor || was == 0.0 || now == 0.0);
+            for &(q, _, v) in &edits {
                 self.edit(q, v, floor)?;
             }
         }
@@ -130,13 +151,37 @@ impl Layer {
         Ok(())
     }
 
-    /// Repairs the exact field, or takes the continual field's steps.
-    pub(crate) fn update(&mut self) -> LayerUpdate {
+    /// Brings the field up to date: the continual field takes its steps; the exact field is
+    /// repaired where only signs flipped (eq. 9's robots moving), or, in a tick where sources
+    /// moved or cells opened or closed (robots as obstacles, eq. 14), solved afresh but only
+    /// until every cell of `settle` (sorted C-order indices: the cells the robots read) holds
+    /// its final value. A moving obstacle changes the field in its whole shadow, which a
+    /// repair would have to follow; the robots only read the cells near them.
+    pub(crate) fn update(&mut self, settle: &[usize]) -> LayerUpdate {
+        let dirty = std::mem::take(&mut self.dirty);
+        let sources_moved = std::mem::take(&mut self.sources_moved);
         match &mut self.solver {
             Solver::Exact(o) => {
-                let repair = o.repair();
-                let changed = std::mem::take(&mut self.dirty);
-                LayerUpdate { repair, changed }
+                let repair = if self.from_scratch {
+                    o.rule_mut();
+                    o.repair()
+                } else if sources_moved && !self.first {
+                    self.bounded = true;
+                    self.settled.clear();
+                    self.settled.extend_from_slice(settle);
+                    o.solve_until(settle)
+                } else if self.bounded && !dirty && self.settled == settle {
+                    Repair::default()
+                } else {
+                    // After a bounded solve this solves once from scratch, then repairs.
+                    self.bounded = false;
+                    o.repair()
+                };
+                self.first = false;
+                LayerUpdate {
+                    repair,
+                    changed: dirty,
+                }
             }
             Solver::Continual { sim, steps } => {
                 let mut changed = false;
@@ -145,7 +190,7 @@ impl Layer {
                 }
                 LayerUpdate {
                     repair: Repair::default(),
-                    changed: changed || std::mem::take(&mut self.dirty),
+                    changed: changed || dirty,
                 }
             }
         }
@@ -185,33 +230,34 @@ impl Layer {
 }
 
 /// The edits that turn the overrides `old` into `new` (both sorted by cell, one entry a
-/// cell): cells only in `old` go back to `base`, cells new or changed take their new value.
+/// cell), as `(cell, value before, value after)`: cells only in `old` go back to `base`,
+/// cells new or changed take their new value.
 fn diff(
     old: &[(usize, f64)],
     new: &[(usize, f64)],
     base: impl Fn(usize) -> f64,
-    edits: &mut Vec<(usize, f64)>,
+    edits: &mut Vec<(usize, f64, f64)>,
 ) {
     let (mut a, mut b) = (0, 0);
     loop {
         match (old.get(a), new.get(b)) {
             (Some(&(qo, vo)), Some(&(qn, vn))) if qo == qn => {
                 if vo != vn {
-                    edits.push((qn, vn));
+                    edits.push((qn, vo, vn));
                 }
                 a += 1;
                 b += 1;
             }
-            (Some(&(qo, _)), Some(&(qn, _))) if qo < qn => {
-                edits.push((qo, base(qo)));
+            (Some(&(qo, vo)), Some(&(qn, _))) if qo < qn => {
+                edits.push((qo, vo, base(qo)));
                 a += 1;
             }
-            (Some(&(qo, _)), None) => {
-                edits.push((qo, base(qo)));
+            (Some(&(qo, vo)), None) => {
+                edits.push((qo, vo, base(qo)));
                 a += 1;
             }
             (_, Some(&(qn, vn))) => {
-                edits.push((qn, vn));
+                edits.push((qn, base(qn), vn));
                 b += 1;
             }
             (None, None) => break,

@@ -205,6 +205,7 @@ pub struct Simulator {
     potentials: Vec<f64>,
     layer_of: Vec<usize>,
     order: Vec<usize>,
+    settle: Vec<usize>,
     stats: TickStats,
     quiet: bool,
     outcome: Outcome,
@@ -308,6 +309,7 @@ impl Simulator {
             potentials: vec![0.0; n],
             layer_of: vec![usize::MAX; n],
             order: Vec::with_capacity(n),
+            settle: Vec::new(),
             stats: TickStats::default(),
             quiet: false,
             outcome: Outcome::Running,
@@ -331,11 +333,38 @@ impl Simulator {
             self.inputs.clear();
             self.behaviour.inputs(k, &world!(self), &mut self.inputs)?;
             self.layers[k].apply(&self.inputs, &self.diffusion)?;
-            let update = self.layers[k].update();
+            self.settle_set(k);
+            let update = self.layers[k].update(&self.settle);
             changed |= update.changed;
             self.stats.layers.push(update);
         }
         Ok(changed)
+    }
+
+    /// The cells of layer `k` the readout needs: every working robot's cell and its
+    /// neighbours, and the behaviour's watched cells and theirs.
+    fn settle_set(&mut self, k: usize) {
+        let map = self.diffusion.map();
+        let cols = map.cols();
+        let offsets = self.diffusion.distances().offsets();
+        self.settle.clear();
+        let watched = self.behaviour.watched(k);
+        let robots = self
+            .positions
+            .iter()
+            .zip(&self.working)
+            .filter(|(_, w)| **w)
+            .map(|(p, _)| p);
+        for &(i, j) in robots.chain(&watched) {
+            for o in offsets.iter() {
+                let (r, c) = (i.wrapping_add_signed(o[0]), j.wrapping_add_signed(o[1]));
+                if map.contains((r, c)) {
+                    self.settle.push(r * cols + c);
+                }
+            }
+        }
+        self.settle.sort_unstable();
+        self.settle.dedup();
     }
 
     /// Makes robot `index` stop working from tick `at` on: it stays where it is, an obstacle

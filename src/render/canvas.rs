@@ -238,8 +238,12 @@ impl Canvas {
     }
 }
 
-/// Runs `write` on a temporary file beside `path`, then renames it to `path`.
-pub(crate) fn write_atomically(
+/// Runs `write` on a temporary file beside `path`, then renames it to `path`: a reader never
+/// sees a half-written file, and a failed write leaves nothing behind.
+///
+/// # Errors
+/// The I/O error of creating, writing or renaming, with the path in its message.
+pub fn write_atomically(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
 ) -> std::io::Result<()> {

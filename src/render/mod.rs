@@ -9,7 +9,7 @@ mod canvas;
 mod colormap;
 mod font;
 
-pub use canvas::{Animation, Canvas, Rgb};
+pub use canvas::{Animation, Canvas, Rgb, write_atomically};
 pub use colormap::{robot_colour, viridis};
 
 use cnn_planning::{Cell, Field, GridMap, Simulator};

@@ -71,6 +71,24 @@ pub(in crate::ordered) struct Book<T> {
     pub(in crate::ordered) costs: Option<(f64, f64)>,
     /// The largest |value| so far: with the smallest cost, it tells whether sums can round.
     scale: f64,
+    /// Cells written by the last bounded solve (with repeats), to reset before the next.
+    pub(in crate::ordered) written: Vec<u32>,
+    /// Whether the state is a bounded solve's (only `written` cells differ from basal).
+    bounded: bool,
+    /// The settle set of a bounded solve: one bit per cell, and how many are not yet done.
+    settle: Vec<u64>,
+    settle_list: Vec<u32>,
+    remaining: usize,
+    /// The open bits match the inputs before the pending edits.
+    pub(in crate::ordered) open_valid: bool,
+}
+
+/// The parts of the book a queue run writes.
+pub(in crate::ordered) struct Bounds<'a> {
+    pub touched: &'a mut Vec<u32>,
+    pub written: &'a mut Vec<u32>,
+    pub settle: &'a [u64],
+    pub remaining: &'a mut usize,
 }
 
 impl<T: Real> Book<T> {
@@ -88,12 +106,36 @@ impl<T: Real> Book<T> {
             touched: Vec::new(),
             costs: None,
             scale: 0.0,
+            written: Vec::new(),
+            bounded: false,
+            settle: vec![0; words],
+            settle_list: Vec::new(),
+            remaining: 0,
+            open_valid: false,
         }
+    }
+
+    pub(in crate::ordered) fn bounds(&mut self) -> Bounds<'_> {
+        Bounds {
+            touched: &mut self.touched,
+            written: &mut self.written,
+            settle: &self.settle,
+            remaining: &mut self.remaining,
+        }
+    }
+
+    /// Counts `c` as settled if it is in the settle set; whether the set is now done.
+    pub(in crate::ordered) fn settled(&mut self, c: usize) -> bool {
+        if bit(&self.settle, c) {
+            self.remaining -= 1;
+        }
+        self.remaining == 0
     }
 
     /// The state may no longer be the least fixed point: the next repair starts from scratch.
     pub(in crate::ordered) fn forget(&mut self) {
         self.least = false;
+        self.bounded = false;
         for e in self.edits.drain(..) {
             let c = e.cell as usize;
             self.edited[c / 64] &= !(1u64 << (c % 64));
@@ -181,6 +223,168 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         Ok(())
     }
 
+    /// Solves from the basal state like a repair from scratch, but only until every cell of
+    /// `settle` (C-order indices; others are ignored) holds its final value. Cells that are
+    /// not settled hold lower bounds (0 where the propagation did not reach).
+    ///
+    /// This is the exact schedule with a stopping rule, as a shortest-path search stops at its
+    /// goals: when the sources move every tick (a leader's slots, a moving goal), the cells a
+    /// reader needs are near them and the rest of the lattice is never visited. Consecutive
+    /// bounded solves reset only the cells the previous one wrote.
+    ///
+    /// # Complexity
+    /// O(N / 64) for the bookkeeping, a scan of the floors and held cells for the sources,
+    /// then the cells whose value is at least the smallest final value in `settle`, as in a
+    /// step.
+    pub fn solve_until(&mut self, settle: &[usize]) -> Repair {
+        let n = self.lat.state.len();
+        let zero = T::zero();
+        let abs = self.lat.rule.output() == Output::Abs;
+        let edited = self.repair.edits.len();
+        // 1. Back to the basal state.
+        let mut written = std::mem::take(&mut self.repair.written);
+        let reset = written.len();
+        if self.repair.bounded && !self.halo_stale {
+            for &q in &written {
+                let q = q as usize;
+                if !self.held_at(q) {
+                    self.lat.state[q] = zero;
+                    self.lat.halo.set(q, zero, &mut self.scratch);
+                }
+            }
+        } else {
+            let held = self.lat.rule.fixed.as_deref();
+            for (q, x) in self.lat.state.iter_mut().enumerate() {
+                if !held.is_some_and(|f| f[q]) {
+                    *x = zero;
+                }
+            }
+            self.lat.refill();
+            self.halo_stale = false;
+            self.expanded.iter_mut().for_each(|w| *w = 0);
+            self.repair.open_valid = false;
+        }
+        written.clear();
+        // 2. Which cells accept propagation.
+        for e in &self.repair.edits {
+            let q = e.cell as usize;
+            if !self.held_at(q) {
+                self.lat.state[q] = zero;
+                self.lat.halo.set(q, zero, &mut self.scratch);
+            }
+        }
+        if self.repair.open_valid {
+            for e in &self.repair.edits {
+                let q = e.cell as usize;
+                let open = !self.held_at(q) && self.gain_at(q) != zero;
+                set_bit(&mut self.open, q, open);
+            }
+        } else {
+            let rule = &self.lat.rule;
+            super::fill_open(
+                &mut self.open,
+                n,
+                rule.fixed.as_deref(),
+                rule.gain.as_deref(),
+            );
+            self.repair.open_valid = true;
+        }
+        for e in self.repair.edits.drain(..) {
+            set_bit(&mut self.repair.edited, e.cell as usize, false);
+        }
+        // 3. The sources: floors above 0 and held cells, and the border's first step.
+        self.seeds.clear();
+        let mut held = std::mem::take(&mut self.repair.held);
+        held.clear();
+        let y0 = |x: T| if abs { x.abs() } else { x };
+        for q in 0..n {
+            if self.held_at(q) {
+                let x = self.lat.state[q];
+                if y0(x) > zero {
+                    held.push((q as u32, x));
+                    self.lat.state[q] = y0(x);
+                    self.seeds.push(q as u32);
+                }
+            } else if bit(&self.open, q) {
+                let v = self.floor_at(q);
+                if v > zero {
+                    self.lat.state[q] = v;
+                    self.seeds.push(q as u32);
+                }
+            }
+        }
+        for k in 0..self.border.len() {
+            let q = self.border[k] as usize;
+            if bit(&self.open, q) {
+                let first = y0(self.lat.rule.next(zero, &self.lat.window(q)));
+                if first > self.lat.state[q] {
+                    if self.lat.state[q] == zero {
+                        self.seeds.push(q as u32);
+                    }
+                    self.lat.state[q] = first;
+                }
+            }
+        }
+        written.extend_from_slice(&self.seeds);
+        self.repair.written = written;
+        // 4. The settle set: its open cells must be expanded.
+        let mut remaining = 0;
+        for &q in settle {
+            if q < n && !bit(&self.repair.settle, q) {
+                set_bit(&mut self.repair.settle, q, true);
+                self.repair.settle_list.push(q as u32);
+                remaining += usize::from(bit(&self.open, q));
+            }
+        }
+        self.repair.remaining = remaining;
+        let top = self
+            .seeds
+            .iter()
+            .map(|&c| self.lat.state[c as usize])
+            .fold(T::neg_infinity(), |m, v| if v > m { v } else { m });
+        if remaining > 0 && !self.seeds.is_empty() {
+            self.run_queue::<{ super::BOUNDED }>(top);
+        }
+        // 5. The halo, the signs and the marks, on the written cells only.
+        let written = std::mem::take(&mut self.repair.written);
+        for &q in &written {
+            let q = q as usize;
+            set_bit(&mut self.expanded, q, false);
+            if bit(&self.repair.marked, q) {
+                continue;
+            }
+            set_bit(&mut self.repair.marked, q, true);
+            let y = self.lat.state[q];
+            self.lat
+                .halo
+                .set(q, self.lat.rule.source(y), &mut self.scratch);
+            if self.gain_at(q) < zero && !self.held_at(q) {
+                self.lat.state[q] = -y;
+            }
+        }
+        for &q in &written {
+            set_bit(&mut self.repair.marked, q as usize, false);
+        }
+        for &(q, x) in &held {
+            self.lat.state[q as usize] = x;
+        }
+        for q in self.repair.settle_list.drain(..) {
+            set_bit(&mut self.repair.settle, q as usize, false);
+        }
+        let expanded = written.len();
+        self.repair.written = written;
+        self.repair.held = held;
+        self.repair.least = false;
+        self.repair.bounded = true;
+        self.solved = false;
+        Repair {
+            from_scratch: true,
+            edited,
+            reset,
+            expanded,
+        }
+    }
+
     /// Whether the state is the least fixed point of the inputs as they were at the last
     /// repair (edits since then are pending).
     pub fn is_repaired(&self) -> bool {
@@ -227,7 +431,14 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         let abs = self.lat.rule.output() == Output::Abs;
         let edits = std::mem::take(&mut self.repair.edits);
         self.classify(&edits, abs);
-        let reset = self.mark();
+        let Some(reset) = self.mark() else {
+            // The change reaches too much of the lattice: a solve from scratch is cheaper.
+            for q in self.repair.touched.drain(..) {
+                set_bit(&mut self.repair.marked, q as usize, false);
+            }
+            self.repair.edits = edits;
+            return self.repair_from_scratch(edited);
+        };
         self.seed();
         let top = self
             .seeds
@@ -237,7 +448,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         let before = self.repair.touched.len();
         if !self.seeds.is_empty() {
             self.repair.scale = self.repair.scale.max(top.to_f64().abs());
-            self.run_queue::<true>(top);
+            self.run_queue::<{ super::TRACK }>(top);
         }
         let expanded = self.repair.touched.len() - before;
         self.finish(&edits, abs);
@@ -359,8 +570,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     }
 
     /// Resets the roots and, in order of decreasing value, every cell left without support;
-    /// returns how many.
-    fn mark(&mut self) -> usize {
+    /// returns how many, or `None` (with the marks still set) once they exceed an eighth of
+    /// the lattice, when solving from scratch costs less.
+    fn mark(&mut self) -> Option<usize> {
+        let budget = self.lat.state.len() / 8 + 64;
         let roots = std::mem::take(&mut self.repair.roots);
         self.repair.touched.clear();
         self.repair.candidates.clear();
@@ -376,6 +589,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 continue;
             }
             self.mark_one(q, y);
+            if self.repair.touched.len() > budget {
+                self.repair.roots = roots;
+                return None;
+            }
         }
         let zero = T::zero();
         for &q in &self.repair.touched {
@@ -393,7 +610,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             self.lat.halo.set(q, src, &mut self.scratch);
         }
         self.repair.roots = roots;
-        self.repair.touched.len()
+        Some(self.repair.touched.len())
     }
 
     /// Resets `q` (its halo now reads 0) and queues the readers it may have supported.

@@ -357,6 +357,14 @@ pub trait Behaviour: std::fmt::Debug {
         inputs: &mut Inputs,
     ) -> Result<(), PlanningError>;
 
+    /// Cells of field `layer` whose values (and their neighbours') the behaviour reads beyond
+    /// the robots' own: an evading goal's cell in its field. A field whose sources move is
+    /// exact only around the robots and these cells.
+    fn watched(&self, layer: usize) -> Vec<Cell> {
+        let _ = layer;
+        Vec::new()
+    }
+
     /// The field robot `robot` ascends, or `None` if it stays where it is.
     fn layer_of(&self, robot: usize, world: &World<'_>) -> Option<usize> {
         let _ = (robot, world);
@@ -418,6 +426,9 @@ impl<B: Behaviour + ?Sized> Behaviour for Box<B> {
         inputs: &mut Inputs,
     ) -> Result<(), PlanningError> {
         (**self).inputs(layer, world, inputs)
+    }
+    fn watched(&self, layer: usize) -> Vec<Cell> {
+        (**self).watched(layer)
     }
     fn layer_of(&self, robot: usize, world: &World<'_>) -> Option<usize> {
         (**self).layer_of(robot, world)

@@ -173,6 +173,14 @@ impl Behaviour for Surround {
         Ok(())
     }
 
+    fn watched(&self, layer: usize) -> Vec<Cell> {
+        if layer < self.main() {
+            vec![self.goal]
+        } else {
+            Vec::new()
+        }
+    }
+
     fn layer_of(&self, _robot: usize, _world: &World<'_>) -> Option<usize> {
         Some(self.main())
     }

@@ -1,0 +1,300 @@
+//! The planner on a map of your own: robots, a behaviour, a goal, and every robot's cell at
+//! every tick written out.
+//!
+//! ```text
+//! cargo run --release --example plan -- MAP.map --robots N --seed S \
+//!     --behaviour goal|swarm|surround|chain|triangle|diamond|line --goal ROW,COL \
+//!     --rule moving-ai|paper --csv OUT.csv [--gif OUT.gif] [--max-ticks T] [--scen FILE.scen]
+//! ```
+//!
+//! Robots start on random free cells from which the goal can be reached (`--seed`), or on the
+//! starts of the first N rows of a `.scen` file (`--scen`). The run shows its progress on
+//! stderr; its last stdout line is exactly `ticks T, reached R/N, collisions C`, the
+//! collisions counted from the trajectories. Bad arguments or files give one line on stderr
+//! and exit code 2; no output file is left half-written.
+
+use cnn::planning::{
+    Behaviour, Cell, CommonGoal, Diffusion, Formation, GoalMotion, GridMap, InFormation, Outcome,
+    SimConfig, Simulator, Surround, Swarm, count_collisions, random_starts, read_scenarios,
+    scenario_starts,
+};
+use cnn::render;
+use cnn::templates::{CellSize, DistanceTemplate, Metric};
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+const USAGE: &str = "usage: plan MAP.map [--robots N] [--seed S] \
+[--behaviour goal|swarm|surround|chain|triangle|diamond|line] [--goal ROW,COL] \
+[--rule moving-ai|paper] [--csv OUT.csv] [--gif OUT.gif] [--max-ticks T] [--scen FILE.scen]";
+
+const HELP: &str = "Runs the planner of \"Coordinating the motion of mobile robots using \
+Cellular Neural Network\" on a Moving AI map.
+
+  MAP.map              the map (Moving AI format)
+  --robots N           how many robots (default 10)
+  --seed S             seed of their random starts (default 1)
+  --scen FILE.scen     start them on the first N rows' starts instead
+  --behaviour B        goal (default), swarm, surround (an evading goal), chain, triangle,
+                       diamond, line (formations)
+  --goal ROW,COL       the goal (default: the free cell nearest the centre)
+  --rule R             moving-ai (default for .map files: no corner cutting) or paper (every
+                       diagonal)
+  --csv OUT.csv        every robot's cell at every tick: tick,robot,row,col
+  --gif OUT.gif        an animation of the run (at most about 200 frames)
+  --max-ticks T        the longest run (default: one tick per free cell, at least 1000)
+
+The last line of the output is `ticks T, reached R/N, collisions C`.";
+
+struct Args {
+    map: PathBuf,
+    robots: usize,
+    seed: u64,
+    scen: Option<PathBuf>,
+    behaviour: String,
+    goal: Option<Cell>,
+    rule: Option<String>,
+    csv: Option<PathBuf>,
+    gif: Option<PathBuf>,
+    max_ticks: Option<usize>,
+}
+
+fn main() -> ExitCode {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    if argv.iter().any(|a| a == "--help" || a == "-h") {
+        println!("{HELP}\n\n{USAGE}");
+        return ExitCode::SUCCESS;
+    }
+    match parse(&argv).and_then(|a| run(&a)) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("plan: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn parse(argv: &[String]) -> Result<Args, String> {
+    let mut args = Args {
+        map: PathBuf::new(),
+        robots: 10,
+        seed: 1,
+        scen: None,
+        behaviour: "goal".into(),
+        goal: None,
+        rule: None,
+        csv: None,
+        gif: None,
+        max_ticks: None,
+    };
+    let mut map = None;
+    let mut it = argv.iter();
+    while let Some(a) = it.next() {
+        let mut value = |name: &str| {
+            it.next()
+                .cloned()
+                .ok_or_else(|| format!("{name} needs a value; {USAGE}"))
+        };
+        let number = |name: &str, v: String| {
+            v.parse::<u64>()
+                .map_err(|_| format!("{name} takes a non-negative integer, not {v:?}"))
+        };
+        match a.as_str() {
+            "--robots" => args.robots = number(a, value(a)?)? as usize,
+            "--seed" => args.seed = number(a, value(a)?)?,
+            "--max-ticks" => args.max_ticks = Some(number(a, value(a)?)? as usize),
+            "--scen" => args.scen = Some(value(a)?.into()),
+            "--behaviour" => args.behaviour = value(a)?,
+            "--rule" => args.rule = Some(value(a)?),
+            "--csv" => args.csv = Some(value(a)?.into()),
+            "--gif" => args.gif = Some(value(a)?.into()),
+            "--goal" => {
+                let v = value(a)?;
+                let cell = v
+                    .split_once(',')
+                    .and_then(|(r, c)| Some((r.trim().parse().ok()?, c.trim().parse().ok()?)))
+                    .ok_or_else(|| format!("--goal takes ROW,COL, not {v:?}"))?;
+                args.goal = Some(cell);
+            }
+            flag if flag.starts_with("--") => {
+                return Err(format!("unknown option {flag}; {USAGE}"));
+            }
+            path if map.is_none() => map = Some(PathBuf::from(path)),
+            extra => return Err(format!("unexpected argument {extra:?}; {USAGE}")),
+        }
+    }
+    args.map = map.ok_or_else(|| format!("no map given; {USAGE}"))?;
+    if args.robots == 0 {
+        return Err("--robots must be at least 1".into());
+    }
+    if args.max_ticks == Some(0) {
+        return Err("--max-ticks must be at least 1".into());
+    }
+    Ok(args)
+}
+
+fn run(args: &Args) -> Result<(), String> {
+    let map = GridMap::from_file(&args.map).map_err(|e| e.to_string())?;
+    let mut config = match args.rule.as_deref() {
+        None => SimConfig::for_map(&map),
+        Some("moving-ai") => SimConfig::moving_ai(&map),
+        Some("paper") => SimConfig {
+            max_ticks: SimConfig::moving_ai(&map).max_ticks,
+            ..SimConfig::paper()
+        },
+        Some(other) => return Err(format!("--rule is moving-ai or paper, not {other:?}")),
+    };
+    if let Some(t) = args.max_ticks {
+        config.max_ticks = t;
+    }
+    let goal = match args.goal {
+        Some(g) => g,
+        None => central_free_cell(&map).ok_or("the map has no free cell")?,
+    };
+    // The goal's field under the chosen rule tells which cells can reach it.
+    let distances = DistanceTemplate::new(cnn::Moore(1), Metric::Euclidean, CellSize::UNIT)
+        .map_err(|e| e.to_string())?;
+    let diffusion = Diffusion::new(&map, distances, config.diagonals).map_err(|e| e.to_string())?;
+    let field = diffusion
+        .single(goal)
+        .map_err(|e| format!("--goal {},{}: {e}", goal.0, goal.1))?;
+    let robots = match &args.scen {
+        Some(path) => {
+            let rows = read_scenarios(path).map_err(|e| e.to_string())?;
+            scenario_starts(&rows, args.robots).map_err(|e| format!("{}: {e}", path.display()))?
+        }
+        None => random_starts(&map, args.robots, args.seed, |c| {
+            c != goal && field.path_length(c).is_some()
+        })
+        .map_err(|e| format!("--robots {}: {e}", args.robots))?,
+    };
+    let followers = args.robots.saturating_sub(1) as f64;
+    let epsilon = 0.5 / (followers + 1.0);
+    let behaviour: Box<dyn Behaviour> = match args.behaviour.as_str() {
+        "goal" => Box::new(CommonGoal::new(goal)),
+        "swarm" => Box::new(Swarm::new(goal, 3)),
+        "surround" => {
+            // N_r must have room for the team: the smallest r with (2r + 1)² − 1 ≥ N.
+            let radius = (1..)
+                .find(|r| (2 * r + 1) * (2 * r + 1) > args.robots)
+                .unwrap_or(1);
+            Box::new(Surround::new(
+                goal,
+                GoalMotion::Evading { every: 2 },
+                radius,
+            ))
+        }
+        "chain" => Box::new(InFormation::new(goal, Formation::Chain, epsilon)),
+        "triangle" => Box::new(InFormation::new(goal, Formation::Triangle, epsilon)),
+        "diamond" => Box::new(InFormation::new(goal, Formation::Diamond, epsilon)),
+        "line" => Box::new(InFormation::new(goal, Formation::Line, epsilon)),
+        other => {
+            return Err(format!(
+                "--behaviour is goal, swarm, surround, chain, triangle, diamond or line, not {other:?}"
+            ));
+        }
+    };
+    let started = Instant::now();
+    let mut sim = Simulator::new(&map, &robots, behaviour, config).map_err(|e| e.to_string())?;
+    eprintln!(
+        "plan: {} × {} map, {} robots, {}, goal {:?}, set up in {:.2} s",
+        map.rows(),
+        map.cols(),
+        robots.len(),
+        args.behaviour,
+        goal,
+        started.elapsed().as_secs_f64()
+    );
+    let mut last = Instant::now();
+    let report = sim
+        .run_with(|s| {
+            if last.elapsed() > Duration::from_secs(1) {
+                last = Instant::now();
+                eprintln!(
+                    "plan: tick {}, {} robots moved, {:.1} s",
+                    s.tick(),
+                    s.last_tick().moved,
+                    started.elapsed().as_secs_f64()
+                );
+            }
+            ControlFlow::Continue(())
+        })
+        .map_err(|e| e.to_string())?;
+    let elapsed = started.elapsed().as_secs_f64();
+    let outcome = match report.outcome {
+        Outcome::Settled => "settled".to_string(),
+        Outcome::TickLimit => format!("stopped at the tick limit ({})", sim.config().max_ticks),
+        Outcome::Stopped => "stopped".into(),
+        Outcome::Running => "running".into(),
+    };
+    println!(
+        "{} after {} ticks in {:.2} s ({:.1} µs a tick)",
+        outcome,
+        report.steps,
+        elapsed,
+        1e6 * elapsed / report.steps.max(1) as f64
+    );
+    if let Some(f) = &report.formation {
+        let moved = f
+            .slots
+            .iter()
+            .filter(|s| s.problem.is_some() && s.cell.is_some());
+        let dropped = f.slots.iter().filter(|s| s.cell.is_none()).count();
+        println!(
+            "formation: {} slots, {} moved off their ideal cell, {} dropped; error {:.3}",
+            f.slots.len(),
+            moved.count(),
+            dropped,
+            report.formation_error.unwrap_or(f64::NAN)
+        );
+        for (robot, fate) in &f.followers {
+            if !matches!(fate, cnn::planning::FollowerFate::InSlot { .. }) {
+                println!("  robot {robot}: {fate:?}");
+            }
+        }
+    }
+    if let Some(path) = &args.csv {
+        render::write_atomically(path, |out| sim.write_csv(out)).map_err(|e| e.to_string())?;
+    }
+    if let Some(path) = &args.gif {
+        animate(&sim, path)?;
+    }
+    // Recounted from the trajectories, not taken from the simulator's report.
+    let (vertex, swap) = count_collisions(sim.trajectories());
+    println!(
+        "ticks {}, reached {}/{}, collisions {}",
+        report.steps,
+        report.reached(),
+        robots.len(),
+        vertex + swap
+    );
+    Ok(())
+}
+
+/// The free cell nearest the centre of the map (Euclidean; ties by row, then column).
+fn central_free_cell(map: &GridMap) -> Option<Cell> {
+    let (ci, cj) = (map.rows() as f64 / 2.0, map.cols() as f64 / 2.0);
+    map.free()
+        .indexed_iter()
+        .filter(|&(_, &f)| f)
+        .map(|(c, _)| c)
+        .min_by(|a, b| {
+            let d = |c: &Cell| (c.0 as f64 - ci).powi(2) + (c.1 as f64 - cj).powi(2);
+            d(a).total_cmp(&d(b)).then(a.cmp(b))
+        })
+}
+
+fn animate(sim: &Simulator, path: &std::path::Path) -> Result<(), String> {
+    let map = sim.diffusion().map();
+    let cell = render::cell_size(map, 640);
+    let ticks = sim.tick();
+    let every = ticks.div_ceil(200).max(1);
+    let first = render::snapshot(sim, 0, "T=0", cell, false);
+    let mut gif = render::Animation::new(first.width(), first.height());
+    for t in (0..=ticks).step_by(every).chain([ticks]) {
+        let frame = render::snapshot(sim, t, &format!("T={t}"), cell, false);
+        gif.push(&frame, 8);
+    }
+    gif.save_gif(path).map_err(|e| e.to_string())
+}
