@@ -534,7 +534,8 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 let mut improve = |q: usize, w: T, buckets: &mut Vec<Vec<u32>>| {
                     let candidate = w + yc;
                     if candidate > state[q] {
-                        if MODE == BOUNDED {
+                        // A cell is written first from its basal 0 (candidates are > 0).
+                        if MODE == BOUNDED && state[q] == T::zero() {
                             written.push(q as u32);
                         }
                         state[q] = candidate;

@@ -249,7 +249,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 let q = q as usize;
                 if !self.held_at(q) {
                     self.lat.state[q] = zero;
-                    self.lat.halo.set(q, zero, &mut self.scratch);
+                    self.set_halo(q, zero);
                 }
             }
         } else {
@@ -297,17 +297,20 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         let mut held = std::mem::take(&mut self.repair.held);
         held.clear();
         let y0 = |x: T| if abs { x.abs() } else { x };
-        for q in 0..n {
-            if self.held_at(q) {
+        // Two plain scans: held cells (when there are any), then floors on open cells.
+        if let Some(fixed) = &self.lat.rule.fixed {
+            for (q, _) in fixed.iter().enumerate().filter(|(_, f)| **f) {
                 let x = self.lat.state[q];
                 if y0(x) > zero {
                     held.push((q as u32, x));
                     self.lat.state[q] = y0(x);
                     self.seeds.push(q as u32);
                 }
-            } else if bit(&self.open, q) {
-                let v = self.floor_at(q);
-                if v > zero {
+            }
+        }
+        if let Some(floor) = &self.lat.rule.floor {
+            for (q, &v) in floor.iter().enumerate() {
+                if v > zero && bit(&self.open, q) {
                     self.lat.state[q] = v;
                     self.seeds.push(q as u32);
                 }
@@ -355,9 +358,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             }
             set_bit(&mut self.repair.marked, q, true);
             let y = self.lat.state[q];
-            self.lat
-                .halo
-                .set(q, self.lat.rule.source(y), &mut self.scratch);
+            self.set_halo(q, self.lat.rule.source(y));
             if self.gain_at(q) < zero && !self.held_at(q) {
                 self.lat.state[q] = -y;
             }
@@ -705,6 +706,16 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         }
         for &(q, v) in &book.held {
             state[q as usize] = v;
+        }
+    }
+
+    /// Writes the halo of one cell: a single store away from the edge.
+    fn set_halo(&mut self, q: usize, value: T) {
+        if bit(&self.deep, q) {
+            let p = self.lat.halo.geom.padded_index(q);
+            self.lat.halo.data[p] = value;
+        } else {
+            self.lat.halo.set(q, value, &mut self.scratch);
         }
     }
 
