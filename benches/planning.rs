@@ -1,0 +1,190 @@
+//! The planner at the scale of its users: 50 robots to a common goal on maze512-32-9 under the
+//! Moving AI rule, whole runs and single ticks, beside a from-scratch solve and beside the same
+//! plan built on `pathfinding::dijkstra_all`; and a formation on the same map.
+//!
+//! `cargo bench --bench planning`
+
+mod common;
+
+use cnn::planning::{
+    CommonGoal, Diffusion, Formation, GridMap, InFormation, Outcome, SimConfig, Simulator,
+    count_collisions, random_starts,
+};
+use cnn::templates::{CellSize, DistanceTemplate, Metric};
+use common::*;
+use criterion::{Criterion, criterion_group, criterion_main};
+use std::collections::HashSet;
+use std::time::{Duration, Instant};
+
+const MAZE: &str = "maze/maze512-32-9.map";
+
+struct Setup {
+    map: GridMap,
+    goal: (usize, usize),
+    robots: Vec<(usize, usize)>,
+    config: SimConfig,
+}
+
+/// 50 robots on random cells that reach the goal (seed 1), the goal the first free cell of
+/// the middle row, the Moving AI rule.
+fn setup(robots: usize, within: f64) -> Setup {
+    let map = movingai(MAZE);
+    let goal = central_free_cell(map.free());
+    let config = SimConfig::moving_ai(&map);
+    let distances =
+        DistanceTemplate::new(cnn::Moore(1), Metric::Euclidean, CellSize::UNIT).unwrap();
+    let field = Diffusion::new(&map, distances, config.diagonals)
+        .unwrap()
+        .single(goal)
+        .unwrap();
+    let robots = random_starts(&map, robots, 1, |c| {
+        c != goal && field.path_length(c).is_some_and(|d| d <= within)
+    })
+    .unwrap();
+    Setup {
+        map,
+        goal,
+        robots,
+        config,
+    }
+}
+
+fn goal_run(s: &Setup) -> (Simulator, cnn::planning::RunReport) {
+    let mut sim =
+        Simulator::new(&s.map, &s.robots, CommonGoal::new(s.goal), s.config.clone()).unwrap();
+    let report = sim.run().unwrap();
+    (sim, report)
+}
+
+/// The same plan on `pathfinding`'s field: one `dijkstra_all` from the goal, then every tick
+/// the robots, nearest first, step to the free neighbour nearest the goal if it is nearer than
+/// their own cell. What a user of `pathfinding` would write for a common goal.
+fn pathfinding_goal(s: &Setup) -> (usize, Vec<(usize, usize)>) {
+    let free = s.map.free();
+    let all = dijkstra_scaled(free, s.goal);
+    let dist = |c: &(usize, usize)| {
+        if *c == s.goal {
+            Some(0)
+        } else {
+            all.get(c).map(|&(_, d)| d)
+        }
+    };
+    let mut at = s.robots.clone();
+    let mut taken: HashSet<(usize, usize)> = at.iter().copied().collect();
+    let mut ticks = 0;
+    loop {
+        let mut order: Vec<usize> = (0..at.len()).collect();
+        order.sort_by_key(|&i| (dist(&at[i]).unwrap_or(u64::MAX), i));
+        let mut moved = 0;
+        for i in order {
+            let own = dist(&at[i]).unwrap_or(u64::MAX);
+            let best = moves(free, at[i])
+                .filter(|(c, _)| !taken.contains(c))
+                .filter_map(|(c, _)| dist(&c).map(|d| (d, c)))
+                .min();
+            if let Some((d, c)) = best.filter(|&(d, _)| d < own) {
+                let _ = d;
+                taken.remove(&at[i]);
+                taken.insert(c);
+                at[i] = c;
+                moved += 1;
+            }
+        }
+        if moved == 0 {
+            return (ticks, at);
+        }
+        ticks += 1;
+    }
+}
+
+fn maze512_50(c: &mut Criterion) {
+    let s = setup(50, f64::INFINITY);
+    // Checked once, outside the timed part: the run settles with every robot packed around
+    // the goal and no collision in the trajectories.
+    let (sim, report) = goal_run(&s);
+    assert_eq!(report.outcome, Outcome::Settled);
+    assert_eq!(count_collisions(sim.trajectories()), (0, 0));
+    assert_eq!(report.reached(), 50);
+    let (peer_ticks, _) = pathfinding_goal(&s);
+    println!(
+        "cnn_goal: {} ticks; pathfinding_goal: {peer_ticks} ticks",
+        report.steps
+    );
+
+    let mut group = c.benchmark_group("plan_maze512_50");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(8));
+    group.bench_function("cnn_goal", |b| b.iter(|| goal_run(&s).1.steps));
+    group.bench_function("pathfinding_goal", |b| b.iter(|| pathfinding_goal(&s).0));
+
+    // One tick while the robots move (ticks 100 on), and one field from nothing.
+    group.bench_function("cnn_goal_tick", |b| {
+        b.iter_custom(|iters| {
+            let mut total = Duration::ZERO;
+            let mut sim: Option<Simulator> = None;
+            for _ in 0..iters {
+                if sim.as_ref().is_none_or(|s| s.tick() >= 1000) {
+                    let mut fresh = Simulator::new(
+                        &s.map,
+                        &s.robots,
+                        CommonGoal::new(s.goal),
+                        s.config.clone(),
+                    )
+                    .unwrap();
+                    for _ in 0..100 {
+                        fresh.step().unwrap();
+                    }
+                    sim = Some(fresh);
+                }
+                let Some(sim) = sim.as_mut() else { continue };
+                let t = Instant::now();
+                let moved = sim.step().unwrap();
+                total += t.elapsed();
+                assert!(moved > 0);
+            }
+            total
+        })
+    });
+    let distances =
+        DistanceTemplate::new(cnn::Moore(1), Metric::Euclidean, CellSize::UNIT).unwrap();
+    let diffusion = Diffusion::new(&s.map, distances, s.config.diagonals).unwrap();
+    let mut fields = diffusion.goal_fields().unwrap();
+    group.bench_function("cnn_field_from_scratch", |b| {
+        b.iter(|| fields.solve(s.goal).unwrap())
+    });
+    group.finish();
+}
+
+fn maze512_formation(c: &mut Criterion) {
+    let s = setup(12, 100.0);
+    let run = || {
+        let mut sim = Simulator::new(
+            &s.map,
+            &s.robots,
+            InFormation::new(s.goal, Formation::Triangle, 0.02),
+            s.config.clone(),
+        )
+        .unwrap();
+        let report = sim.run().unwrap();
+        (sim, report)
+    };
+    let (sim, report) = run();
+    assert_eq!(report.outcome, Outcome::Settled);
+    assert_eq!(count_collisions(sim.trajectories()), (0, 0));
+    println!(
+        "cnn_triangle_12: {} ticks, {} of 12 reached, formation error {:?}",
+        report.steps,
+        report.reached(),
+        report.formation_error
+    );
+    let mut group = c.benchmark_group("plan_maze512_formation");
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(8));
+    group.bench_function("cnn_triangle_12", |b| b.iter(|| run().1.steps));
+    group.finish();
+}
+
+criterion_group!(benches, maze512_50, maze512_formation);
+criterion_main!(benches);
