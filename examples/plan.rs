@@ -135,6 +135,18 @@ fn parse(argv: &[String]) -> Result<Args, String> {
 }
 
 fn run(args: &Args) -> Result<(), String> {
+    // Outputs are checked before the run, so that a long run never ends in a write error.
+    for (flag, path) in [("--csv", &args.csv), ("--gif", &args.gif)] {
+        if let Some(path) = path {
+            let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+            if dir.is_some_and(|d| !d.is_dir()) || path.is_dir() {
+                return Err(format!(
+                    "{flag} {}: no such directory to write into",
+                    path.display()
+                ));
+            }
+        }
+    }
     let map = GridMap::from_file(&args.map).map_err(|e| e.to_string())?;
     let mut config = match args.rule.as_deref() {
         None => SimConfig::for_map(&map),

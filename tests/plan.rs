@@ -1,0 +1,147 @@
+//! The `plan` example as a user runs it: its last line, its CSV, and its answers to bad
+//! arguments (one line on stderr, exit code 2, no panic, no file left behind).
+//!
+//! A workspace test: it runs the example binary that `cargo test` builds beside this test, on
+//! a map from `../shared/data/movingai`.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn plan() -> Command {
+    // target/<profile>/deps/plan-HASH → target/<profile>/examples/plan
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().unwrap().parent().unwrap();
+    let bin = dir
+        .join("examples")
+        .join(format!("plan{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        bin.exists(),
+        "{} is missing: cargo test builds the examples",
+        bin.display()
+    );
+    Command::new(bin)
+}
+
+fn map() -> String {
+    let p = format!(
+        "{}/../shared/data/movingai/mapf/random-64-64-20.map",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    assert!(PathBuf::from(&p).exists(), "{p} is missing");
+    p
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn refused(out: &Output, says: &str) {
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert_eq!(err.lines().count(), 1, "one line: {err}");
+    assert!(err.contains(says), "{err:?} should say {says:?}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn help_goes_to_stdout() {
+    let out = plan().arg("--help").output().unwrap();
+    assert!(out.status.success());
+    assert!(text(&out.stdout).contains("usage: plan MAP.map"));
+}
+
+#[test]
+fn a_run_ends_with_its_summary_line_and_writes_every_tick() {
+    let dir = std::env::temp_dir().join(format!("cnn-plan-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("run.csv");
+    let out = plan()
+        .args([
+            &map(),
+            "--robots",
+            "20",
+            "--seed",
+            "4",
+            "--behaviour",
+            "chain",
+            "--csv",
+        ])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    let last = stdout.lines().last().unwrap();
+    let fields: Vec<&str> = last.split(", ").collect();
+    assert_eq!(fields.len(), 3, "{last}");
+    let ticks: usize = fields[0].strip_prefix("ticks ").unwrap().parse().unwrap();
+    let (reached, of) = fields[1]
+        .strip_prefix("reached ")
+        .unwrap()
+        .split_once('/')
+        .unwrap();
+    assert_eq!(of, "20");
+    assert!(reached.parse::<usize>().unwrap() <= 20);
+    assert_eq!(fields[2], "collisions 0");
+    let lines = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(lines.lines().next(), Some("tick,robot,row,col"));
+    assert_eq!(lines.lines().count(), 1 + 20 * (ticks + 1));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_arguments_and_files_get_one_line_and_exit_2() {
+    refused(&plan().output().unwrap(), "no map given");
+    refused(&plan().arg("no-such.map").output().unwrap(), "no-such.map");
+    refused(
+        &plan()
+            .args([&map(), "--behaviour", "dance"])
+            .output()
+            .unwrap(),
+        "--behaviour",
+    );
+    refused(
+        &plan().args([&map(), "--robots", "-3"]).output().unwrap(),
+        "--robots",
+    );
+    refused(
+        &plan().args([&map(), "--robots", "0"]).output().unwrap(),
+        "--robots",
+    );
+    refused(
+        &plan().args([&map(), "--goal", "1;2"]).output().unwrap(),
+        "--goal",
+    );
+    refused(
+        &plan().args([&map(), "--goal", "999,999"]).output().unwrap(),
+        "outside",
+    );
+    refused(
+        &plan().args([&map(), "--rule", "fast"]).output().unwrap(),
+        "--rule",
+    );
+    refused(
+        &plan().args([&map(), "--max-ticks", "0"]).output().unwrap(),
+        "--max-ticks",
+    );
+    refused(
+        &plan()
+            .args([&map(), "--robots", "100000"])
+            .output()
+            .unwrap(),
+        "cannot place",
+    );
+    refused(
+        &plan().args([&map(), "--frobnicate"]).output().unwrap(),
+        "unknown option",
+    );
+    // A CSV that cannot be written: the error names it, and nothing is left behind.
+    let missing = std::env::temp_dir().join("cnn-no-such-dir").join("out.csv");
+    let out = plan()
+        .args([&map(), "--robots", "3", "--csv"])
+        .arg(&missing)
+        .output()
+        .unwrap();
+    refused(&out, "out.csv");
+    assert!(!missing.exists());
+}
