@@ -121,54 +121,81 @@ fn basal(shape: &[usize], held: &[Option<f64>]) -> ArrayD<f64> {
     .unwrap()
 }
 
+/// The inputs as the test keeps them, beside the solver.
+struct Inputs {
+    u: Vec<f64>,
+    v: Vec<f64>,
+    held: Vec<Option<f64>>,
+}
+
+impl Inputs {
+    fn new(case: &Case) -> Self {
+        let n = case.u.len();
+        Inputs {
+            u: case.u.clone(),
+            v: case.v.clone(),
+            held: vec![None; n],
+        }
+    }
+
+    /// Applies one edit to the solver and to the kept inputs.
+    fn edit(&mut self, field: &mut Ordered<f64, IxDyn>, e: &Edit) {
+        match *e {
+            Edit::Gain(c, g) => {
+                field.set_gain(c, g).unwrap();
+                self.u[c] = g;
+            }
+            Edit::Floor(c, f) => {
+                field.set_floor(c, f).unwrap();
+                self.v[c] = f;
+            }
+            Edit::Hold(c, h) => {
+                field.set_held(c, h).unwrap();
+                self.held[c] = h;
+            }
+        }
+    }
+
+    /// A solver of these inputs from the basal state, not yet stepped.
+    fn solver(&self, case: &Case) -> Ordered<f64, IxDyn> {
+        Ordered::new(
+            rule(case, &self.u, &self.v, &self.held),
+            basal(&case.shape, &self.held),
+            case.boundary,
+            Execution::Serial,
+        )
+        .unwrap()
+    }
+
+    /// The fixed point from nothing.
+    fn fresh(&self, case: &Case) -> Ordered<f64, IxDyn> {
+        let mut fresh = self.solver(case);
+        fresh.step();
+        fresh
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
 
     #[test]
     fn repairs_equal_solves_from_nothing(case in case()) {
         let n: usize = case.shape.iter().product();
-        let (mut u, mut v) = (case.u.clone(), case.v.clone());
-        let mut held: Vec<Option<f64>> = vec![None; n];
-        let mut field = Ordered::new(
-            rule(&case, &u, &v, &held),
-            basal(&case.shape, &held),
-            case.boundary,
-            Execution::Serial,
-        )
-        .unwrap();
+        let mut inputs = Inputs::new(&case);
+        let mut field = inputs.solver(&case);
         prop_assert!(field.repair().from_scratch);
         for batch in &case.batches {
             for e in batch {
-                match *e {
-                    Edit::Gain(c, g) => {
-                        field.set_gain(c, g).unwrap();
-                        u[c] = g;
-                    }
-                    Edit::Floor(c, f) => {
-                        field.set_floor(c, f).unwrap();
-                        v[c] = f;
-                    }
-                    Edit::Hold(c, h) => {
-                        field.set_held(c, h).unwrap();
-                        held[c] = h;
-                    }
-                }
+                inputs.edit(&mut field, e);
             }
             let report = field.repair();
             // Only a change that reaches more than an eighth of the lattice (plus 64 cells)
             // is solved from scratch instead.
             prop_assert!(!report.from_scratch || n > 64, "{:?}", report);
-            let mut fresh = Ordered::new(
-                rule(&case, &u, &v, &held),
-                basal(&case.shape, &held),
-                case.boundary,
-                Execution::Serial,
-            )
-            .unwrap();
-            fresh.step();
+            let fresh = inputs.fresh(&case);
             let mut dense = Synchronous::new(
-                rule(&case, &u, &v, &held),
-                basal(&case.shape, &held),
+                rule(&case, &inputs.u, &inputs.v, &inputs.held),
+                basal(&case.shape, &inputs.held),
                 case.boundary,
                 Execution::Serial,
             )
@@ -199,40 +226,13 @@ proptest! {
         picks in prop::collection::vec(prop::collection::vec(any::<prop::sample::Index>(), 0..6), 8),
     ) {
         let n: usize = case.shape.iter().product();
-        let (mut u, mut v) = (case.u.clone(), case.v.clone());
-        let mut held: Vec<Option<f64>> = vec![None; n];
-        let mut field = Ordered::new(
-            rule(&case, &u, &v, &held),
-            basal(&case.shape, &held),
-            case.boundary,
-            Execution::Serial,
-        )
-        .unwrap();
+        let mut inputs = Inputs::new(&case);
+        let mut field = inputs.solver(&case);
         for (k, batch) in case.batches.iter().enumerate() {
             for e in batch {
-                match *e {
-                    Edit::Gain(c, g) => {
-                        field.set_gain(c, g).unwrap();
-                        u[c] = g;
-                    }
-                    Edit::Floor(c, f) => {
-                        field.set_floor(c, f).unwrap();
-                        v[c] = f;
-                    }
-                    Edit::Hold(c, h) => {
-                        field.set_held(c, h).unwrap();
-                        held[c] = h;
-                    }
-                }
+                inputs.edit(&mut field, e);
             }
-            let mut fresh = Ordered::new(
-                rule(&case, &u, &v, &held),
-                basal(&case.shape, &held),
-                case.boundary,
-                Execution::Serial,
-            )
-            .unwrap();
-            fresh.step();
+            let mut fresh = inputs.fresh(&case);
             let settle: Vec<usize> = picks[k % picks.len()].iter().map(|i| i.index(n)).collect();
             if k % 3 == 2 {
                 field.repair();
@@ -251,19 +251,13 @@ proptest! {
             }
             // An open cell's own value comes from neighbours with larger values, all settled
             // before it: the readout there is exact too.
+            let (u, held) = (&inputs.u, &inputs.held);
             for &q in settle.iter().filter(|&&q| u[q] != 0.0 && held[q].is_none()) {
                 prop_assert_eq!(field.open_value(q), fresh.open_value(q), "open value at {}", q);
             }
         }
         field.repair();
-        let mut fresh = Ordered::new(
-            rule(&case, &u, &v, &held),
-            basal(&case.shape, &held),
-            case.boundary,
-            Execution::Serial,
-        )
-        .unwrap();
-        fresh.step();
+        let fresh = inputs.fresh(&case);
         prop_assert_eq!(field.state(), fresh.state());
     }
 }

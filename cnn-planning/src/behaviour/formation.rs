@@ -1,6 +1,6 @@
 //! Moving in formation (paper.md §5, eqs. 15–16), with slots that adapt to the map.
 
-use super::{Behaviour, Inputs, World, check_free, elect};
+use super::{Behaviour, CommonGoal, Inputs, World, check_free, elect};
 use crate::error::{Cell, PlanningError};
 use crate::formation::{Formation, assignment_error, check_epsilon};
 use crate::sim::{Outcome, RunReport};
@@ -286,8 +286,7 @@ impl Behaviour for InFormation {
         inputs: &mut Inputs,
     ) -> Result<(), PlanningError> {
         if layer == 0 {
-            inputs.robots_as_minus_one(world)?;
-            return inputs.floor(self.goal, world.g());
+            return CommonGoal::new(self.goal).inputs(0, world, inputs);
         }
         inputs.robots_as_obstacles(world)?;
         if self.leader.is_none_or(|l| !world.working(l)) {

@@ -1,6 +1,6 @@
 //! A swarm behind a leader (paper.md §4.1, eqs. 11–12).
 
-use super::{Behaviour, Inputs, Occupancy, World, check_free, elect};
+use super::{Behaviour, CommonGoal, Inputs, Occupancy, World, check_free, elect};
 use crate::error::{Cell, PlanningError};
 use crate::sim::RunReport;
 
@@ -16,6 +16,8 @@ use crate::sim::RunReport;
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Swarm {
     goal: Cell,
+    /// The leader's field: the common goal's.
+    towards: CommonGoal,
     ahead: usize,
     leader: Option<usize>,
     behind: Option<Cell>,
@@ -26,6 +28,7 @@ impl Swarm {
     pub fn new(goal: Cell, ahead: usize) -> Self {
         Swarm {
             goal,
+            towards: CommonGoal::new(goal),
             ahead,
             leader: None,
             behind: None,
@@ -52,10 +55,10 @@ impl Behaviour for Swarm {
         world: &World<'_>,
         inputs: &mut Inputs,
     ) -> Result<(), PlanningError> {
-        inputs.robots_as_minus_one(world)?;
         if layer == 0 {
-            return inputs.floor(self.goal, world.g());
+            return self.towards.inputs(0, world, inputs);
         }
+        inputs.robots_as_minus_one(world)?;
         if self.leader.is_none_or(|l| !world.working(l)) {
             self.leader = elect(world, 0);
             self.behind = None;
