@@ -6,6 +6,14 @@ use crate::field::{Diffusion, Field, FieldMode};
 use cnn_core::{ActiveSet, MaxPlusRule, Ordered, Repair, Stepper};
 use ndarray::Ix2;
 
+/// Which input an override sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Gain,
+    Floor,
+    Held,
+}
+
 /// How a layer follows its inputs.
 #[derive(Debug, Clone)]
 enum Solver {
@@ -44,6 +52,7 @@ pub(crate) struct Layer {
     cols: usize,
     gain: Vec<(usize, f64)>,
     floor: Vec<(usize, f64)>,
+    held: Vec<(usize, f64)>,
     scratch: Vec<(usize, f64)>,
     edits: Vec<(usize, f64, f64)>,
     /// Inputs edited since the last update.
@@ -71,6 +80,7 @@ impl Layer {
             cols: diffusion.map().cols(),
             gain: Vec::new(),
             floor: Vec::new(),
+            held: Vec::new(),
             scratch: Vec::new(),
             edits: Vec::new(),
             dirty: true,
@@ -93,14 +103,19 @@ impl Layer {
             }
         };
         let mut edits = std::mem::take(&mut self.edits);
-        for floor in [false, true] {
+        for kind in [Kind::Gain, Kind::Floor, Kind::Held] {
             edits.clear();
-            let (wanted, old) = if floor {
-                (inputs.floors(), &mut self.floor)
-            } else {
-                (inputs.gains(), &mut self.gain)
+            let (wanted, old) = match kind {
+                Kind::Gain => (inputs.gains(), &mut self.gain),
+                Kind::Floor => (inputs.floors(), &mut self.floor),
+                Kind::Held => (inputs.helds(), &mut self.held),
             };
-            let base = |q: usize| if floor { 0.0 } else { free(q) };
+            // What a cell without an override holds: the map's u, v = 0, not held (−∞).
+            let base = |q: usize| match kind {
+                Kind::Gain => free(q),
+                Kind::Floor => 0.0,
+                Kind::Held => f64::NEG_INFINITY,
+            };
             let new = &mut self.scratch;
             new.clear();
             new.extend(wanted.iter().map(|&((i, j), v)| (i * cols + j, v)));
@@ -120,30 +135,32 @@ impl Layer {
             // the field wherever their shadow falls; a −1 that moves only flips signs.
             self.sources_moved |= edits
                 .iter()
-                .any(|&(_, was, now)| floor || was == 0.0 || now == 0.0);
+                .any(|&(_, was, now)| kind != Kind::Gain || was == 0.0 || now == 0.0);
             for &(q, _, v) in &edits {
-                self.edit(q, v, floor)?;
+                self.edit(q, v, kind)?;
             }
         }
         self.edits = edits;
         Ok(())
     }
 
-    fn edit(&mut self, q: usize, v: f64, floor: bool) -> Result<(), PlanningError> {
+    fn edit(&mut self, q: usize, v: f64, kind: Kind) -> Result<(), PlanningError> {
+        let held = (v != f64::NEG_INFINITY).then_some(v);
         match &mut self.solver {
-            Solver::Exact(o) => {
-                if floor {
-                    o.set_floor(q, v)?;
-                } else {
-                    o.set_gain(q, v)?;
-                }
-            }
+            Solver::Exact(o) => match kind {
+                Kind::Gain => o.set_gain(q, v)?,
+                Kind::Floor => o.set_floor(q, v)?,
+                Kind::Held => o.set_held(q, held)?,
+            },
             Solver::Continual { sim, .. } => {
                 let rule = sim.rule_mut();
-                if floor {
-                    rule.floor_mut()[q] = v;
-                } else {
-                    rule.gain_mut()[q] = v;
+                match kind {
+                    Kind::Gain => rule.gain_mut()[q] = v,
+                    Kind::Floor => rule.floor_mut()[q] = v,
+                    Kind::Held => rule.fixed_mut()[q] = held.is_some(),
+                }
+                if let Some(v) = held.filter(|_| kind == Kind::Held) {
+                    sim.set_cell(q, v)?;
                 }
                 sim.touch(q);
             }
@@ -206,12 +223,17 @@ impl Layer {
     }
 
     /// What the engine's rule gives `cell` if it were open: the value of a robot standing
-    /// there, whether its input is −1 (eq. 9) or 0 (eq. 14). 0 outside the map.
+    /// there, whether its input is −1 (eq. 9) or 0 (eq. 14); on a held cell, its held value.
+    /// 0 outside the map.
     pub(crate) fn open_value(&mut self, cell: Cell) -> f64 {
         if cell.1 >= self.cols {
             return 0.0;
         }
         let q = cell.0.saturating_mul(self.cols).saturating_add(cell.1);
+        // A held cell keeps its value (eq. 6: x = G while x = G), robot or not.
+        if self.held.binary_search_by_key(&q, |&(c, _)| c).is_ok() {
+            return self.value(cell).abs();
+        }
         match &mut self.solver {
             Solver::Exact(o) => o.open_value(q),
             Solver::Continual { sim, .. } => sim.open_value(q),

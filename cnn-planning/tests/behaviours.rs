@@ -521,3 +521,91 @@ fn moves_from_outside_the_map_are_none() {
     assert_eq!(d.ascent(&field, (99, 99), 10), vec![(99, 99)]);
     assert!(!sim.working(42));
 }
+
+/// Eqs. 4–6 as a behaviour of one's own: the goal held at G instead of a floor v. Its field is
+/// the field of §3, and its robot walks the same path as under eqs. 8–10.
+#[test]
+fn a_goal_held_at_g_gives_the_field_of_section_3() {
+    #[derive(Debug)]
+    struct HeldGoal((usize, usize));
+    impl Behaviour for HeldGoal {
+        fn goal(&self) -> (usize, usize) {
+            self.0
+        }
+        fn inputs(
+            &mut self,
+            _layer: usize,
+            world: &cnn_planning::World<'_>,
+            inputs: &mut cnn_planning::Inputs,
+        ) -> Result<(), PlanningError> {
+            inputs.hold(self.0, world.g())
+        }
+        fn reached(&self, world: &cnn_planning::World<'_>) -> Vec<bool> {
+            world.robots().iter().map(|&p| p == self.0).collect()
+        }
+    }
+    let w = world(
+        "
+        0....#....
+        .###.#.##.
+        ...#...#G.
+        .#.#####..
+        .#........
+    ",
+    );
+    let goal = w.goal.unwrap();
+    let (held, report) = run(&w, HeldGoal(goal), SimConfig::default());
+    assert_eq!(report.reached(), 1);
+    let (floored, _) = run(&w, CommonGoal::new(goal), SimConfig::default());
+    assert_eq!(held.trajectories(), floored.trajectories());
+    // The continual field holds the goal too (its fixed mask), and gets the robot there.
+    let continual = SimConfig {
+        mode: FieldMode::Continual { steps_per_move: 3 },
+        ..SimConfig::default()
+    };
+    let (_, report) = run(&w, HeldGoal(goal), continual);
+    assert_eq!(report.reached(), 1, "{report:?}");
+    let section3 = held.diffusion().single(goal).unwrap();
+    let field = held.goal_field().unwrap();
+    for (a, b) in field.values().iter().zip(section3.values()) {
+        assert_eq!(a.abs(), *b);
+    }
+    // Bad held cells are refused when the simulator first asks for the inputs.
+    for (cell, value) in [
+        (goal, f64::NAN),
+        (goal, f64::INFINITY),
+        (goal, -1.0),
+        ((1, 1), 5.0),
+        ((9, 99), 5.0),
+    ] {
+        #[derive(Debug)]
+        struct Bad((usize, usize), f64);
+        impl Behaviour for Bad {
+            fn goal(&self) -> (usize, usize) {
+                self.0
+            }
+            fn inputs(
+                &mut self,
+                _layer: usize,
+                _world: &cnn_planning::World<'_>,
+                inputs: &mut cnn_planning::Inputs,
+            ) -> Result<(), PlanningError> {
+                inputs.hold(self.0, self.1)
+            }
+            fn reached(&self, world: &cnn_planning::World<'_>) -> Vec<bool> {
+                vec![false; world.robots().len()]
+            }
+        }
+        let err =
+            Simulator::new(&w.map, &w.robots, Bad(cell, value), SimConfig::default()).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                PlanningError::Setting { .. }
+                    | PlanningError::OnObstacle { .. }
+                    | PlanningError::OutsideMap { .. }
+            ),
+            "{cell:?} {value}: {err}"
+        );
+    }
+}

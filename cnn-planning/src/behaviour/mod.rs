@@ -163,7 +163,8 @@ impl Occupancy {
 }
 
 /// The inputs of one field for one tick, written by a behaviour: the cells where u differs
-/// from eq. 5 (1 free, 0 obstacle) and the cells where v differs from 0.
+/// from eq. 5 (1 free, 0 obstacle), the cells where v differs from 0, and the cells held at a
+/// value (eqs. 4 and 6).
 ///
 /// A later write to the same cell wins. The simulator compares the inputs with the previous
 /// tick's and edits only the cells that changed, so a behaviour simply writes what holds now.
@@ -174,6 +175,7 @@ pub struct Inputs {
     free: Array2<bool>,
     gain: Vec<(Cell, f64)>,
     floor: Vec<(Cell, f64)>,
+    held: Vec<(Cell, f64)>,
 }
 
 impl Inputs {
@@ -184,12 +186,18 @@ impl Inputs {
             free: map.free().clone(),
             gain: Vec::new(),
             floor: Vec::new(),
+            held: Vec::new(),
         }
     }
 
     pub(crate) fn clear(&mut self) {
         self.gain.clear();
         self.floor.clear();
+        self.held.clear();
+    }
+
+    pub(crate) fn helds(&self) -> &[(Cell, f64)] {
+        &self.held
     }
 
     pub(crate) fn gains(&self) -> &[(Cell, f64)] {
@@ -246,6 +254,32 @@ impl Inputs {
             });
         }
         self.floor.push((cell, v));
+        Ok(())
+    }
+
+    /// Holds `cell` at `value`: the goal of eqs. 4 and 6, held at G while the diffusion runs
+    /// (`x = u·G if x = G`). A held cell is also where x(0) differs from 0: the fields start
+    /// from the basal state, held cells at their values and every other cell at 0 (eq. 4).
+    ///
+    /// # Errors
+    /// [`PlanningError::OutsideMap`], [`PlanningError::OnObstacle`], or
+    /// [`PlanningError::Setting`] for a value that is not finite and ≥ 0.
+    pub fn hold(&mut self, cell: Cell, value: f64) -> Result<(), PlanningError> {
+        self.inside("held cell", cell)?;
+        if !self.free[cell] {
+            return Err(PlanningError::OnObstacle {
+                what: "held cell".to_string(),
+                cell,
+            });
+        }
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(PlanningError::Setting {
+                what: "held value",
+                value,
+                why: "a held value must be finite and >= 0",
+            });
+        }
+        self.held.push((cell, value));
         Ok(())
     }
 
