@@ -52,3 +52,19 @@ impl<T: Copy> Boundaries<T> {
         }
     }
 }
+
+impl<T: crate::Cell> Boundary<T> {
+    /// Checks that a fixed boundary value is finite.
+    ///
+    /// # Errors
+    /// [`crate::CoreError::NonFiniteSetting`] naming the value.
+    pub fn check(&self) -> Result<(), crate::CoreError> {
+        match self {
+            Boundary::Fixed(v) if !v.is_finite() => Err(crate::CoreError::NonFiniteSetting {
+                what: "fixed boundary value",
+                value: v.to_f64(),
+            }),
+            _ => Ok(()),
+        }
+    }
+}

@@ -79,6 +79,15 @@ pub enum CoreError {
         /// The value, as f64.
         value: f64,
     },
+    /// A setting that must be a finite number is NaN or infinite: an output gain, a boundary
+    /// value, a bias, a time.
+    #[error("{what} = {value} must be finite")]
+    NonFiniteSetting {
+        /// Which setting.
+        what: &'static str,
+        /// The rejected value.
+        value: f64,
+    },
     /// A neighbourhood does not fit on a periodic axis: it would see a cell twice.
     #[error(
         "neighbourhood of width {width} is wider than the periodic lattice's extent {extent} on axis {axis}"
@@ -147,6 +156,9 @@ pub enum RunError {
         /// Its value, as f64.
         value: f64,
     },
+    /// A setting of the run itself is invalid (for example a time that is not finite).
+    #[error(transparent)]
+    Setting(#[from] CoreError),
     /// The step limit was reached before the residual fell to the tolerance.
     #[error(
         "did not settle within {} steps: residual {} > tolerance {tolerance}",

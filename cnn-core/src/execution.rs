@@ -15,10 +15,15 @@ pub enum Execution {
     Parallel,
 }
 
-/// The larger of two residuals, with NaN sticky so that divergence is never hidden.
+/// The larger of two residuals, with NaN sticky on either side so that divergence is never
+/// hidden (`f64::max` drops a NaN, and so did a comparison that only guarded its left side).
 #[inline]
 pub(crate) fn max_residual(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b > a { b } else { a }
+    if a.is_nan() || b.is_nan() || b > a {
+        if a.is_nan() { a } else { b }
+    } else {
+        a
+    }
 }
 
 /// Calls `f(row, chunk)` on every row-sized chunk of `out` and returns the largest value `f`
@@ -40,5 +45,29 @@ where
             .enumerate()
             .map(|(i, row)| f(i, row))
             .reduce(|| 0.0, max_residual),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::max_residual;
+
+    #[test]
+    fn a_nan_residual_is_never_dropped() {
+        for (a, b) in [
+            (0.0, f64::NAN),
+            (f64::NAN, 0.0),
+            (f64::NAN, f64::NAN),
+            (1.0, f64::NAN),
+        ] {
+            assert!(max_residual(a, b).is_nan(), "{a} {b}");
+        }
+        assert_eq!(max_residual(1.0, f64::INFINITY), f64::INFINITY);
+        assert_eq!(max_residual(2.0, 1.0), 2.0);
+        assert_eq!(max_residual(1.0, 2.0), 2.0);
+        let folded = [0.0, 3.0, f64::NAN, 1.0]
+            .into_iter()
+            .fold(0.0, max_residual);
+        assert!(folded.is_nan());
     }
 }

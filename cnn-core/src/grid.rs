@@ -287,6 +287,15 @@ impl<T: crate::Cell> Halo<T> {
         boundary: Boundary<T>,
         fill: T,
     ) -> Result<Self, CoreError> {
+        // −∞ is the (max, +) semiring's zero, "nothing outside"; NaN and +∞ are never values.
+        if let Boundary::Fixed(v) = boundary {
+            if v.to_f64().is_nan() || v.to_f64() == f64::INFINITY {
+                return Err(CoreError::NonFiniteSetting {
+                    what: "fixed boundary value",
+                    value: v.to_f64(),
+                });
+            }
+        }
         let geom = Geometry::new(shape, radius)?;
         if matches!(boundary, Boundary::Periodic) {
             for (axis, (&n, &r)) in shape.iter().zip(radius).enumerate() {

@@ -247,6 +247,8 @@ impl<T: Real, D: Dimension> NetworkBuilder<T, D> {
         boundary: Boundary<T>,
     ) -> Result<usize, CoreError> {
         let initial = per_cell("initial state", self.dim.slice(), initial.view())?;
+        output.check()?;
+        boundary.check()?;
         self.layers.push(Layer {
             links: Vec::new(),
             bias: vec![T::zero(); self.n],
@@ -320,9 +322,8 @@ impl<T: Real, D: Dimension> NetworkBuilder<T, D> {
     pub fn bias(&mut self, to: usize, z: T) -> Result<&mut Self, CoreError> {
         self.check_layer(to)?;
         if !crate::Cell::is_finite(z) {
-            return Err(CoreError::NonFiniteValue {
+            return Err(CoreError::NonFiniteSetting {
                 what: "bias z",
-                cell: Vec::new(),
                 value: z.to_f64(),
             });
         }
@@ -546,8 +547,15 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
     /// land on it; fixed steps stop at the first time ≥ `t_end`). Returns the largest residual.
     ///
     /// # Errors
-    /// [`crate::RunError::Diverged`] when the state becomes NaN or infinite.
+    /// [`crate::RunError::Diverged`] when the state becomes NaN or infinite, or
+    /// [`crate::RunError::Setting`] for a `t_end` that is not finite.
     pub fn advance_to(&mut self, t_end: f64) -> Result<f64, crate::RunError> {
+        if !t_end.is_finite() {
+            return Err(crate::RunError::Setting(CoreError::NonFiniteSetting {
+                what: "t_end of advance_to",
+                value: t_end,
+            }));
+        }
         let mut worst: f64 = 0.0;
         while self.time() < t_end - 1e-12 * t_end.abs().max(1.0) {
             if self.integrator == Integrator::Dopri5 && self.time + self.dt_f64 > t_end {

@@ -30,6 +30,22 @@ pub enum Output {
 }
 
 impl Output {
+    /// Checks that the gain of a sigmoid or tanh output is finite.
+    ///
+    /// # Errors
+    /// [`crate::CoreError::NonFiniteSetting`] naming the gain.
+    pub fn check(self) -> Result<(), crate::CoreError> {
+        match self {
+            Output::Sigmoid { gain } | Output::Tanh { gain } if !gain.is_finite() => {
+                Err(crate::CoreError::NonFiniteSetting {
+                    what: "output gain",
+                    value: gain,
+                })
+            }
+            _ => Ok(()),
+        }
+    }
+
     /// Applies the output function to one value.
     #[inline]
     pub fn apply<T: Real>(self, x: T) -> T {

@@ -419,6 +419,7 @@ impl<T: Real> DtCnnRule<T> {
     ) -> Result<Self, CoreError> {
         let shape = bias.shape().to_vec();
         crate::grid::cell_count(&shape)?;
+        output.check()?;
         Ok(DtCnnRule {
             kernel: Kernel::compile::<SumProduct>(a, &shape)?,
             bias: per_cell("bias map", &shape, bias)?,

@@ -1,0 +1,170 @@
+//! Numbers never lie quietly: NaN and infinity are refused where they come in, and a state that
+//! becomes non-finite ends every kind of run with an error, never with "converged".
+
+use cnn_core::{
+    ActiveSet, Boundary, CloningTemplate, CoreError, DtCnnRule, Execution, FnRule, Integrator,
+    Moore, NetworkBuilder, Ordered, Output, RunError, StepperExt, Stop, Synchronous,
+};
+use ndarray::Array2;
+
+const BAD: [f64; 3] = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+
+fn centre(w: f64) -> CloningTemplate<f64> {
+    CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { w } else { 0.0 }).unwrap()
+}
+
+#[test]
+fn non_finite_settings_are_refused_with_their_name() {
+    for bad in BAD {
+        let mut b = NetworkBuilder::new(ndarray::Ix2(3, 3), Execution::Serial).unwrap();
+        for output in [Output::Tanh { gain: bad }, Output::Sigmoid { gain: bad }] {
+            let e = b.layer(Array2::zeros((3, 3)), output, Boundary::Fixed(0.0));
+            assert!(
+                matches!(
+                    e,
+                    Err(CoreError::NonFiniteSetting {
+                        what: "output gain",
+                        ..
+                    })
+                ),
+                "{e:?}"
+            );
+            let e = DtCnnRule::new(&centre(1.0), Array2::<f64>::zeros((3, 3)).view(), output);
+            assert!(
+                matches!(e, Err(CoreError::NonFiniteSetting { .. })),
+                "{e:?}"
+            );
+        }
+        let e = b.layer(
+            Array2::zeros((3, 3)),
+            Output::Saturation,
+            Boundary::Fixed(bad),
+        );
+        assert!(
+            matches!(
+                e,
+                Err(CoreError::NonFiniteSetting {
+                    what: "fixed boundary value",
+                    ..
+                })
+            ),
+            "{e:?}"
+        );
+        let l = b
+            .layer(
+                Array2::zeros((3, 3)),
+                Output::Saturation,
+                Boundary::Fixed(0.0),
+            )
+            .unwrap();
+        let e = b.bias(l, bad).map(|_| ());
+        assert!(
+            matches!(e, Err(CoreError::NonFiniteSetting { what: "bias z", .. })),
+            "{e:?}"
+        );
+        assert!(!e.unwrap_err().to_string().contains("cell"));
+        if bad == f64::NEG_INFINITY {
+            continue; // −∞ is the (max, +) zero: a schedule's boundary may be "nothing outside".
+        }
+        let rule = DtCnnRule::new(
+            &centre(1.0),
+            Array2::<f64>::zeros((3, 3)).view(),
+            Output::Sign,
+        )
+        .unwrap();
+        let e = Synchronous::new(
+            rule.clone(),
+            Array2::zeros((3, 3)),
+            Boundary::Fixed(bad),
+            Execution::Serial,
+        );
+        assert!(
+            matches!(e, Err(CoreError::NonFiniteSetting { .. })),
+            "{e:?}"
+        );
+        let e = ActiveSet::new(rule, Array2::zeros((3, 3)), Boundary::Fixed(bad));
+        assert!(
+            matches!(e, Err(CoreError::NonFiniteSetting { .. })),
+            "{e:?}"
+        );
+        let a = CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { 0.0 } else { -1.0 })
+            .unwrap();
+        let mp = cnn_core::MaxPlusRule::new(&a, ndarray::Ix2(3, 3)).unwrap();
+        let e = Ordered::new(
+            mp,
+            Array2::zeros((3, 3)),
+            Boundary::Fixed(bad),
+            Execution::Serial,
+        );
+        assert!(
+            matches!(e, Err(CoreError::NonFiniteSetting { .. })),
+            "{e:?}"
+        );
+    }
+}
+
+/// A rule that writes NaN into one cell: no schedule may call that converged.
+#[test]
+fn a_nan_in_one_cell_is_divergence_under_every_schedule() {
+    let poison = FnRule::new(
+        Moore(1),
+        2,
+        |x: f64, w: &cnn_core::Window<'_, f64>| {
+            if w.cell() == 7 { f64::NAN } else { x }
+        },
+    )
+    .unwrap();
+    let stop = Stop::new(0.0, 100).unwrap();
+    for exec in [Execution::Serial, Execution::Parallel] {
+        let mut s =
+            Synchronous::new(&poison, Array2::zeros((4, 5)), Boundary::Fixed(0.0), exec).unwrap();
+        match s.run_until_stable(&stop) {
+            Err(RunError::Diverged { step: 1, cell, .. }) => assert_eq!(cell, vec![1, 2]),
+            other => panic!("{exec:?}: {other:?}"),
+        }
+    }
+    let mut s = ActiveSet::new(&poison, Array2::zeros((4, 5)), Boundary::Fixed(0.0)).unwrap();
+    match s.run_until_stable(&stop) {
+        Err(RunError::Diverged { step: 1, cell, .. }) => assert_eq!(cell, vec![1, 2]),
+        other => panic!("active set: {other:?}"),
+    }
+}
+
+/// dx/dt = −x + 2x + 0.5 grows without bound: every integrator and the discrete mode must end
+/// in an error, never in a settled report.
+#[test]
+fn a_state_that_overflows_is_divergence_under_every_integrator() {
+    let mut b = NetworkBuilder::new(ndarray::Ix2(3, 3), Execution::Serial).unwrap();
+    let l = b
+        .layer(
+            Array2::zeros((3, 3)),
+            Output::Identity,
+            Boundary::Fixed(0.0),
+        )
+        .unwrap();
+    b.feedback(l, l, &centre(2.0)).unwrap();
+    b.bias(l, 0.5).unwrap();
+    let net = b.build().unwrap();
+    let stop = Stop::new(1e-9, 1_000_000).unwrap();
+    for integrator in [Integrator::Euler, Integrator::Rk4, Integrator::Dopri5] {
+        let mut sim = net.clone().continuous(integrator, 0.5).unwrap();
+        let r = sim.run_until_stable(&stop);
+        assert!(
+            matches!(r, Err(RunError::Diverged { .. })),
+            "{integrator:?}: {r:?}"
+        );
+    }
+    let mut sim = net.clone().discrete();
+    let r = sim.run_until_stable(&stop);
+    assert!(
+        matches!(r, Err(RunError::Diverged { .. })),
+        "discrete: {r:?}"
+    );
+    let mut sim = net.continuous(Integrator::Rk4, 0.1).unwrap();
+    for bad in BAD {
+        assert!(matches!(
+            sim.advance_to(bad),
+            Err(RunError::Setting(CoreError::NonFiniteSetting { .. }))
+        ));
+    }
+}
