@@ -32,7 +32,7 @@ pub fn correlate<S: Semiring<T>, T: Real, D: Dimension>(
     boundary: Boundary<T>,
     exec: Execution,
 ) -> Result<Array<T, D>, CoreError> {
-    correlate_from::<S, T, D>(template, src, boundary, exec, S::zero())
+    correlate_from::<S, T, D>(template, src, boundary, exec, S::zero(), "correlated array")
 }
 
 /// The bias map `w = B⊛u + z` of a Chua–Yang CNN: constant in time, so computed once.
@@ -46,7 +46,7 @@ pub fn bias_map<T: Real, D: Dimension>(
     input_boundary: Boundary<T>,
     exec: Execution,
 ) -> Result<Array<T, D>, CoreError> {
-    correlate_from::<SumProduct, T, D>(b, u, input_boundary, exec, z)
+    correlate_from::<SumProduct, T, D>(b, u, input_boundary, exec, z, "input u")
 }
 
 fn correlate_from<S: Semiring<T>, T: Real, D: Dimension>(
@@ -55,10 +55,11 @@ fn correlate_from<S: Semiring<T>, T: Real, D: Dimension>(
     boundary: Boundary<T>,
     exec: Execution,
     init: T,
+    what: &'static str,
 ) -> Result<Array<T, D>, CoreError> {
     let shape = src.shape().to_vec();
     let kernel = Kernel::compile::<S>(template, &shape)?;
-    let flat: Vec<T> = crate::rule::per_cell("source", &shape, src.view())?;
+    let flat: Vec<T> = crate::rule::per_cell(what, &shape, src.view())?;
     let mut halo = Halo::new(&shape, &kernel.offsets.radius(), boundary, T::zero())?;
     halo.fill_from(&flat, |x, out| out.copy_from_slice(x), exec);
     let taps: Vec<isize> = kernel

@@ -106,14 +106,19 @@ pub enum CoreError {
         /// The rejected step.
         dt: f64,
     },
-    /// A tolerance that is negative or NaN.
-    #[error("{what} = {value} must be finite and >= 0")]
+    /// A tolerance out of its range.
+    #[error("{what} = {value} is invalid: it must be {rule}")]
     InvalidTolerance {
         /// Which setting.
         what: &'static str,
         /// The rejected value.
         value: f64,
+        /// The range it must lie in ("finite and >= 0", "finite and > 0").
+        rule: &'static str,
     },
+    /// A network without layers.
+    #[error("a network needs at least one layer; none was added")]
+    NoLayers,
     /// A layer index that does not exist.
     #[error("layer {index} does not exist; the network has {layers} layers")]
     NoSuchLayer {

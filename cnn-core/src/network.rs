@@ -361,11 +361,11 @@ impl<T: Real, D: Dimension> NetworkBuilder<T, D> {
     /// Finishes the network.
     ///
     /// # Errors
-    /// [`CoreError::EmptyTemplate`] with no layers; [`CoreError::NeighbourhoodTooWide`] when a
+    /// [`CoreError::NoLayers`] with no layers; [`CoreError::NeighbourhoodTooWide`] when a
     /// periodic layer is narrower than a template that reads it.
     pub fn build(self) -> Result<Network<T, D>, CoreError> {
         if self.layers.is_empty() {
-            return Err(CoreError::EmptyTemplate);
+            return Err(CoreError::NoLayers);
         }
         let shape = self.dim.slice();
         let mut layers = self.layers;
@@ -422,7 +422,8 @@ impl<T: Real> ChuaYang<T> {
         output: Output,
         exec: Execution,
     ) -> Result<Network<T, D>, CoreError> {
-        let mut builder = NetworkBuilder::new(initial.raw_dim(), exec)?;
+        // The lattice is the input's: a wrong-shaped initial state is then named as such.
+        let mut builder = NetworkBuilder::new(u.raw_dim(), exec)?;
         let layer = builder.layer(initial, output, boundaries.state)?;
         builder
             .feedback(layer, layer, &self.a)?
@@ -537,6 +538,7 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
             return Err(CoreError::InvalidTolerance {
                 what: "integration tolerance",
                 value: tolerance,
+                rule: "finite and > 0",
             });
         }
         self.tolerance = tolerance;

@@ -56,6 +56,7 @@ impl Stop {
             return Err(CoreError::InvalidTolerance {
                 what: "tolerance",
                 value: tolerance,
+                rule: "finite and >= 0",
             });
         }
         Ok(Stop {

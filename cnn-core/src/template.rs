@@ -99,49 +99,6 @@ impl<T: Copy> CloningTemplate<T> {
         Ok(CloningTemplate { offsets, weights })
     }
 
-    /// A dense template: an array whose every side is odd, `2r + 1`, centred on the cell.
-    ///
-    /// ```
-    /// use cnn_core::{CloningTemplate, Template};
-    /// use ndarray::arr2;
-    /// // The classic SHADOW feedback: the centre and the east neighbour.
-    /// let a = CloningTemplate::from_dense(arr2(&[[0.0, 0.0, 0.0], [0.0, 2.0, 2.0], [0.0, 0.0, 0.0]]).view())?;
-    /// assert_eq!(a.weight_at(&[0, 1]), Some(2.0));
-    /// assert_eq!(a.len(), 9);
-    /// # Ok::<(), cnn_core::CoreError>(())
-    /// ```
-    ///
-    /// # Errors
-    /// [`CoreError::EmptyTemplate`] for an empty array, [`CoreError::EvenTemplate`] for an even
-    /// side.
-    pub fn from_dense<D: Dimension>(dense: ArrayView<'_, T, D>) -> Result<Self, CoreError> {
-        let shape = dense.shape().to_vec();
-        if dense.is_empty() || shape.is_empty() {
-            return Err(CoreError::EmptyTemplate);
-        }
-        if shape.iter().any(|&n| n % 2 == 0) {
-            return Err(CoreError::EvenTemplate { shape });
-        }
-        let ndim = shape.len();
-        let mut offsets = Vec::with_capacity(dense.len());
-        let mut weights = Vec::with_capacity(dense.len());
-        for (flat, &w) in dense.iter().enumerate() {
-            let index = crate::grid::unravel(flat, &shape);
-            offsets.push(
-                index
-                    .iter()
-                    .zip(&shape)
-                    .map(|(&i, &n)| i as isize - (n / 2) as isize)
-                    .collect::<Vec<_>>(),
-            );
-            weights.push(w);
-        }
-        Ok(CloningTemplate {
-            offsets: Offsets::new(ndim, offsets)?,
-            weights,
-        })
-    }
-
     /// A template with the single weight `w` on the centre: `a_00 = w`.
     ///
     /// # Errors
@@ -164,6 +121,60 @@ impl<T: Copy> CloningTemplate<T> {
             .iter()
             .position(|o| o == offset)
             .map(|k| self.weights[k])
+    }
+}
+
+impl<T: crate::Cell> CloningTemplate<T> {
+    /// A dense template: an array whose every side is odd, `2r + 1`, centred on the cell.
+    ///
+    /// ```
+    /// use cnn_core::{CloningTemplate, Template};
+    /// use ndarray::arr2;
+    /// // The classic SHADOW feedback: the centre and the east neighbour.
+    /// let a = CloningTemplate::from_dense(arr2(&[[0.0, 0.0, 0.0], [0.0, 2.0, 2.0], [0.0, 0.0, 0.0]]).view())?;
+    /// assert_eq!(a.weight_at(&[0, 1]), Some(2.0));
+    /// assert_eq!(a.len(), 9);
+    /// # Ok::<(), cnn_core::CoreError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`CoreError::NonFiniteWeight`] for a NaN or +∞ weight (−∞, the (max, +) "no link", is
+    /// kept), [`CoreError::EmptyTemplate`] for an empty array, [`CoreError::EvenTemplate`] for an even
+    /// side.
+    pub fn from_dense<D: Dimension>(dense: ArrayView<'_, T, D>) -> Result<Self, CoreError> {
+        let shape = dense.shape().to_vec();
+        if dense.is_empty() || shape.is_empty() {
+            return Err(CoreError::EmptyTemplate);
+        }
+        if shape.iter().any(|&n| n % 2 == 0) {
+            return Err(CoreError::EvenTemplate { shape });
+        }
+        let ndim = shape.len();
+        let mut offsets = Vec::with_capacity(dense.len());
+        let mut weights = Vec::with_capacity(dense.len());
+        for (flat, &w) in dense.iter().enumerate() {
+            let index = crate::grid::unravel(flat, &shape);
+            let offset = index
+                .iter()
+                .zip(&shape)
+                .map(|(&i, &n)| i as isize - (n / 2) as isize)
+                .collect::<Vec<_>>();
+            // −∞ is kept: the (max, +) semiring reads it as "no link".
+            let v = crate::Cell::to_f64(w);
+            if v.is_nan() || v == f64::INFINITY {
+                return Err(CoreError::NonFiniteWeight {
+                    tap: flat,
+                    offset,
+                    value: v,
+                });
+            }
+            offsets.push(offset);
+            weights.push(w);
+        }
+        Ok(CloningTemplate {
+            offsets: Offsets::new(ndim, offsets)?,
+            weights,
+        })
     }
 }
 

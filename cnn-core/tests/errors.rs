@@ -193,11 +193,11 @@ fn bad_time_steps_are_rejected() {
 
 #[test]
 fn non_finite_weights_and_values_are_rejected() {
-    let t = CloningTemplate::from_dense(
+    // A NaN in a dense template is refused where it is given.
+    let err = CloningTemplate::from_dense(
         arr2(&[[0.0, f64::NAN, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]).view(),
     )
-    .unwrap();
-    let err = DtCnnRule::new(&t, Array2::zeros((3, 3)).view(), Output::Saturation).unwrap_err();
+    .unwrap_err();
     assert!(
         matches!(err, CoreError::NonFiniteWeight { tap: 1, ref offset, .. } if offset == &vec![-1, 0])
     );

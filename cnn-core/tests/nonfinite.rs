@@ -168,3 +168,80 @@ fn a_state_that_overflows_is_divergence_under_every_integrator() {
         ));
     }
 }
+
+/// Messages that say what is wrong, not something near it.
+#[test]
+fn errors_name_what_is_wrong() {
+    use cnn_core::{Boundaries, ChuaYang, Network, bias_map};
+    // A dense template: NaN and +∞ are refused where the weight is given; −∞ is "no link".
+    for bad in [f64::NAN, f64::INFINITY] {
+        let dense = ndarray::arr2(&[[0.0, 1.0, 0.0], [1.0, bad, 1.0], [0.0, 1.0, 0.0]]);
+        match CloningTemplate::from_dense(dense.view()) {
+            Err(CoreError::NonFiniteWeight { tap: 4, offset, .. }) => {
+                assert_eq!(offset, vec![0, 0])
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+    let dense = ndarray::arr2(&[[f64::NEG_INFINITY, 0.0, 0.0]]);
+    assert!(CloningTemplate::from_dense(dense.view()).is_ok());
+    // A network without layers.
+    let b = NetworkBuilder::<f64, _>::new(ndarray::Ix2(3, 3), Execution::Serial).unwrap();
+    let e: Result<Network<f64, _>, _> = b.build();
+    assert_eq!(e.unwrap_err(), CoreError::NoLayers);
+    // A zero integration tolerance is refused as "> 0", not ">= 0".
+    let mut b = NetworkBuilder::new(ndarray::Ix2(3, 3), Execution::Serial).unwrap();
+    b.layer(
+        Array2::zeros((3, 3)),
+        Output::Saturation,
+        Boundary::Fixed(0.0),
+    )
+    .unwrap();
+    let sim = b
+        .build()
+        .unwrap()
+        .continuous(Integrator::Dopri5, 0.1)
+        .unwrap();
+    let e = sim.with_tolerance(0.0).unwrap_err();
+    assert!(e.to_string().contains("> 0"), "{e}");
+    // A wrong-shaped initial state is named as the initial state, not as the input u.
+    let cy = ChuaYang {
+        a: centre(2.0),
+        b: centre(1.0),
+        z: 0.0,
+    };
+    let e = cy
+        .network(
+            Array2::<f64>::zeros((4, 4)).view(),
+            Array2::zeros((3, 3)),
+            Boundaries::both(Boundary::Fixed(0.0)),
+            Output::Saturation,
+            Execution::Serial,
+        )
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            CoreError::ShapeMismatch {
+                what: "initial state",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    // A non-finite input is named as the input u.
+    let mut u = Array2::<f64>::zeros((3, 3));
+    u[(1, 2)] = f64::NAN;
+    let e = bias_map(
+        &centre(1.0),
+        u.view(),
+        0.0,
+        Boundary::Fixed(0.0),
+        Execution::Serial,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, CoreError::NonFiniteValue { what: "input u", ref cell, .. } if cell == &vec![1, 2]),
+        "{e:?}"
+    );
+}
