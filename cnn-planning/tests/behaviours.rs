@@ -45,17 +45,18 @@ const OPEN: &str = "
     ....3....G
 ";
 
+/// One robot in corridors, with a dead end on the way.
+const CORRIDORS: &str = "
+    0....#....
+    .###.#.##.
+    ...#...#G.
+    .#.#####..
+    .#........
+";
+
 #[test]
 fn a_single_robot_follows_a_strictly_improving_path() {
-    let w = world(
-        "
-        0....#....
-        .###.#.##.
-        ...#...#G.
-        .#.#####..
-        .#........
-    ",
-    );
+    let w = world(CORRIDORS);
     let goal = w.goal.unwrap();
     let (sim, report) = run(&w, CommonGoal::new(goal), SimConfig::default());
     assert_clean(&w, &sim, &report);
@@ -544,15 +545,7 @@ fn a_goal_held_at_g_gives_the_field_of_section_3() {
             world.robots().iter().map(|&p| p == self.0).collect()
         }
     }
-    let w = world(
-        "
-        0....#....
-        .###.#.##.
-        ...#...#G.
-        .#.#####..
-        .#........
-    ",
-    );
+    let w = world(CORRIDORS);
     let goal = w.goal.unwrap();
     let (held, report) = run(&w, HeldGoal(goal), SimConfig::default());
     assert_eq!(report.reached(), 1);
