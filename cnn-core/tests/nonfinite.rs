@@ -245,3 +245,110 @@ fn errors_name_what_is_wrong() {
         "{e:?}"
     );
 }
+
+mod runs {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn weight() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            6 => -3.0f64..3.0,
+            1 => Just(1e200),
+            1 => Just(-1e200),
+            1 => Just(1e300),
+        ]
+    }
+
+    fn output() -> impl Strategy<Value = Output> {
+        prop_oneof![
+            Just(Output::Saturation),
+            Just(Output::Identity),
+            Just(Output::Abs),
+            (0.5f64..5.0).prop_map(|gain| Output::Tanh { gain }),
+            (0.5f64..5.0).prop_map(|gain| Output::Sigmoid { gain }),
+        ]
+    }
+
+    fn boundary() -> impl Strategy<Value = Boundary<f64>> {
+        prop_oneof![
+            (-2.0f64..2.0).prop_map(Boundary::Fixed),
+            Just(Boundary::ZeroFlux),
+            Just(Boundary::Periodic)
+        ]
+    }
+
+    /// Ok (or "did not settle") only with a finite state; a report that says converged has
+    /// its residual within the tolerance.
+    fn honest<'a>(
+        r: Result<cnn_core::Report, RunError>,
+        mut state: impl Iterator<Item = &'a f64>,
+        what: &str,
+    ) -> Result<(), TestCaseError> {
+        match r {
+            Ok(rep) => {
+                prop_assert!(
+                    state.all(|x| x.is_finite()),
+                    "{}: Ok with a non-finite state",
+                    what
+                );
+                prop_assert!(
+                    !rep.converged || rep.residual <= 1e-9,
+                    "{}: {:?}",
+                    what,
+                    rep
+                );
+            }
+            Err(RunError::NotSettled { .. }) => {
+                prop_assert!(
+                    state.all(|x| x.is_finite()),
+                    "{}: NotSettled with a non-finite state",
+                    what
+                )
+            }
+            Err(_) => {}
+        }
+        Ok(())
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(60))]
+
+        /// Templates with weights that overflow: every integrator, the discrete mode, both
+        /// executions and both dense schedules either settle on a finite state or say they
+        /// diverged.
+        #[test]
+        fn no_run_returns_ok_with_a_non_finite_state(
+            weights in prop::collection::vec(weight(), 9),
+            bias in -2.0f64..2.0,
+            x0 in prop::collection::vec(-2.0f64..2.0, 16),
+            output in output(),
+            boundary in boundary(),
+        ) {
+            let a = CloningTemplate::new(Moore(1), 2, weights).unwrap();
+            let x0 = Array2::from_shape_vec((4, 4), x0).unwrap();
+            let stop = Stop::new(1e-9, 300).unwrap();
+            for exec in [Execution::Serial, Execution::Parallel] {
+                let mut b = NetworkBuilder::new(ndarray::Ix2(4, 4), exec).unwrap();
+                let l = b.layer(x0.clone(), output, boundary).unwrap();
+                b.feedback(l, l, &a).unwrap();
+                b.bias(l, bias).unwrap();
+                let net = b.build().unwrap();
+                for integrator in [Integrator::Euler, Integrator::Rk4, Integrator::Dopri5] {
+                    let mut sim = net.clone().continuous(integrator, 0.1).unwrap();
+                    let r = sim.run_until_stable(&stop);
+                    honest(r, sim.state(0).unwrap().iter(), &format!("{integrator:?} {exec:?}"))?;
+                }
+                let mut sim = net.discrete();
+                let r = sim.run_until_stable(&stop);
+                honest(r, sim.state(0).unwrap().iter(), &format!("discrete {exec:?}"))?;
+                let rule = DtCnnRule::new(&a, Array2::from_elem((4, 4), bias).view(), output).unwrap();
+                let mut s = Synchronous::new(rule.clone(), x0.clone(), boundary, exec).unwrap();
+                let r = s.run_until_stable(&stop);
+                honest(r, s.state().iter(), &format!("synchronous {exec:?}"))?;
+                let mut s = ActiveSet::new(rule, x0.clone(), boundary).unwrap();
+                let r = s.run_until_stable(&stop);
+                honest(r, s.state().iter(), "active set")?;
+            }
+        }
+    }
+}
