@@ -161,6 +161,21 @@ pub enum RunError {
         /// Its value, as f64.
         value: f64,
     },
+    /// An adaptive integrator could not meet its tolerance with any step down to the
+    /// smallest it allows.
+    #[error(
+        "step size failure at step {step}, t = {time}: no step down to {dt} meets the tolerance {tolerance}"
+    )]
+    StepSize {
+        /// The step (1-based) that failed.
+        step: usize,
+        /// The simulated time.
+        time: f64,
+        /// The last step size tried.
+        dt: f64,
+        /// The integration tolerance.
+        tolerance: f64,
+    },
     /// A setting of the run itself is invalid (for example a time that is not finite).
     #[error(transparent)]
     Setting(#[from] CoreError),

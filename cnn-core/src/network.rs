@@ -101,6 +101,8 @@ impl<T: Real, D: Dimension> Network<T, D> {
             steps: 0,
             time: 0.0,
             tolerance: 1e-6,
+            max_step: dt.max(1.0),
+            failed: false,
             fsal: false,
             next: if integrator == Integrator::Dopri5 {
                 vec![T::zero(); len]
@@ -446,7 +448,16 @@ pub enum Integrator {
     /// new evaluations per attempted step (the last of an accepted step is the first of the
     /// next), with the step size chosen so that the local error estimate of every cell stays
     /// within `tolerance · (1 + |x|)` (see [`Continuous::with_tolerance`]; 10⁻⁶ by default).
-    /// The `dt` given to [`Network::continuous`] is the first step tried.
+    /// The `dt` given to [`Network::continuous`] is the first step tried; no step is longer
+    /// than [`Continuous::with_max_step`] (1 by default).
+    ///
+    /// The two tolerances bound different things. The integration tolerance bounds each
+    /// step's local error. The residual a step reports is `max |dx/dt|` at the state it
+    /// returns (the derivative its last stage evaluated), so a [`crate::Stop`] tolerance bounds
+    /// the derivative of the state a run ends on, whatever the step size. Near a stable
+    /// equilibrium whose cells relax at rate λ (1 for an uncoupled cell), the distance to it is
+    /// about that residual divided by λ. A step size that falls below 10⁻¹² · (1 + |t|) without
+    /// meeting the tolerance ends a run with [`crate::RunError::StepSize`].
     Dopri5,
 }
 
@@ -503,6 +514,10 @@ pub struct Continuous<T, D> {
     /// Simulated time (adaptive steps).
     time: f64,
     tolerance: f64,
+    /// The largest adaptive step.
+    max_step: f64,
+    /// Set when an adaptive step could not meet the tolerance.
+    failed: bool,
     /// Whether `k[0]` holds the derivative at `x` (first-same-as-last).
     fsal: bool,
     /// The candidate state of an adaptive step.
@@ -542,6 +557,22 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
             });
         }
         self.tolerance = tolerance;
+        Ok(self)
+    }
+
+    /// The largest step [`Integrator::Dopri5`] may take (by default 1, the cells' time
+    /// constant, or the first step if that is larger). Without a bound the step grows as the
+    /// state settles until it reaches the edge of the method's stability region.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidTimeStep`] unless it is finite and positive.
+    pub fn with_max_step(mut self, max_step: f64) -> Result<Self, CoreError> {
+        if !(max_step.is_finite() && max_step > 0.0) {
+            return Err(CoreError::InvalidTimeStep { dt: max_step });
+        }
+        self.max_step = max_step;
+        self.dt_f64 = self.dt_f64.min(max_step);
+        self.dt = real(self.dt_f64);
         Ok(self)
     }
 
@@ -651,13 +682,24 @@ impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
     fn view(&self) -> ndarray::ArrayViewD<'_, T> {
         self.net.all_layers(&self.x)
     }
+
+    fn failure(&self) -> Option<crate::RunError> {
+        self.failed.then(|| crate::RunError::StepSize {
+            step: self.steps + 1,
+            time: self.time,
+            dt: self.dt_f64,
+            tolerance: self.tolerance,
+        })
+    }
 }
 
 impl<T: Real, D: Dimension> Continuous<T, D> {
     /// One accepted Dormand–Prince step (retrying with smaller steps as the error estimate
-    /// demands); returns `max |Δx| / h` of the accepted step, NaN if the state diverged.
+    /// demands); returns `max |dx/dt|` at the accepted state, NaN if the state diverged or no
+    /// step down to the smallest allowed met the tolerance (then `failed` is set).
     fn dopri_step(&mut self, cols: usize) -> f64 {
         let exec = self.net.exec;
+        self.failed = false;
         if !self.fsal {
             self.net.evaluate(&self.x, &mut self.k[0], Mode::Continuous);
             self.fsal = true;
@@ -696,6 +738,15 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
                 }
                 worst
             });
+            // An infinite estimate of a finite candidate only means a tolerance too small to
+            // measure against: reject the step. A non-finite candidate is divergence.
+            let error = if error.is_finite() || error.is_nan() {
+                error
+            } else if self.next.iter().all(|v| crate::Cell::is_finite(*v)) {
+                f64::MAX
+            } else {
+                error
+            };
             if !error.is_finite() {
                 self.x.copy_from_slice(&self.tmp);
                 return f64::NAN;
@@ -705,27 +756,33 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
             } else {
                 (0.9 * error.powf(-0.2)).clamp(0.2, 5.0)
             };
-            if error <= 1.0 || h <= 1e-12 {
-                let inv = 1.0 / h;
-                let residual = self
-                    .x
-                    .iter()
-                    .zip(&self.next)
-                    .fold(0.0, |m, (&a, &b)| max_residual(m, a.distance(b) * inv));
+            if error <= 1.0 {
                 std::mem::swap(&mut self.x, &mut self.next);
                 self.k.swap(0, 6);
                 self.time += h;
                 self.steps += 1;
-                self.dt_f64 = h * factor;
+                self.dt_f64 = (h * factor).min(self.max_step);
                 self.dt = real(self.dt_f64);
-                return residual;
+                // The residual of the state returned: max |dx/dt| there, which the last stage
+                // evaluated (first same as last), not the step's mean slope, which shrinks as
+                // the step grows.
+                return self.k[0]
+                    .iter()
+                    .fold(0.0, |m, &d| max_residual(m, crate::Cell::to_f64(d.abs())));
+            }
+            if h <= MIN_STEP * (1.0 + self.time.abs()) {
+                break;
             }
             self.dt_f64 = h * factor;
             self.dt = real(self.dt_f64);
         }
+        self.failed = true;
         f64::NAN
     }
 }
+
+/// The smallest adaptive step, relative to `1 + |t|`, before a step counts as failed.
+const MIN_STEP: f64 = 1e-12;
 
 /// `tmp = x + Σ_j c_j k_j`, the terms added in order.
 fn combine<T: Real>(exec: Execution, tmp: &mut [T], x: &[T], k: &[Vec<T>], c: &[T], cols: usize) {

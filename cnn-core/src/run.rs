@@ -24,6 +24,13 @@ pub trait Stepper {
     /// The whole state, shaped `[layers, lattice shape…]` (one layer for single-layer
     /// simulators). It may be a strided view into the simulator's own buffers.
     fn view(&self) -> ArrayViewD<'_, Self::Cell>;
+
+    /// Why the last step failed, when it returned a non-finite residual for a reason other
+    /// than a non-finite state (an adaptive step size that could not meet its tolerance).
+    /// Defaults to `None`: the run then reports [`RunError::Diverged`].
+    fn failure(&self) -> Option<RunError> {
+        None
+    }
 }
 
 impl<S: Stepper + ?Sized> Stepper for &mut S {
@@ -36,6 +43,9 @@ impl<S: Stepper + ?Sized> Stepper for &mut S {
     }
     fn view(&self) -> ArrayViewD<'_, S::Cell> {
         (**self).view()
+    }
+    fn failure(&self) -> Option<RunError> {
+        (**self).failure()
     }
 }
 
@@ -161,6 +171,9 @@ pub trait StepperExt: Stepper {
     /// The divergence error for the current state: the first non-finite cell. Used after a
     /// step reported a non-finite residual.
     fn divergence(&self) -> RunError {
+        if let Some(failure) = self.failure() {
+            return failure;
+        }
         let view = self.view();
         let bad = view.indexed_iter().find(|(_, c)| !c.is_finite());
         let (index, value) = match bad {

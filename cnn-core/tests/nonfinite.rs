@@ -352,3 +352,58 @@ mod runs {
         }
     }
 }
+
+/// The case of issue 12: one cell, a = 2, z = 0.5, x(0) = 0.5, equilibrium 2.5. Whatever an
+/// integrator reports as converged is within the stop tolerance of the equilibrium (the cell
+/// relaxes at rate 1 there, so |x − 2.5| = |dx/dt|).
+#[test]
+fn converged_means_at_the_equilibrium_for_every_integrator() {
+    let mut b = NetworkBuilder::new(ndarray::Ix2(1, 1), Execution::Serial).unwrap();
+    let l = b
+        .layer(
+            Array2::from_elem((1, 1), 0.5),
+            Output::Saturation,
+            Boundary::Fixed(0.0),
+        )
+        .unwrap();
+    b.feedback(l, l, &centre(2.0)).unwrap();
+    b.bias(l, 0.5).unwrap();
+    let net = b.build().unwrap();
+    let tol = 1e-9;
+    for integrator in [Integrator::Euler, Integrator::Rk4, Integrator::Dopri5] {
+        let mut sim = net.clone().continuous(integrator, 0.1).unwrap();
+        let report = sim
+            .run_until_stable(&Stop::new(tol, 100_000).unwrap())
+            .unwrap();
+        let x = sim.state(0).unwrap()[(0, 0)];
+        assert!(report.converged, "{integrator:?}: {report:?}");
+        assert!(
+            (x - 2.5).abs() <= tol,
+            "{integrator:?}: x = {x}, {report:?}"
+        );
+    }
+    // With no bound on the step, Dopri5 used to stretch its steps to t ≈ 2 000 and call a
+    // state 2.8·10⁻⁶ away converged; the bound keeps the step at most 1.
+    let mut sim = net.clone().continuous(Integrator::Dopri5, 0.1).unwrap();
+    sim.run_until_stable(&Stop::new(tol, 100_000).unwrap())
+        .unwrap();
+    assert!(sim.dt() <= 1.0 && sim.time() < 100.0, "t = {}", sim.time());
+    assert!(matches!(
+        net.clone()
+            .continuous(Integrator::Dopri5, 0.1)
+            .unwrap()
+            .with_max_step(f64::NAN),
+        Err(CoreError::InvalidTimeStep { .. })
+    ));
+    // A tolerance no step can meet is a step-size failure, not a divergence.
+    let mut sim = net
+        .continuous(Integrator::Dopri5, 0.1)
+        .unwrap()
+        .with_tolerance(1e-300)
+        .unwrap();
+    let r = sim.run_until_stable(&Stop::new(tol, 1000).unwrap());
+    assert!(
+        matches!(r, Err(RunError::StepSize { step: 1, .. })),
+        "{r:?}"
+    );
+}
