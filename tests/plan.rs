@@ -90,6 +90,34 @@ fn a_run_ends_with_its_summary_line_and_writes_every_tick() {
 }
 
 #[test]
+fn robots_can_start_on_a_scenario_files_starts() {
+    let scen = format!(
+        "{}/../shared/data/movingai/mapf/random-64-64-20-even-1.scen",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let out = plan()
+        .args([
+            &map(),
+            "--robots",
+            "12",
+            "--behaviour",
+            "swarm",
+            "--scen",
+            &scen,
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    let last = stdout.lines().last().unwrap();
+    assert!(
+        last.starts_with("ticks ") && last.ends_with(", collisions 0"),
+        "{last}"
+    );
+    assert!(last.contains("/12,"), "{last}");
+}
+
+#[test]
 fn bad_arguments_and_files_get_one_line_and_exit_2() {
     refused(&plan().output().unwrap(), "no map given");
     refused(&plan().arg("no-such.map").output().unwrap(), "no-such.map");

@@ -176,3 +176,49 @@ fn ascii_maps_read_markers_and_name_bad_lines() {
         Err(MapError::Size { .. })
     ));
 }
+
+/// Where robots start: a `.scen` file's first rows, or seeded random cells.
+#[test]
+fn robots_start_from_scenarios_or_from_a_seed() {
+    use cnn_planning::{MapOrigin, PlanningError, random_starts, read_scenarios, scenario_starts};
+    let map = GridMap::from_file(data().join("mapf/random-32-32-10.map")).unwrap();
+    assert_eq!(map.origin(), MapOrigin::MovingAi);
+    let rows = read_scenarios(data().join("mapf/random-32-32-10-random-1.scen")).unwrap();
+    let starts = scenario_starts(&rows, 20).unwrap();
+    assert_eq!(
+        starts,
+        rows[..20].iter().map(|r| r.start).collect::<Vec<_>>()
+    );
+    assert!(starts.iter().all(|&c| map.is_free(c)));
+    assert!(matches!(
+        scenario_starts(&rows, rows.len() + 1),
+        Err(PlanningError::TooFewCells { .. })
+    ));
+    let mut twice = rows[..3].to_vec();
+    twice.push(rows[1].clone());
+    assert!(matches!(
+        scenario_starts(&twice, 4),
+        Err(PlanningError::SharedStart {
+            first: 1,
+            second: 3,
+            ..
+        })
+    ));
+    // The same seed gives the same distinct free cells, all accepted; another seed others.
+    let left = |c: (usize, usize)| c.1 < 16;
+    let a = random_starts(&map, 50, 9, left).unwrap();
+    assert_eq!(a, random_starts(&map, 50, 9, left).unwrap());
+    assert_ne!(a, random_starts(&map, 50, 10, left).unwrap());
+    let distinct: std::collections::HashSet<_> = a.iter().collect();
+    assert_eq!(distinct.len(), 50);
+    assert!(a.iter().all(|&c| map.is_free(c) && left(c)));
+    assert!(matches!(
+        random_starts(&map, 10_000, 9, left),
+        Err(PlanningError::TooFewCells { wanted: 10_000, .. })
+    ));
+    // A file that is not there names itself.
+    match GridMap::from_file(data().join("no-such.map")) {
+        Err(MapError::Io { path, .. }) => assert!(path.ends_with("no-such.map")),
+        other => panic!("{other:?}"),
+    }
+}
