@@ -279,9 +279,13 @@ impl<T: Real> MaxPlusRule<T> {
         &self.shape
     }
 
-    /// What the rule gives the cell of `window` if the cell were open (gain 1, not fixed):
-    /// `max(v, max_kl (w_kl + f(x_kl)))`, the floor and every tap, centre included.
-    pub(crate) fn open_value(&self, window: &Window<'_, T>) -> T {
+    /// What the rule gives the cell of `window` if the cell were open (gain 1):
+    /// `max(v, max_kl (w_kl + f(x_kl)))`, the floor and every tap, centre included; a fixed
+    /// cell keeps its value, `f(current)` as its neighbours read it.
+    pub(crate) fn open_value(&self, current: T, window: &Window<'_, T>) -> T {
+        if self.fixed.as_ref().is_some_and(|f| f[window.cell]) {
+            return self.output.apply(current);
+        }
         let acc = self
             .kernel
             .accumulate_cell::<MaxPlus>(T::neg_infinity(), window);

@@ -473,10 +473,12 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
 }
 
 impl<T: crate::Real, D: Dimension> ActiveSet<T, D, crate::MaxPlusRule<T>> {
-    /// What the rule gives `cell` (C-order index) if it were open, gain 1 and not fixed:
-    /// `max(v, max_kl (w_kl + f(x_kl)))` over the current state. `None` outside the lattice.
+    /// What the rule gives `cell` (C-order index) if it were open, gain 1:
+    /// `max(v, max_kl (w_kl + f(x_kl)))` over the current state; a fixed cell keeps its value
+    /// (`f(x)`). `None` outside the lattice.
     pub fn open_value(&self, cell: usize) -> Option<T> {
-        (cell < self.lat.state.len()).then(|| self.lat.rule.open_value(&self.lat.window(cell)))
+        let current = *self.lat.state.get(cell)?;
+        Some(self.lat.rule.open_value(current, &self.lat.window(cell)))
     }
 }
 

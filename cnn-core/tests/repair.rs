@@ -250,9 +250,9 @@ proptest! {
                 }
             }
             // An open cell's own value comes from neighbours with larger values, all settled
-            // before it: the readout there is exact too.
+            // before it, and a held cell's is its held value: the readout there is exact too.
             let (u, held) = (&inputs.u, &inputs.held);
-            for &q in settle.iter().filter(|&&q| u[q] != 0.0 && held[q].is_none()) {
+            for &q in settle.iter().filter(|&&q| u[q] != 0.0 || held[q].is_some()) {
                 prop_assert_eq!(field.open_value(q), fresh.open_value(q), "open value at {}", q);
             }
         }

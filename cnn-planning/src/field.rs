@@ -344,13 +344,23 @@ impl Diffusion {
     /// each move goes to the best neighbour if its value is larger than `|x|` where the path
     /// is.
     pub fn ascent(&self, field: &Field, from: Cell, limit: usize) -> Vec<Cell> {
+        self.ascent_by(|c| field.value(c), from, limit)
+    }
+
+    /// [`Diffusion::ascent`] on any field given by its values x.
+    pub(crate) fn ascent_by(
+        &self,
+        value: impl Fn(Cell) -> f64,
+        from: Cell,
+        limit: usize,
+    ) -> Vec<Cell> {
         let mut path = vec![from];
         let mut at = from;
         while path.len() <= limit {
-            let own = field.value(at).abs();
+            let own = value(at).abs();
             match self
-                .best_move(at, |c| field.value(c), |_| false)
-                .filter(|&(to, _)| field.value(to) > own)
+                .best_move(at, &value, |_| false)
+                .filter(|&(to, _)| value(to) > own)
             {
                 Some((to, _)) => {
                     path.push(to);

@@ -213,13 +213,17 @@ impl Layer {
         }
     }
 
-    /// x at `cell` (0 outside the map).
-    pub(crate) fn value(&self, cell: Cell) -> f64 {
-        let state = match &self.solver {
+    /// The state x as it stands.
+    fn state(&self) -> ndarray::ArrayView2<'_, f64> {
+        match &self.solver {
             Solver::Exact(o) => o.state(),
             Solver::Continual { sim, .. } => sim.state(),
-        };
-        state.get(cell).copied().unwrap_or(0.0)
+        }
+    }
+
+    /// x at `cell` (0 outside the map).
+    pub(crate) fn value(&self, cell: Cell) -> f64 {
+        self.state().get(cell).copied().unwrap_or(0.0)
     }
 
     /// What the engine's rule gives `cell` if it were open: the value of a robot standing
@@ -230,10 +234,6 @@ impl Layer {
             return 0.0;
         }
         let q = cell.0.saturating_mul(self.cols).saturating_add(cell.1);
-        // A held cell keeps its value (eq. 6: x = G while x = G), robot or not.
-        if self.held.binary_search_by_key(&q, |&(c, _)| c).is_ok() {
-            return self.value(cell).abs();
-        }
         match &mut self.solver {
             Solver::Exact(o) => o.open_value(q),
             Solver::Continual { sim, .. } => sim.open_value(q),
@@ -243,11 +243,7 @@ impl Layer {
 
     /// The field as it stands, copied out.
     pub(crate) fn field(&self, g: f64) -> Field {
-        let state = match &self.solver {
-            Solver::Exact(o) => o.state(),
-            Solver::Continual { sim, .. } => sim.state(),
-        };
-        Field::new(state.to_owned(), g)
+        Field::new(self.state().to_owned(), g)
     }
 }
 

@@ -253,14 +253,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 }
             }
         } else {
-            let held = self.lat.rule.fixed.as_deref();
-            for (q, x) in self.lat.state.iter_mut().enumerate() {
-                if !held.is_some_and(|f| f[q]) {
-                    *x = zero;
-                }
-            }
-            self.lat.refill();
-            self.halo_stale = false;
+            self.reset_to_basal();
             self.expanded.iter_mut().for_each(|w| *w = 0);
             self.repair.open_valid = false;
         }
@@ -392,16 +385,15 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         self.repair.least
     }
 
-    /// What the rule gives `cell` (C-order index) if it were open, gain 1 and not held:
-    /// `max(v, max_kl (w_kl + f(x_kl)))` over the current state, centre tap included. For a
-    /// robot's cell under paper.md eq. 10 this is its value whether the robot is a −1 or an
-    /// obstacle 0. `None` outside the lattice.
+    /// What the rule gives `cell` (C-order index) if it were open, gain 1:
+    /// `max(v, max_kl (w_kl + f(x_kl)))` over the current state, centre tap included; a held
+    /// cell keeps its value (`f(x)`, as its neighbours read it). For a robot's cell under
+    /// paper.md eq. 10 this is its value whether the robot is a −1 or an obstacle 0, and G on
+    /// a goal held at G (eq. 6). `None` outside the lattice.
     pub fn open_value(&mut self, cell: usize) -> Option<T> {
-        if cell >= self.lat.state.len() {
-            return None;
-        }
+        let current = *self.lat.state.get(cell)?;
         self.fresh_halo();
-        Some(self.lat.rule.open_value(&self.lat.window(cell)))
+        Some(self.lat.rule.open_value(current, &self.lat.window(cell)))
     }
 
     /// Brings the state to the least fixed point of the current inputs: the state that
@@ -464,7 +456,8 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         }
     }
 
-    fn repair_from_scratch(&mut self, edited: usize) -> Repair {
+    /// Every cell but the held ones back to 0, and the halo with them.
+    fn reset_to_basal(&mut self) {
         let held = self.lat.rule.fixed.as_deref();
         for (q, x) in self.lat.state.iter_mut().enumerate() {
             if !held.is_some_and(|f| f[q]) {
@@ -473,6 +466,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         }
         self.lat.refill();
         self.halo_stale = false;
+    }
+
+    fn repair_from_scratch(&mut self, edited: usize) -> Repair {
+        self.reset_to_basal();
         self.solved = false;
         crate::Stepper::step(self);
         self.lat.refill();

@@ -92,23 +92,8 @@ impl<'a> World<'a> {
     /// `limit` moves long: each move goes to the neighbour with the largest value if it is
     /// larger than `|x|` of the cell the path is on.
     pub fn ascent(&self, layer: usize, from: Cell, limit: usize) -> Vec<Cell> {
-        let mut path = vec![from];
-        let mut at = from;
-        while path.len() <= limit {
-            let own = self.value(layer, at).abs();
-            let next = self
-                .diffusion
-                .best_move(at, |to| self.value(layer, to), |_| false)
-                .filter(|&(to, _)| self.value(layer, to) > own);
-            match next {
-                Some((to, _)) => {
-                    path.push(to);
-                    at = to;
-                }
-                None => break,
-            }
-        }
-        path
+        self.diffusion
+            .ascent_by(|c| self.value(layer, c), from, limit)
     }
 
     /// For every robot, whether it is joined, through 8-adjacent working robots, to a working
