@@ -18,7 +18,10 @@ mod rule;
 mod run;
 mod schedule;
 mod semiring;
+#[cfg(feature = "proptest")]
+pub mod strategy;
 mod template;
+pub mod verify;
 mod window;
 
 pub use boundary::{Boundaries, Boundary};
@@ -31,7 +34,7 @@ pub use network::{ChuaYang, Continuous, Discrete, Integrator, Network, NetworkBu
 pub use ordered::{Ordered, Repair};
 pub use output::Output;
 pub use rule::{DtCnnRule, FnRule, LocalRule, MaxPlusRule};
-pub use run::{Report, Stepper, StepperExt, Stop};
+pub use run::{Ended, Report, Stepper, StepperExt, Stop};
 pub use schedule::{ActiveSet, Synchronous};
 pub use semiring::{MaxPlus, Semiring, SumProduct};
 pub use template::{CloningTemplate, GatedTemplate, SpaceVariantTemplate, Template, Weights};

@@ -17,20 +17,20 @@ use ndarray::{Array, ArrayView, Dimension};
 
 /// A feedback link: layer `to` reads `f(x_from)` through a compiled template.
 #[derive(Debug, Clone)]
-struct Link<T> {
-    from: usize,
-    kernel: Kernel<T>,
+pub(crate) struct Link<T> {
+    pub(crate) from: usize,
+    pub(crate) kernel: Kernel<T>,
     taps: Vec<isize>,
 }
 
 #[derive(Debug, Clone)]
-struct Layer<T> {
-    links: Vec<Link<T>>,
-    bias: Vec<T>,
-    output: Output,
-    boundary: Boundary<T>,
-    fixed: Option<Vec<bool>>,
-    initial: Vec<T>,
+pub(crate) struct Layer<T> {
+    pub(crate) links: Vec<Link<T>>,
+    pub(crate) bias: Vec<T>,
+    pub(crate) output: Output,
+    pub(crate) boundary: Boundary<T>,
+    pub(crate) fixed: Option<Vec<bool>>,
+    pub(crate) initial: Vec<T>,
 }
 
 /// Whether an evaluation returns `dx/dt` or the next discrete state.
@@ -50,9 +50,9 @@ enum Mode {
 /// then step it with [`Network::continuous`] or [`Network::discrete`].
 #[derive(Debug, Clone)]
 pub struct Network<T, D> {
-    dim: D,
+    pub(crate) dim: D,
     n: usize,
-    layers: Vec<Layer<T>>,
+    pub(crate) layers: Vec<Layer<T>>,
     halos: Vec<Halo<T>>,
     exec: Execution,
 }
@@ -179,7 +179,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
         }
     }
 
-    fn shape(&self) -> &[usize] {
+    pub(crate) fn shape(&self) -> &[usize] {
         self.dim.slice()
     }
 

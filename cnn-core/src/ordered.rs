@@ -219,15 +219,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// Overwrites the state of one cell; the next step solves again.
     ///
     /// # Errors
-    /// [`CoreError::OutOfBounds`] when the index is outside the lattice.
+    /// [`CoreError::OutOfBounds`] when the index is outside the lattice, or
+    /// [`CoreError::NonFiniteValue`] for a NaN or infinite value.
     pub fn set_cell(&mut self, cell: usize, value: T) -> Result<(), CoreError> {
-        let geom = &self.lat.halo.geom;
-        if cell >= geom.len {
-            return Err(CoreError::OutOfBounds {
-                cell: vec![cell],
-                shape: geom.shape.clone(),
-            });
-        }
+        crate::schedule::check_cell(cell, value, &self.lat.halo.geom)?;
         self.fresh_halo();
         self.lat.state[cell] = value;
         let src = self.lat.rule.source(value);
@@ -691,7 +686,7 @@ fn has_zero_cost<T: Real>(rule: &MaxPlusRule<T>) -> bool {
     })
 }
 
-fn check_monotone<T: Real>(rule: &MaxPlusRule<T>) -> Result<(), CoreError> {
+pub(crate) fn check_monotone<T: Real>(rule: &MaxPlusRule<T>) -> Result<(), CoreError> {
     let abs = match rule.output() {
         Output::Identity => false,
         Output::Abs => true,

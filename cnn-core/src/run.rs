@@ -60,9 +60,9 @@ impl Stop {
     /// A stop rule. A tolerance of 0 asks for an exact fixed point (paper.md eq. 7).
     ///
     /// # Errors
-    /// [`CoreError::InvalidTolerance`] for a negative or NaN tolerance.
+    /// [`CoreError::InvalidTolerance`] for a negative, NaN or infinite tolerance.
     pub fn new(tolerance: f64, max_steps: usize) -> Result<Self, CoreError> {
-        if tolerance.is_nan() || tolerance < 0.0 {
+        if !(tolerance.is_finite() && tolerance >= 0.0) {
             return Err(CoreError::InvalidTolerance {
                 what: "tolerance",
                 value: tolerance,
@@ -86,15 +86,29 @@ impl Stop {
     }
 }
 
-/// How a run ended.
+/// Which criterion ended a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Ended {
+    /// A step's residual fell to the stop tolerance: the run settled.
+    Tolerance,
+    /// The observer returned `ControlFlow::Break` before the state settled.
+    Observer,
+    /// The step limit was reached first (the report inside [`RunError::NotSettled`]).
+    StepLimit,
+}
+
+/// How a run ended: the settle report.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Report {
     /// Steps taken by this run.
     pub steps: usize,
     /// The residual of the last step (`f64::INFINITY` if no step was taken).
     pub residual: f64,
-    /// Whether the residual reached the tolerance.
+    /// Whether the residual reached the tolerance (`ended == Ended::Tolerance`).
     pub converged: bool,
+    /// Which criterion ended the run.
+    pub ended: Ended,
 }
 
 /// Run control for every [`Stepper`].
@@ -131,6 +145,7 @@ pub trait StepperExt: Stepper {
                     steps: taken,
                     residual,
                     converged: true,
+                    ended: Ended::Tolerance,
                 });
             }
             if flow.is_break() {
@@ -138,6 +153,7 @@ pub trait StepperExt: Stepper {
                     steps: taken,
                     residual,
                     converged: false,
+                    ended: Ended::Observer,
                 });
             }
         }
@@ -146,6 +162,7 @@ pub trait StepperExt: Stepper {
                 steps: stop.max_steps,
                 residual,
                 converged: false,
+                ended: Ended::StepLimit,
             },
             tolerance: stop.tolerance,
         })

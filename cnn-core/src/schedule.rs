@@ -32,11 +32,29 @@ fn start<T: Cell, D: Dimension, R: LocalRule<T>>(
     }
     rule.check_shape(&shape)?;
     crate::grid::cell_count(&shape)?;
-    let state: Vec<T> = initial.iter().copied().collect();
+    let state = crate::rule::per_cell("initial state", &shape, initial.view())?;
     let mut halo = Halo::new(&shape, &offsets.radius(), boundary, state[0])?;
     let taps = offsets.iter().map(|o| halo.geom.tap_offset(o)).collect();
     halo.fill_from(&state, |x, out| rule.source_row(x, out), exec);
     Ok((state, halo, taps))
+}
+
+/// The checks of every `set_cell`: the index is inside the lattice and the value is finite.
+pub(crate) fn check_cell<T: Cell>(cell: usize, value: T, geom: &Geometry) -> Result<(), CoreError> {
+    if cell >= geom.len {
+        return Err(CoreError::OutOfBounds {
+            cell: vec![cell],
+            shape: geom.shape.clone(),
+        });
+    }
+    if !value.is_finite() {
+        return Err(CoreError::NonFiniteValue {
+            what: "the new cell value",
+            cell: crate::grid::unravel(cell, &geom.shape),
+            value: value.to_f64(),
+        });
+    }
+    Ok(())
 }
 
 /// A view of `data` as a lattice of shape `dim` laid out with `strides`, from `offset`.
@@ -116,13 +134,7 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Lattice<T, D, R> {
     }
 
     fn set_cell(&mut self, cell: usize, value: T, scratch: &mut Scratch) -> Result<(), CoreError> {
-        let geom = &self.halo.geom;
-        if cell >= geom.len {
-            return Err(CoreError::OutOfBounds {
-                cell: vec![cell],
-                shape: geom.shape.clone(),
-            });
-        }
+        check_cell(cell, value, &self.halo.geom)?;
         self.state[cell] = value;
         let src = self.rule.source(value);
         self.halo.set(cell, src, scratch);
@@ -164,8 +176,9 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Synchronous<T, D, R> {
     /// A simulator of `rule` from the state `initial`, with `boundary` around the lattice.
     ///
     /// # Errors
-    /// [`CoreError`] when the lattice is empty, the rule's shape or dimension differs, or a
-    /// periodic axis is narrower than the neighbourhood.
+    /// [`CoreError`] when the lattice is empty, the rule's shape or dimension differs, a
+    /// periodic axis is narrower than the neighbourhood, the boundary value is NaN or +∞, or
+    /// the initial state holds a NaN or infinite value.
     pub fn new(
         rule: R,
         initial: Array<T, D>,
@@ -217,26 +230,17 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Synchronous<T, D, R> {
     /// Overwrites the state of one cell (flat C-order index).
     ///
     /// # Errors
-    /// [`CoreError::OutOfBounds`] when the index is outside the lattice.
+    /// [`CoreError::OutOfBounds`] when the index is outside the lattice, or
+    /// [`CoreError::NonFiniteValue`] for a NaN or infinite value.
     pub fn set_cell(&mut self, cell: usize, value: T) -> Result<(), CoreError> {
         let mut scratch = Scratch::default();
         match &mut self.storage {
             Storage::Resident { cur, .. } => {
-                if cell >= cur.geom.len {
-                    return Err(CoreError::OutOfBounds {
-                        cell: vec![cell],
-                        shape: cur.geom.shape.clone(),
-                    });
-                }
+                check_cell(cell, value, &cur.geom)?;
                 cur.set(cell, value, &mut scratch);
             }
             Storage::Separate { state, halo, .. } => {
-                if cell >= halo.geom.len {
-                    return Err(CoreError::OutOfBounds {
-                        cell: vec![cell],
-                        shape: halo.geom.shape.clone(),
-                    });
-                }
+                check_cell(cell, value, &halo.geom)?;
                 state[cell] = value;
                 halo.set(cell, self.rule.source(value), &mut scratch);
             }
@@ -434,7 +438,8 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
     /// Overwrites the state of one cell and schedules the cells that read it.
     ///
     /// # Errors
-    /// [`CoreError::OutOfBounds`] when the index is outside the lattice.
+    /// [`CoreError::OutOfBounds`] when the index is outside the lattice, or
+    /// [`CoreError::NonFiniteValue`] for a NaN or infinite value.
     pub fn set_cell(&mut self, cell: usize, value: T) -> Result<(), CoreError> {
         self.lat.set_cell(cell, value, &mut self.scratch)?;
         self.schedule_readers(cell);
