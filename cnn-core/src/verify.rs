@@ -8,7 +8,7 @@
 //!   step. [`complete_stability`] and [`binary_outputs`] state the theorem's two conditions
 //!   (a symmetric coupling; a self-feedback `a₀₀ > 1`) and return the first cell or tap that
 //!   breaks them.
-//! - **(max, +) diffusion.** [`diffusion_bound`] checks that a [`MaxPlusRule`] is monotone and
+//! - **(max, +) diffusion.** [`diffusion_bound`] checks that a [`crate::MaxPlusRule`] is monotone and
 //!   gives the number of synchronous steps within which it settles; [`MonotoneWatch`] checks
 //!   that the outputs never fall and that the run stays within the bound.
 //! - **Outcomes.** [`symmetric`] checks a template, [`check_binary`] an output.

@@ -407,3 +407,51 @@ fn converged_means_at_the_equilibrium_for_every_integrator() {
         "{r:?}"
     );
 }
+
+mod max_plus {
+    use super::*;
+    use cnn_core::strategy::non_finite;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+
+        /// The flat editing handles (`rule_mut().floor_mut()`, `gain_mut()`) bypass the
+        /// constructors' checks: a NaN or infinity written through them still never comes out
+        /// as a settled state, under any (max, +) schedule.
+        #[test]
+        fn a_non_finite_edit_never_settles(
+            bad in non_finite(),
+            cell in 0usize..25,
+            floor in any::<bool>(),
+            boundary in prop_oneof![Just(Boundary::Fixed(0.0)), Just(Boundary::ZeroFlux), Just(Boundary::Periodic)],
+        ) {
+            let a = CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { 0.0 } else { -1.0 }).unwrap();
+            let mut goal = Array2::from_elem((5, 5), false);
+            goal[(0, 0)] = true;
+            let rule = cnn_core::MaxPlusRule::new(&a, ndarray::Ix2(5, 5)).unwrap().with_fixed(goal.view()).unwrap();
+            let mut x0 = Array2::zeros((5, 5));
+            x0[(0, 0)] = 10.0;
+            let poison = |r: &mut cnn_core::MaxPlusRule<f64>| {
+                if floor { r.floor_mut()[cell] = bad } else { r.gain_mut()[cell] = bad }
+            };
+            let stop = Stop::new(0.0, 100).unwrap();
+            let settled = |r: Result<cnn_core::Report, RunError>, state: ndarray::ArrayView2<'_, f64>| {
+                r.is_err() || state.iter().all(|v| v.is_finite())
+            };
+            let mut s = Synchronous::new(rule.clone(), x0.clone(), boundary, Execution::Serial).unwrap();
+            poison(s.rule_mut());
+            let r = s.run_until_stable(&stop);
+            prop_assert!(settled(r.clone(), s.state()), "synchronous: {:?}", r);
+            let mut s = ActiveSet::new(rule.clone(), x0.clone(), boundary).unwrap();
+            poison(s.rule_mut());
+            s.touch_all();
+            let r = s.run_until_stable(&stop);
+            prop_assert!(settled(r.clone(), s.state()), "active set: {:?}", r);
+            let mut s = Ordered::new(rule, x0, boundary, Execution::Serial).unwrap();
+            poison(s.rule_mut());
+            let r = s.run_until_stable(&stop);
+            prop_assert!(settled(r.clone(), s.state()), "ordered: {:?}", r);
+        }
+    }
+}

@@ -10,6 +10,8 @@ mod formation;
 mod layer;
 mod map;
 mod sim;
+#[cfg(feature = "proptest")]
+pub mod strategy;
 mod trajectory;
 
 pub use behaviour::{

@@ -9,6 +9,8 @@ mod error;
 mod image;
 mod library;
 mod rle;
+#[cfg(feature = "proptest")]
+pub mod strategy;
 mod tem;
 
 pub use automata::{Elementary, Generations, LifeLike, Rule, RuleError};
