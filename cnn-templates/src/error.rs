@@ -27,8 +27,8 @@ pub enum TemplateError {
         "template {template} needs a second image (P2, or the marker image) for its initial state"
     )]
     MissingSecondImage {
-        /// The recipe.
-        template: &'static str,
+        /// The recipe or program.
+        template: String,
     },
     /// A NaN or infinite value.
     #[error("{what} = {value} is not finite")]

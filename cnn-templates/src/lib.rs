@@ -8,6 +8,7 @@ mod distance;
 mod error;
 mod image;
 mod library;
+mod program;
 mod rle;
 #[cfg(feature = "proptest")]
 pub mod strategy;
@@ -20,7 +21,8 @@ pub use image::{
     ImageError, MAX_PIXELS, PixelMode, gray_level, read_png, read_png_limited, side_by_side,
     write_png,
 };
-pub use library::{Initial, LIBRARY, Outcome, Recipe, RunOptions};
+pub use library::{Initial, LIBRARY, Recipe, RunOptions};
+pub use program::{Outcome, Program};
 pub use rle::{MAX_PATTERN_CELLS, Pattern, RleError, Topology};
 pub use tem::{
     Block, Entry, LinearLayer, Setting, TemError, TemFile, network, parse_boundary, run_file,

@@ -5,11 +5,9 @@
 //! correlations, black = +1 and white = −1.
 
 use crate::error::TemplateError;
-use cnn_core::{
-    Boundaries, Boundary, ChuaYang, CloningTemplate, Execution, Integrator, Output, StepperExt,
-    Stop,
-};
-use ndarray::{Array2, ArrayView2, arr2};
+use crate::program::{Outcome, Program};
+use cnn_core::{Boundaries, Boundary, ChuaYang, CloningTemplate, Execution, Integrator, Output};
+use ndarray::{ArrayView2, arr2};
 
 /// What the state starts from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -322,8 +320,9 @@ pub struct RunOptions {
     pub dt: f64,
     /// Stop when `max |dx/dt|` falls to this.
     pub tolerance: f64,
-    /// The step limit; `None` scales it with the image, as propagating templates need time
-    /// proportional to its size: `(200 + 40·(rows + cols)) / dt`.
+    /// The step limit; `None` scales it with the image and the template's radius r, as
+    /// propagating templates need time proportional to the distance a wave crosses:
+    /// `(200 + 40·(rows + cols)/r) / dt` (see [`Program::step_limit`]).
     pub max_steps: Option<usize>,
     /// Replaces the recipe's boundaries.
     pub boundaries: Option<Boundaries<f64>>,
@@ -342,19 +341,6 @@ impl Default for RunOptions {
             execution: Execution::Parallel,
         }
     }
-}
-
-/// What a run produced.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Outcome {
-    /// The output `y = f(x)`.
-    pub output: Array2<f64>,
-    /// The final state.
-    pub state: Array2<f64>,
-    /// Steps taken.
-    pub steps: usize,
-    /// Simulated time, `steps · dt`.
-    pub time: f64,
 }
 
 impl Recipe {
@@ -448,7 +434,19 @@ impl Recipe {
         self.run_with(input, second, &RunOptions::default())
     }
 
-    /// Runs the recipe with explicit options.
+    /// The recipe as a [`Program`]: its template, initial state, boundaries and output.
+    ///
+    /// # Errors
+    /// [`TemplateError::NonFinite`] if a value is NaN or infinite.
+    pub fn program(&self) -> Result<Program, TemplateError> {
+        Ok(Program::new(self.template()?)
+            .with_name(self.name)
+            .with_initial(self.initial)
+            .with_boundaries(self.boundaries)
+            .with_output(self.output))
+    }
+
+    /// Runs the recipe with explicit options: [`Program::run`] of [`Recipe::program`].
     ///
     /// # Errors
     /// As for [`Recipe::run`], plus [`TemplateError::Core`] for a bad `dt` or tolerance.
@@ -458,45 +456,6 @@ impl Recipe {
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
     ) -> Result<Outcome, TemplateError> {
-        let dim = input.raw_dim();
-        let initial = match self.initial {
-            Initial::Input => input.to_owned(),
-            Initial::Constant(c) => Array2::from_elem(dim, c),
-            Initial::Second => {
-                let s = second.ok_or(TemplateError::MissingSecondImage {
-                    template: self.name,
-                })?;
-                if s.dim() != input.dim() {
-                    return Err(cnn_core::CoreError::ShapeMismatch {
-                        what: "second image",
-                        expected: input.shape().to_vec(),
-                        found: s.shape().to_vec(),
-                    }
-                    .into());
-                }
-                s.to_owned()
-            }
-        };
-        let boundaries = options.boundaries.unwrap_or(self.boundaries);
-        let network =
-            self.template()?
-                .network(input, initial, boundaries, self.output, options.execution)?;
-        let mut sim = network.continuous(options.integrator, options.dt)?;
-        let (rows, cols) = input.dim();
-        let max_steps = options
-            .max_steps
-            .unwrap_or(((200.0 + 40.0 * (rows + cols) as f64) / options.dt).ceil() as usize);
-        let report = sim.run_until_stable(&Stop::new(options.tolerance, max_steps)?)?;
-        let state = sim
-            .state(0)
-            .map(|s| s.to_owned())
-            .unwrap_or_else(|| Array2::zeros(dim));
-        let output = state.mapv(|x| self.output.apply(x));
-        Ok(Outcome {
-            output,
-            state,
-            steps: report.steps,
-            time: sim.time(),
-        })
+        self.program()?.run(input, second, options)
     }
 }

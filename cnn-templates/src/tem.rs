@@ -650,7 +650,7 @@ pub fn run_file(
     initial: Option<ArrayView2<'_, f64>>,
     options: &crate::RunOptions,
 ) -> Result<crate::Outcome, TemplateError> {
-    use cnn_core::{Boundaries, StepperExt, Stop};
+    use cnn_core::Boundaries;
     let layers = file.linear_layers()?;
     if layers.len() != 1 {
         return Err(TemplateError::Unsupported {
@@ -720,35 +720,14 @@ pub fn run_file(
         options.execution,
     )?;
     let (rows, cols) = input.dim();
-    let max_steps = options
-        .max_steps
-        .unwrap_or(((200.0 + 40.0 * (rows + cols) as f64) / options.dt).ceil() as usize);
-    if discrete {
-        let mut sim = net.discrete();
-        let report = sim.run_until_stable(&Stop::new(0.0, max_steps)?)?;
-        let state = sim
-            .state(0)
-            .map(|s| s.to_owned())
-            .unwrap_or_else(|| Array2::zeros(dim));
-        let output = state.mapv(|x| output.apply(x));
-        return Ok(crate::Outcome {
-            output,
-            state,
-            steps: report.steps,
-            time: report.steps as f64,
-        });
-    }
-    let mut sim = net.continuous(options.integrator, options.dt)?;
-    let report = sim.run_until_stable(&Stop::new(options.tolerance, max_steps)?)?;
-    let state = sim
-        .state(0)
-        .map(|s| s.to_owned())
-        .unwrap_or_else(|| Array2::zeros(dim));
-    let output = state.mapv(|x| output.apply(x));
-    Ok(crate::Outcome {
-        output,
-        state,
-        steps: report.steps,
-        time: sim.time(),
-    })
+    let radius = crate::program::template_radius(
+        layers
+            .iter()
+            .flat_map(|l| l.feedback.iter().chain(&l.control))
+            .map(|(_, t)| CloningTemplate::from_dense(t.view()))
+            .collect::<Result<Vec<_>, _>>()?
+            .iter(),
+    );
+    let max_steps = crate::program::step_limit(radius, discrete, rows, cols, options);
+    crate::program::settle(net, output, discrete, max_steps, options)
 }

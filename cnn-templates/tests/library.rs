@@ -476,7 +476,7 @@ fn every_recipe_is_found_by_name_and_documented() {
     assert_eq!(needs.initial, Initial::Second);
     assert!(matches!(
         needs.run(Array2::zeros((3, 3)).view(), None),
-        Err(TemplateError::MissingSecondImage { template: "LOGAND" })
+        Err(TemplateError::MissingSecondImage { template }) if template == "LOGAND"
     ));
     assert!(matches!(
         Recipe::threshold(f64::NAN),

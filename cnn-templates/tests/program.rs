@@ -1,0 +1,109 @@
+//! Any template with a recipe's conveniences, against morphology: a radius-r dilation built
+//! by hand as (A, B, z) is the binary dilation by a (2r+1)² square.
+
+use cnn_core::{Boundaries, Boundary, ChuaYang, CloningTemplate, Ended, Moore};
+use cnn_templates::{Initial, PixelMode, Program, Recipe, RunOptions, TemplateError, read_png};
+use ndarray::Array2;
+use proptest::prelude::*;
+
+fn dilation(r: usize) -> Program {
+    let taps = (2 * r + 1).pow(2) as f64;
+    Program::new(ChuaYang {
+        a: CloningTemplate::centre(2, 1.0).unwrap(),
+        b: CloningTemplate::from_fn(Moore(r), 2, |_| 1.0).unwrap(),
+        z: taps - 1.0,
+    })
+    .with_name(format!("DILATION{r}"))
+    .with_initial(Initial::Constant(0.0))
+    .with_boundaries(Boundaries {
+        state: Boundary::Fixed(0.0),
+        input: Boundary::Fixed(-1.0),
+    })
+}
+
+/// Black where a black pixel lies within Chebyshev distance r: the morphological dilation.
+fn dilate(image: &Array2<f64>, r: usize) -> Array2<f64> {
+    let (h, w) = image.dim();
+    Array2::from_shape_fn((h, w), |(i, j)| {
+        let rows = i.saturating_sub(r)..(i + r + 1).min(h);
+        let hit = rows
+            .into_iter()
+            .any(|p| (j.saturating_sub(r)..(j + r + 1).min(w)).any(|q| image[(p, q)] > 0.0));
+        if hit { 1.0 } else { -1.0 }
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    #[test]
+    fn a_hand_made_dilation_of_any_radius_is_morphological_dilation(
+        r in 1usize..=3,
+        image in cnn_core::strategy::binary_grid(4..20, 4..20),
+    ) {
+        let program = dilation(r);
+        prop_assert_eq!(program.radius(), r);
+        let out = program.run(image.view(), None, &RunOptions::default()).unwrap();
+        prop_assert_eq!(out.report.ended, Ended::Tolerance);
+        prop_assert_eq!(out.output.mapv(|y| if y > 0.0 { 1.0 } else { -1.0 }), dilate(&image, r));
+    }
+}
+
+#[test]
+fn the_step_limit_follows_the_radius_and_the_options() {
+    let options = RunOptions::default();
+    // (200 + 40·(10 + 10)/r) / 0.1
+    assert_eq!(dilation(1).step_limit(10, 10, &options), 10_000);
+    assert_eq!(dilation(2).step_limit(10, 10, &options), 6_000);
+    assert_eq!(dilation(2).discrete(true).step_limit(10, 10, &options), 600);
+    let fixed = RunOptions {
+        max_steps: Some(7),
+        ..options
+    };
+    assert_eq!(dilation(3).step_limit(10, 10, &fixed), 7);
+    // A limit that is reached is an error carrying the report, not an outcome.
+    let image = Array2::from_elem((8, 8), -1.0);
+    match dilation(1).run(image.view(), None, &fixed) {
+        Err(TemplateError::Run(cnn_core::RunError::NotSettled { report, .. })) => {
+            assert_eq!((report.steps, report.ended), (7, Ended::StepLimit));
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_recipe_is_a_program() {
+    let mut image = Array2::from_elem((9, 9), -1.0);
+    image.slice_mut(ndarray::s![2..6, 3..7]).fill(1.0);
+    for name in ["EDGE", "CORNER", "HOLE", "SHADOW"] {
+        let recipe = Recipe::lookup(name).unwrap();
+        let by_recipe = recipe.run(image.view(), None).unwrap();
+        let program = recipe.program().unwrap();
+        assert_eq!(program.name(), name);
+        let by_program = program
+            .run(image.view(), None, &RunOptions::default())
+            .unwrap();
+        assert_eq!(by_recipe, by_program, "{name}");
+    }
+    let logand = Recipe::lookup("LOGAND").unwrap().program().unwrap();
+    let e = logand
+        .run(image.view(), None, &RunOptions::default())
+        .unwrap_err();
+    assert!(e.to_string().contains("LOGAND"), "{e}");
+}
+
+#[test]
+fn the_outcome_writes_a_thresholded_png() {
+    let mut image = Array2::from_elem((12, 10), -1.0);
+    image[(5, 4)] = 1.0;
+    let out = dilation(2)
+        .run(image.view(), None, &RunOptions::default())
+        .unwrap();
+    let dir = std::env::temp_dir().join(format!("cnn-program-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("dilated.png");
+    out.write_png(&path, PixelMode::Threshold).unwrap();
+    let back = read_png(&path).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert_eq!(back, dilate(&image, 2));
+}
