@@ -565,10 +565,14 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
     /// state settles until it reaches the edge of the method's stability region.
     ///
     /// # Errors
-    /// [`CoreError::InvalidTimeStep`] unless it is finite and positive.
+    /// [`CoreError::InvalidTolerance`] naming `max_step` unless it is finite and positive.
     pub fn with_max_step(mut self, max_step: f64) -> Result<Self, CoreError> {
         if !(max_step.is_finite() && max_step > 0.0) {
-            return Err(CoreError::InvalidTimeStep { dt: max_step });
+            return Err(CoreError::InvalidTolerance {
+                what: "max_step",
+                value: max_step,
+                rule: "finite and > 0",
+            });
         }
         self.max_step = max_step;
         self.dt_f64 = self.dt_f64.min(max_step);

@@ -393,7 +393,10 @@ fn converged_means_at_the_equilibrium_for_every_integrator() {
             .continuous(Integrator::Dopri5, 0.1)
             .unwrap()
             .with_max_step(f64::NAN),
-        Err(CoreError::InvalidTimeStep { .. })
+        Err(CoreError::InvalidTolerance {
+            what: "max_step",
+            ..
+        })
     ));
     // A tolerance no step can meet is a step-size failure, not a divergence.
     let mut sim = net
