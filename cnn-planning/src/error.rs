@@ -140,6 +140,16 @@ pub enum PlanningError {
         /// The cell.
         cell: Cell,
     },
+    /// Two robots have the same goal: no plan can hold both on it.
+    #[error("robots {first} and {second} both have the goal {cell:?}; no plan can hold both there")]
+    SharedGoal {
+        /// One robot.
+        first: usize,
+        /// The other.
+        second: usize,
+        /// The cell.
+        cell: Cell,
+    },
     /// A simulation without robots.
     #[error("the simulation has no robots")]
     NoRobots,

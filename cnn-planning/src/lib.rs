@@ -9,6 +9,7 @@ mod field;
 mod formation;
 mod layer;
 mod map;
+pub mod mapf;
 mod sim;
 #[cfg(feature = "proptest")]
 pub mod strategy;

@@ -1,0 +1,397 @@
+//! Beyond the paper: every robot with a goal of its own, multi-agent path finding (MAPF) as
+//! the benchmark of Stern et al. (SoCS 2019) poses it.
+//!
+//! The paper's object does the work: each distinct goal gets one diffusion field (eqs. 4–7),
+//! solved once by the engine's exact schedule and kept as a compact distance table. What the
+//! paper's greedy ascent cannot do — robots with different goals meeting head-on in a
+//! corridor — a local rule on those fields settles: PIBT, priority inheritance with
+//! backtracking (Okumura et al., 2022). Each robot wants the neighbour nearest its goal by its
+//! own field; a robot that is pushed inherits the pusher's priority and must move or fail; a
+//! robot's priority grows with the time it has not been on its goal.
+//!
+//! Alone, PIBT can cycle for ever on dense instances. [`Search::Lacam`] (the default) adds the
+//! one centralised layer, LaCAM (Okumura, AAAI 2023): a search over the configurations PIBT
+//! generates, which backtracks when one repeats. It is complete: every solvable instance is
+//! solved, given the node budget. [`Search::Local`] runs the local rule alone, tick by tick.
+//!
+//! The rules are the benchmark's: 4-connected unit moves or waits, no two robots in one cell
+//! (vertex conflict), no two robots swapping along an edge (edge conflict). [`Moves::Eight`]
+//! is the paper's 8-connected rule (diagonals may pass between two blocked cells). A robot's
+//! cost is the tick after which it stays on its goal for good; the sum of costs and the
+//! makespan are their sum and maximum.
+//!
+//! ```
+//! use cnn_planning::mapf::{Mapf, MapfConfig, Moves};
+//! use cnn_planning::GridMap;
+//! use cnn_core::Execution;
+//! use ndarray::Array2;
+//!
+//! // A corridor with one passing place: two robots must pass each other.
+//! let mut free = Array2::from_elem((2, 7), false);
+//! free.row_mut(0).fill(true);
+//! free[(1, 3)] = true;
+//! let map = GridMap::new(free)?;
+//! let mapf = Mapf::new(&map, &[(0, 0), (0, 6)], &[(0, 6), (0, 0)], Moves::Four, Execution::Serial)?;
+//! let plan = mapf.solve(&MapfConfig::default(), |_| {});
+//! assert_eq!(plan.solved(), 2);
+//! assert!(plan.sum_of_costs() >= mapf.lower_bound());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod lacam;
+mod pibt;
+mod table;
+
+use crate::error::{Cell, PlanningError};
+use crate::map::GridMap;
+use cnn_core::Execution;
+use lacam::Found;
+use pibt::{Pibt, mix};
+use table::{GoalTable, Graph, UNREACHABLE};
+
+/// Which moves a robot may make in a tick (besides waiting).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Moves {
+    /// Up, down, left, right: the MAPF benchmark's rule.
+    #[default]
+    Four,
+    /// The eight neighbours, as in the paper.
+    Eight,
+}
+
+/// How the moves are found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[non_exhaustive]
+pub enum Search {
+    /// PIBT inside LaCAM's search over configurations: complete (centralised).
+    #[default]
+    Lacam,
+    /// PIBT alone, tick by tick: purely local, but it may cycle on dense instances.
+    Local,
+}
+
+/// Settings of a MAPF run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub struct MapfConfig {
+    /// The search.
+    pub search: Search,
+    /// The longest plan, in ticks.
+    pub max_ticks: usize,
+    /// The most configurations LaCAM keeps (each holds one cell per robot).
+    pub max_nodes: usize,
+    /// Seed of the tie-breaking.
+    pub seed: u64,
+}
+
+impl Default for MapfConfig {
+    fn default() -> Self {
+        MapfConfig {
+            search: Search::Lacam,
+            max_ticks: 10_000,
+            max_nodes: 200_000,
+            seed: 0,
+        }
+    }
+}
+
+impl MapfConfig {
+    /// With the search `search`.
+    pub fn with_search(mut self, search: Search) -> Self {
+        self.search = search;
+        self
+    }
+
+    /// With at most `ticks` ticks.
+    pub fn with_max_ticks(mut self, ticks: usize) -> Self {
+        self.max_ticks = ticks;
+        self
+    }
+
+    /// With at most `nodes` configurations kept by the search.
+    pub fn with_max_nodes(mut self, nodes: usize) -> Self {
+        self.max_nodes = nodes;
+        self
+    }
+
+    /// With the tie-breaking seed `seed`.
+    pub fn with_seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum MapfOutcome {
+    /// Every robot is on its goal.
+    Solved,
+    /// The tick limit was reached first (the local rule), or LaCAM found no plan within it.
+    TickLimit,
+    /// LaCAM kept `max_nodes` configurations without a plan.
+    NodeBudget,
+}
+
+/// A MAPF instance on a map: starts, goals and one distance table per distinct goal.
+#[derive(Debug, Clone)]
+pub struct Mapf {
+    graph: Graph,
+    table: GoalTable,
+    starts: Vec<u32>,
+    goals: Vec<u32>,
+}
+
+impl Mapf {
+    /// The instance of robots `k` going from `starts[k]` to `goals[k]` under `moves`; the
+    /// goals' fields are solved here, spread over threads with [`Execution::Parallel`].
+    ///
+    /// # Errors
+    /// [`PlanningError::NoRobots`], [`PlanningError::Count`] when the lists differ in length,
+    /// [`PlanningError::OutsideMap`] / [`PlanningError::OnObstacle`] for a bad cell,
+    /// [`PlanningError::SharedStart`], [`PlanningError::SharedGoal`], and [`PlanningError::Unreachable`] when a goal cannot be reached from its start.
+    pub fn new(
+        map: &GridMap,
+        starts: &[Cell],
+        goals: &[Cell],
+        moves: Moves,
+        exec: Execution,
+    ) -> Result<Self, PlanningError> {
+        if starts.is_empty() {
+            return Err(PlanningError::NoRobots);
+        }
+        if goals.len() != starts.len() {
+            return Err(PlanningError::Count {
+                what: "goals",
+                value: goals.len(),
+                why: "there must be one goal per start",
+            });
+        }
+        for (k, (&s, &g)) in starts.iter().zip(goals).enumerate() {
+            for (what, cell) in [("start", s), ("goal", g)] {
+                let name = || format!("robot {k}'s {what}");
+                if !map.contains(cell) {
+                    return Err(PlanningError::OutsideMap {
+                        what: name(),
+                        cell,
+                        rows: map.rows(),
+                        cols: map.cols(),
+                    });
+                }
+                if !map.is_free(cell) {
+                    return Err(PlanningError::OnObstacle { what: name(), cell });
+                }
+            }
+        }
+        for (list, is_start) in [(starts, true), (goals, false)] {
+            let mut sorted: Vec<(Cell, usize)> = list.iter().copied().zip(0..).collect();
+            sorted.sort_unstable();
+            if let Some(w) = sorted.windows(2).find(|w| w[0].0 == w[1].0) {
+                let (first, second, cell) = (w[0].1, w[1].1, w[0].0);
+                return Err(if is_start {
+                    PlanningError::SharedStart {
+                        first,
+                        second,
+                        cell,
+                    }
+                } else {
+                    PlanningError::SharedGoal {
+                        first,
+                        second,
+                        cell,
+                    }
+                });
+            }
+        }
+        let graph = Graph::new(map, moves);
+        let table = GoalTable::new(map, goals, moves, exec)?;
+        let starts: Vec<u32> = starts.iter().map(|&c| graph.flat(c)).collect();
+        let goals_flat: Vec<u32> = goals.iter().map(|&c| graph.flat(c)).collect();
+        for (k, &s) in starts.iter().enumerate() {
+            if table.dist(k, s) == UNREACHABLE {
+                return Err(PlanningError::Unreachable {
+                    from: graph.cell(s),
+                    goal: goals[k],
+                });
+            }
+        }
+        Ok(Mapf {
+            graph,
+            table,
+            starts,
+            goals: goals_flat,
+        })
+    }
+
+    /// The number of robots.
+    pub fn robots(&self) -> usize {
+        self.starts.len()
+    }
+
+    /// Moves from `cell` to robot `robot`'s goal, or `None` when it cannot be reached.
+    pub fn distance(&self, robot: usize, cell: Cell) -> Option<usize> {
+        let rows = self.graph.cells() / self.graph.cols;
+        if robot >= self.robots() || cell.0 >= rows || cell.1 >= self.graph.cols {
+            return None;
+        }
+        let d = self.table.dist(robot, self.graph.flat(cell));
+        (d != UNREACHABLE).then_some(d as usize)
+    }
+
+    /// The sum of the robots' shortest-path lengths: a lower bound of every plan's sum of
+    /// costs.
+    pub fn lower_bound(&self) -> usize {
+        (0..self.robots())
+            .map(|k| self.table.dist(k, self.starts[k]) as usize)
+            .sum()
+    }
+
+    /// The distinct goals, and the bytes their distance tables take.
+    pub fn tables(&self) -> (usize, usize) {
+        (self.table.tables(), self.table.bytes())
+    }
+
+    /// Plans the robots' moves. `progress` is called now and then with the work done so far
+    /// (ticks of the local rule, or configurations of the search).
+    pub fn solve(&self, config: &MapfConfig, mut progress: impl FnMut(usize)) -> MapfPlan {
+        let n = self.robots();
+        let priorities: Vec<f64> = (0..n)
+            .map(|k| (mix(config.seed, k as u64) >> 11) as f64 / (1u64 << 53) as f64)
+            .collect();
+        let (configs, outcome) = match config.search {
+            Search::Local => self.local(config, priorities, &mut progress),
+            Search::Lacam => {
+                match lacam::search(
+                    &self.graph,
+                    &self.table,
+                    &self.starts,
+                    &self.goals,
+                    priorities,
+                    config.seed,
+                    config.max_ticks,
+                    config.max_nodes,
+                    &mut progress,
+                ) {
+                    Found::Solution(path) => (path, MapfOutcome::Solved),
+                    Found::Exhausted => (vec![self.starts.clone()], MapfOutcome::TickLimit),
+                    Found::Budget => (vec![self.starts.clone()], MapfOutcome::NodeBudget),
+                }
+            }
+        };
+        MapfPlan {
+            configs: configs
+                .iter()
+                .map(|c| c.iter().map(|&v| self.graph.cell(v)).collect())
+                .collect(),
+            goals: self.goals.iter().map(|&v| self.graph.cell(v)).collect(),
+            outcome,
+        }
+    }
+
+    /// PIBT alone, one tick after another.
+    fn local(
+        &self,
+        config: &MapfConfig,
+        mut priorities: Vec<f64>,
+        progress: &mut dyn FnMut(usize),
+    ) -> (Vec<Vec<u32>>, MapfOutcome) {
+        let mut pibt = Pibt::new(self.graph.cells(), self.robots(), config.seed);
+        let mut configs = vec![self.starts.clone()];
+        for tick in 0..config.max_ticks {
+            let now = &configs[tick];
+            if *now == self.goals {
+                return (configs, MapfOutcome::Solved);
+            }
+            let order = lacam::order_of(&priorities);
+            let next = pibt
+                .step(&self.graph, &self.table, now, &order, &[], tick as u64)
+                .unwrap_or_else(|| now.clone());
+            priorities = lacam::next_priorities(&priorities, &next, &self.goals);
+            configs.push(next);
+            if tick % 256 == 255 {
+                progress(tick + 1);
+            }
+        }
+        let solved = configs.last() == Some(&self.goals);
+        let outcome = if solved {
+            MapfOutcome::Solved
+        } else {
+            MapfOutcome::TickLimit
+        };
+        (configs, outcome)
+    }
+}
+
+/// A plan: every robot's cell at every tick, tick 0 the starts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MapfPlan {
+    configs: Vec<Vec<Cell>>,
+    goals: Vec<Cell>,
+    /// How the run ended.
+    pub outcome: MapfOutcome,
+}
+
+impl MapfPlan {
+    /// The last tick of the plan (its length in moves).
+    pub fn ticks(&self) -> usize {
+        self.configs.len() - 1
+    }
+
+    /// Every robot's cell at `tick`, or `None` past the end.
+    pub fn positions(&self, tick: usize) -> Option<&[Cell]> {
+        self.configs.get(tick).map(Vec::as_slice)
+    }
+
+    /// Robot `robot`'s cell at every tick.
+    pub fn path(&self, robot: usize) -> Vec<Cell> {
+        self.configs
+            .iter()
+            .filter_map(|c| c.get(robot).copied())
+            .collect()
+    }
+
+    /// Each robot's cost: the tick after which it stays on its goal for good (one more than
+    /// the plan's last tick for a robot that does not end on it).
+    pub fn costs(&self) -> Vec<usize> {
+        (0..self.goals.len())
+            .map(|k| {
+                let last_off = self.configs.iter().rposition(|c| c[k] != self.goals[k]);
+                match last_off {
+                    None => 0,
+                    Some(t) => t + 1,
+                }
+            })
+            .collect()
+    }
+
+    /// Robots on their goal at the last tick.
+    pub fn solved(&self) -> usize {
+        self.configs.last().map_or(0, |c| {
+            c.iter().zip(&self.goals).filter(|(a, b)| a == b).count()
+        })
+    }
+
+    /// The largest cost.
+    pub fn makespan(&self) -> usize {
+        self.costs().into_iter().max().unwrap_or(0)
+    }
+
+    /// The sum of the costs.
+    pub fn sum_of_costs(&self) -> usize {
+        self.costs().into_iter().sum()
+    }
+
+    /// Writes `tick,robot,row,col` for every robot at every tick.
+    ///
+    /// # Errors
+    /// The writer's.
+    pub fn write_csv(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+        writeln!(out, "tick,robot,row,col")?;
+        for (t, config) in self.configs.iter().enumerate() {
+            for (k, c) in config.iter().enumerate() {
+                writeln!(out, "{t},{k},{},{}", c.0, c.1)?;
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,210 @@
+//! MAPF from outside: distance tables against `pathfinding`'s BFS, serial and parallel
+//! tables giving the same plans, plans replayed by a checker written here (both move rules),
+//! costs by their definition, and errors that name the robot.
+
+use cnn_core::Execution;
+use cnn_planning::mapf::{Mapf, MapfConfig, MapfOutcome, MapfPlan, Moves, Search};
+use cnn_planning::strategy::map_with_free_cells;
+use cnn_planning::{Cell, GridMap, PlanningError};
+use ndarray::Array2;
+use proptest::prelude::*;
+
+fn steps(moves: Moves) -> Vec<(isize, isize)> {
+    let mut s = vec![(-1, 0), (1, 0), (0, -1), (0, 1)];
+    if moves == Moves::Eight {
+        s.extend([(-1, -1), (-1, 1), (1, -1), (1, 1)]);
+    }
+    s
+}
+
+/// Every move is a wait or one of `moves` onto a free cell; no two robots share a cell or
+/// swap; the plan starts at `starts`.
+fn check(plan: &MapfPlan, map: &GridMap, starts: &[Cell], moves: Moves) {
+    assert_eq!(plan.positions(0).unwrap(), starts);
+    for t in 1..=plan.ticks() {
+        let (a, b) = (plan.positions(t - 1).unwrap(), plan.positions(t).unwrap());
+        let mut seen = std::collections::HashSet::new();
+        for k in 0..a.len() {
+            let d = (
+                b[k].0 as isize - a[k].0 as isize,
+                b[k].1 as isize - a[k].1 as isize,
+            );
+            assert!(
+                d == (0, 0) || steps(moves).contains(&d),
+                "robot {k} jumps at tick {t}"
+            );
+            assert!(map.is_free(b[k]), "robot {k} on an obstacle at tick {t}");
+            assert!(seen.insert(b[k]), "two robots on {:?} at tick {t}", b[k]);
+            for j in 0..a.len() {
+                assert!(
+                    !(j != k && b[k] == a[j] && b[j] == a[k]),
+                    "robots {j} and {k} swap at tick {t}"
+                );
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// The engine's fields give BFS distances, the same serially and in parallel, and the
+    /// plans are valid, reach every goal, and cost at least the lower bound.
+    #[test]
+    fn plans_are_valid_on_random_maps(
+        (map, cells) in map_with_free_cells(4..14, 4..14, 0.2, 12),
+        eight in any::<bool>(),
+        local in any::<bool>(),
+    ) {
+        let moves = if eight { Moves::Eight } else { Moves::Four };
+        let (starts, goals) = cells.split_at(6);
+        let build = |exec| Mapf::new(&map, starts, goals, moves, exec);
+        let Ok(mapf) = build(Execution::Parallel) else {
+            // A goal cut off from its start: both executions must say so.
+            let serial = build(Execution::Serial);
+            prop_assert!(matches!(serial, Err(PlanningError::Unreachable { .. })), "{:?}", serial);
+            return Ok(());
+        };
+        let serial = build(Execution::Serial).unwrap();
+        for (k, &goal) in goals.iter().enumerate() {
+            let next = |&(i, j): &Cell| {
+                steps(moves).into_iter()
+                    .map(move |(di, dj)| ((i as isize + di) as usize, (j as isize + dj) as usize))
+                    .filter(|&c| map.contains(c) && map.is_free(c))
+                    .collect::<Vec<_>>()
+            };
+            let oracle = pathfinding::prelude::bfs_reach(goal, next).collect::<Vec<_>>();
+            for c in map.free().indexed_iter().filter(|(_, f)| **f).map(|(c, _)| c) {
+                let want = pathfinding::prelude::bfs(&goal, |&x| next(&x), |&x| x == c).map(|p| p.len() - 1);
+                prop_assert_eq!(mapf.distance(k, c), want, "robot {} cell {:?}", k, c);
+                prop_assert_eq!(serial.distance(k, c), want);
+            }
+            prop_assert!(!oracle.is_empty());
+        }
+        let search = if local { Search::Local } else { Search::Lacam };
+        let config = MapfConfig::default().with_search(search).with_max_ticks(500);
+        let plan = mapf.solve(&config, |_| {});
+        prop_assert_eq!(&plan, &serial.solve(&config, |_| {}));
+        check(&plan, &map, starts, moves);
+        if !local {
+            prop_assert_eq!(plan.outcome, MapfOutcome::Solved);
+        }
+        if plan.outcome == MapfOutcome::Solved {
+            prop_assert_eq!(plan.solved(), 6);
+            prop_assert!(plan.sum_of_costs() >= mapf.lower_bound());
+            prop_assert_eq!(plan.positions(plan.ticks()).unwrap(), goals);
+        }
+    }
+}
+
+/// Two robots meet head-on in a corridor with one passing place: greedy ascent deadlocks
+/// there, the planner does not.
+#[test]
+fn robots_pass_each_other_in_a_corridor() {
+    let mut free = Array2::from_elem((2, 9), false);
+    free.row_mut(0).fill(true);
+    free[(1, 4)] = true;
+    let map = GridMap::new(free).unwrap();
+    let (starts, goals) = ([(0, 0), (0, 8)], [(0, 8), (0, 0)]);
+    let mapf = Mapf::new(&map, &starts, &goals, Moves::Four, Execution::Serial).unwrap();
+    let plan = mapf.solve(&MapfConfig::default(), |_| {});
+    assert_eq!(plan.outcome, MapfOutcome::Solved);
+    check(&plan, &map, &starts, Moves::Four);
+    assert!(plan.path(0).contains(&(1, 4)) || plan.path(1).contains(&(1, 4)));
+    assert_eq!(mapf.lower_bound(), 16);
+    assert!(
+        plan.sum_of_costs() >= 18,
+        "one of them must step aside and back"
+    );
+    // PIBT alone pushes the other robot to the corridor's end and cycles there: a reached
+    // limit is reported, never a plan that is not one.
+    let config = MapfConfig::default()
+        .with_search(Search::Local)
+        .with_max_ticks(200);
+    let local = mapf.solve(&config, |_| {});
+    check(&local, &map, &starts, Moves::Four);
+    assert_eq!(local.ticks(), 200);
+    assert_eq!(local.outcome, MapfOutcome::TickLimit);
+    assert!(local.solved() < 2);
+}
+
+/// A robot that passes over its goal and comes back costs the tick of its last arrival.
+#[test]
+fn a_cost_is_the_tick_after_which_the_robot_stays_on_its_goal() {
+    // Robot 0 sits on its goal in the corridor's only passing cell's way; robot 1 must pass.
+    let mut free = Array2::from_elem((2, 5), false);
+    free.row_mut(0).fill(true);
+    free[(1, 1)] = true;
+    let map = GridMap::new(free).unwrap();
+    let mapf = Mapf::new(
+        &map,
+        &[(0, 2), (0, 0)],
+        &[(0, 2), (0, 4)],
+        Moves::Four,
+        Execution::Serial,
+    )
+    .unwrap();
+    let plan = mapf.solve(&MapfConfig::default(), |_| {});
+    assert_eq!(plan.outcome, MapfOutcome::Solved);
+    check(&plan, &map, &[(0, 2), (0, 0)], Moves::Four);
+    let costs = plan.costs();
+    let path = plan.path(0);
+    let stays_from = (0..path.len())
+        .rev()
+        .take_while(|&t| path[t] == (0, 2))
+        .last()
+        .unwrap();
+    assert_eq!(costs[0], stays_from);
+    assert!(costs[0] > 0, "robot 0 had to leave its goal: {path:?}");
+    assert_eq!(plan.sum_of_costs(), costs.iter().sum::<usize>());
+    assert_eq!(plan.makespan(), *costs.iter().max().unwrap());
+    let mut csv = Vec::new();
+    plan.write_csv(&mut csv).unwrap();
+    let text = String::from_utf8(csv).unwrap();
+    assert_eq!(text.lines().count(), 1 + 2 * (plan.ticks() + 1));
+    assert!(text.starts_with("tick,robot,row,col\n0,0,0,2\n0,1,0,0\n"));
+}
+
+#[test]
+fn bad_instances_name_the_robot() {
+    let mut free = Array2::from_elem((3, 3), true);
+    free[(1, 1)] = false;
+    free[(0, 2)] = false;
+    free[(1, 2)] = false;
+    free[(2, 1)] = false;
+    let map = GridMap::new(free).unwrap();
+    let mapf = |s: &[Cell], g: &[Cell]| Mapf::new(&map, s, g, Moves::Four, Execution::Serial);
+    assert!(matches!(mapf(&[], &[]), Err(PlanningError::NoRobots)));
+    assert!(matches!(
+        mapf(&[(0, 0)], &[]),
+        Err(PlanningError::Count { .. })
+    ));
+    let e = mapf(&[(0, 0), (1, 1)], &[(1, 0), (2, 0)]).unwrap_err();
+    assert!(e.to_string().contains("robot 1's start"), "{e}");
+    let e = mapf(&[(0, 0)], &[(5, 0)]).unwrap_err();
+    assert!(e.to_string().contains("robot 0's goal"), "{e}");
+    assert!(matches!(
+        mapf(&[(0, 0), (0, 0)], &[(1, 0), (2, 0)]),
+        Err(PlanningError::SharedStart {
+            first: 0,
+            second: 1,
+            ..
+        })
+    ));
+    assert!(matches!(
+        mapf(&[(0, 0), (1, 0)], &[(2, 0), (2, 0)]),
+        Err(PlanningError::SharedGoal {
+            first: 0,
+            second: 1,
+            cell: (2, 0)
+        })
+    ));
+    // (2, 2) is walled off.
+    assert!(matches!(
+        mapf(&[(0, 0)], &[(2, 2)]),
+        Err(PlanningError::Unreachable {
+            from: (0, 0),
+            goal: (2, 2)
+        })
+    ));
+}

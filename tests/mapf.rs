@@ -1,0 +1,291 @@
+//! The `mapf` example on the MAPF benchmark, checked from outside: its CSV is read back and
+//! replayed against the map and the scen file by a checker that shares no code with the
+//! planner (its own map and scen readers), and its sum of costs is compared with a plain PIBT
+//! written independently (`benches/common/pibt.rs`).
+//!
+//! A workspace test: it runs the example binary that `cargo test` builds beside this test, on
+//! the maps of `../shared/data/movingai/mapf`.
+
+#[path = "../benches/common/pibt.rs"]
+mod pibt;
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+type Cell = (usize, usize);
+
+fn mapf() -> Command {
+    // target/<profile>/deps/mapf-HASH → target/<profile>/examples/mapf
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().unwrap().parent().unwrap();
+    let bin = dir
+        .join("examples")
+        .join(format!("mapf{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        bin.exists(),
+        "{} is missing: cargo test builds the examples",
+        bin.display()
+    );
+    Command::new(bin)
+}
+
+fn data(name: &str) -> String {
+    let p = format!(
+        "{}/../shared/data/movingai/mapf/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    assert!(PathBuf::from(&p).exists(), "{p} is missing");
+    p
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// The map as `(free, rows, cols)`, read here: `.`, `G` and `S` are passable.
+fn read_map(path: &str) -> (Vec<bool>, usize, usize) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let (mut rows, mut cols) = (0, 0);
+    for line in lines.by_ref() {
+        let mut f = line.split_whitespace();
+        match (f.next(), f.next()) {
+            (Some("height"), Some(v)) => rows = v.parse().unwrap(),
+            (Some("width"), Some(v)) => cols = v.parse().unwrap(),
+            (Some("map"), None) => break,
+            _ => {}
+        }
+    }
+    let free: Vec<bool> = lines
+        .take(rows)
+        .flat_map(|l| l.chars().take(cols).map(|c| matches!(c, '.' | 'G' | 'S')))
+        .collect();
+    assert_eq!(free.len(), rows * cols);
+    (free, rows, cols)
+}
+
+/// The first `n` (start, goal) pairs of a scen file, as (row, col).
+fn read_scen(path: &str, n: usize) -> Vec<(Cell, Cell)> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .take(n)
+        .map(|l| {
+            let f: Vec<usize> = l
+                .split('\t')
+                .skip(4)
+                .take(4)
+                .map(|v| v.parse().unwrap())
+                .collect();
+            ((f[1], f[0]), (f[3], f[2]))
+        })
+        .collect()
+}
+
+/// Replays the CSV: tick 0 at the starts, 4-connected moves or waits onto free cells, no
+/// vertex or edge conflict, everyone on the goal at the end. Returns (makespan, sum of costs).
+fn check(csv: &str, free: &[bool], cols: usize, pairs: &[(Cell, Cell)]) -> (usize, usize) {
+    let n = pairs.len();
+    let mut ticks: Vec<Vec<Option<Cell>>> = Vec::new();
+    for line in csv.lines().skip(1) {
+        let f: Vec<usize> = line.split(',').map(|v| v.parse().unwrap()).collect();
+        let (t, k) = (f[0], f[1]);
+        if ticks.len() <= t {
+            ticks.resize(t + 1, vec![None; n]);
+        }
+        assert!(ticks[t][k].is_none(), "robot {k} twice at tick {t}");
+        ticks[t][k] = Some((f[2], f[3]));
+    }
+    let configs: Vec<Vec<Cell>> = ticks
+        .into_iter()
+        .enumerate()
+        .map(|(t, c)| {
+            c.into_iter()
+                .enumerate()
+                .map(|(k, p)| p.unwrap_or_else(|| panic!("robot {k} missing at tick {t}")))
+                .collect()
+        })
+        .collect();
+    for (k, &(start, _)) in pairs.iter().enumerate() {
+        assert_eq!(
+            configs[0][k], start,
+            "robot {k} does not start on the scen file's start"
+        );
+    }
+    for (t, w) in configs.windows(2).enumerate() {
+        let mut seen = std::collections::HashMap::new();
+        for (k, (&a, &b)) in w[0].iter().zip(&w[1]).enumerate() {
+            let step = a.0.abs_diff(b.0) + a.1.abs_diff(b.1);
+            assert!(
+                step <= 1,
+                "robot {k} jumps {a:?} -> {b:?} at tick {}",
+                t + 1
+            );
+            assert!(
+                free[b.0 * cols + b.1],
+                "robot {k} on an obstacle {b:?} at tick {}",
+                t + 1
+            );
+            if let Some(j) = seen.insert(b, k) {
+                panic!("robots {j} and {k} both on {b:?} at tick {}", t + 1);
+            }
+        }
+        let from: std::collections::HashMap<Cell, usize> = (0..n).map(|k| (w[0][k], k)).collect();
+        for k in 0..n {
+            if let Some(&j) = from.get(&w[1][k]) {
+                assert!(
+                    !(j != k && w[1][j] == w[0][k]),
+                    "robots {j} and {k} swap at tick {}",
+                    t + 1
+                );
+            }
+        }
+    }
+    let last = configs.last().unwrap();
+    for (k, &(_, goal)) in pairs.iter().enumerate() {
+        assert_eq!(last[k], goal, "robot {k} does not end on its goal");
+    }
+    let goals: Vec<Cell> = pairs.iter().map(|p| p.1).collect();
+    let (soc, makespan) = pibt::sum_of_costs(&configs, &goals);
+    (makespan, soc)
+}
+
+/// The instances of the issue, with the plain-PIBT peer beside them.
+#[test]
+fn every_benchmark_instance_is_solved_validly_and_no_worse_than_plain_pibt() {
+    let dir = std::env::temp_dir().join(format!("cnn-mapf-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let instances = [
+        (
+            "random-32-32-10",
+            "random-32-32-10-random-1",
+            [50, 100, 200, 400].as_slice(),
+        ),
+        ("random-32-32-20", "random-32-32-20-random-1", &[100]),
+        ("maze-32-32-2", "maze-32-32-2-even-1", &[30, 60]),
+        (
+            "warehouse-10-20-10-2-1",
+            "warehouse-10-20-10-2-1-even-1",
+            &[50, 100],
+        ),
+    ];
+    let mut peer_failed = Vec::new();
+    for (map, scen, counts) in instances {
+        let (map_path, scen_path) = (data(&format!("{map}.map")), data(&format!("{scen}.scen")));
+        let (free, _, cols) = read_map(&map_path);
+        for &n in counts {
+            let csv = dir.join(format!("{map}-{n}.csv"));
+            let out = mapf()
+                .args([
+                    &map_path,
+                    &scen_path,
+                    "--agents",
+                    &n.to_string(),
+                    "--csv",
+                    csv.to_str().unwrap(),
+                ])
+                .output()
+                .unwrap();
+            assert!(out.status.success(), "{map} {n}: {}", text(&out.stderr));
+            let pairs = read_scen(&scen_path, n);
+            let (makespan, soc) =
+                check(&std::fs::read_to_string(&csv).unwrap(), &free, cols, &pairs);
+            let stdout = text(&out.stdout);
+            assert_eq!(
+                stdout.lines().last().unwrap(),
+                format!("agents {n}, solved {n}/{n}, makespan {makespan}, sum of costs {soc}"),
+                "{map} {n}"
+            );
+            let starts: Vec<Cell> = pairs.iter().map(|p| p.0).collect();
+            let goals: Vec<Cell> = pairs.iter().map(|p| p.1).collect();
+            let peer = pibt::plain_pibt(&free, cols, &starts, &goals, 2000, 1);
+            if peer.solved {
+                let (peer_soc, _) = pibt::sum_of_costs(&peer.configs, &goals);
+                assert!(
+                    soc <= peer_soc,
+                    "{map} {n}: sum of costs {soc} > plain PIBT's {peer_soc}"
+                );
+            } else {
+                peer_failed.push(format!("{map} {n}"));
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    eprintln!("plain PIBT did not finish within 2000 ticks on: {peer_failed:?}");
+}
+
+fn refused(out: &Output, says: &str) {
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert_eq!(err.lines().count(), 1, "one line: {err}");
+    assert!(err.contains(says), "{err:?} should say {says:?}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn help_and_bad_arguments() {
+    let out = mapf().arg("--help").output().unwrap();
+    assert!(out.status.success());
+    assert!(text(&out.stdout).contains("usage: mapf MAP.map SCEN.scen"));
+    let map = data("random-32-32-10.map");
+    let scen = data("random-32-32-10-random-1.scen");
+    refused(
+        &mapf().args([&map, &scen]).output().unwrap(),
+        "--agents is needed",
+    );
+    refused(
+        &mapf()
+            .args([&map, &scen, "--agents", "0"])
+            .output()
+            .unwrap(),
+        "positive integer",
+    );
+    refused(
+        &mapf()
+            .args([&map, &scen, "--agents", "100000"])
+            .output()
+            .unwrap(),
+        "has only",
+    );
+    refused(
+        &mapf()
+            .args([&map, &scen, "--agents", "5", "--moves", "6"])
+            .output()
+            .unwrap(),
+        "--moves is 4 or 8",
+    );
+    refused(
+        &mapf()
+            .args([&map, "/nonexistent.scen", "--agents", "5"])
+            .output()
+            .unwrap(),
+        "nonexistent",
+    );
+    refused(
+        &mapf()
+            .args([
+                &data("maze-32-32-2.map"),
+                &data("warehouse-10-20-10-2-1-even-1.scen"),
+                "--agents",
+                "5",
+            ])
+            .output()
+            .unwrap(),
+        "map",
+    );
+    refused(
+        &mapf()
+            .args([
+                &map,
+                &scen,
+                "--agents",
+                "5",
+                "--csv",
+                "/nonexistent/dir/out.csv",
+            ])
+            .output()
+            .unwrap(),
+        "no such directory",
+    );
+}
