@@ -289,3 +289,34 @@ fn help_and_bad_arguments() {
         "no such directory",
     );
 }
+
+#[test]
+fn the_paper_rule_and_an_animation() {
+    let dir = std::env::temp_dir().join(format!("cnn-mapf-gif-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let gif = dir.join("run.gif");
+    let out = mapf()
+        .args([
+            &data("maze-32-32-2.map"),
+            &data("maze-32-32-2-even-1.scen"),
+            "--agents",
+            "20",
+            "--moves",
+            "8",
+            "--gif",
+            gif.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout)
+            .lines()
+            .last()
+            .unwrap()
+            .starts_with("agents 20, solved 20/20, makespan ")
+    );
+    let bytes = std::fs::read(&gif).unwrap();
+    assert!(bytes.starts_with(b"GIF89a") && bytes.len() > 1000);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
