@@ -1,4 +1,5 @@
-//! 100 generations of Life on a seeded 1024 × 1024 torus soup (density 0.3).
+//! 100 generations of Life on a seeded 1024 × 1024 torus soup (density 0.3): the bit-sliced
+//! engine that `Board` uses for Life-like rules, beside the byte-per-cell engine.
 //!
 //! `cargo bench --bench life` also writes the soup to `target/life_1024_soup.rle`, so that
 //! `bgolly -m 100 target/life_1024_soup.rle` runs the same pattern for comparison.
@@ -69,6 +70,26 @@ fn life_1024(c: &mut Criterion) {
                     board.step();
                 }
                 board.population()
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    group.bench_function("byte_engine_life_100", |b| {
+        b.iter_batched(
+            || {
+                Synchronous::new(
+                    rule.clone(),
+                    soup.clone(),
+                    Boundary::Periodic,
+                    Execution::Parallel,
+                )
+                .unwrap()
+            },
+            |mut sim| {
+                for _ in 0..100 {
+                    sim.step();
+                }
+                sim.state().iter().filter(|&&c| c == 1).count()
             },
             BatchSize::LargeInput,
         )

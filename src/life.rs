@@ -2,12 +2,19 @@
 //! Golly comparison tests).
 
 use crate::templates::{Pattern, Rule, Topology};
-use crate::{Boundary, CoreError, Execution, Stepper, Synchronous};
+use crate::{BitLife, Boundary, CoreError, Execution, Stepper, Synchronous};
 use ndarray::{Array2, Ix2};
+
+/// How a board steps: Life-like rules as bits (64 cells a word), Generations rules a byte a
+/// cell.
+enum Engine {
+    Bits(BitLife),
+    Bytes(Box<Synchronous<u8, Ix2, Rule>>),
+}
 
 /// A pattern placed on its bounded grid, ready to step.
 pub struct Board {
-    sim: Synchronous<u8, Ix2, Rule>,
+    engine: Engine,
     topology: Topology,
     rule: Rule,
 }
@@ -64,8 +71,23 @@ impl Board {
         } else {
             Boundary::Fixed(0)
         };
+        let engine = match &rule {
+            Rule::Life(life) => Engine::Bits(BitLife::new(
+                board.view(),
+                life.birth_mask(),
+                life.survive_mask(),
+                boundary,
+                exec,
+            )?),
+            Rule::Generations(_) => Engine::Bytes(Box::new(Synchronous::new(
+                rule.clone(),
+                board,
+                boundary,
+                exec,
+            )?)),
+        };
         Ok(Board {
-            sim: Synchronous::new(rule.clone(), board, boundary, exec)?,
+            engine,
             topology,
             rule,
         })
@@ -73,17 +95,30 @@ impl Board {
 
     /// One generation.
     pub fn step(&mut self) {
-        self.sim.step();
+        match &mut self.engine {
+            Engine::Bits(b) => {
+                b.step();
+            }
+            Engine::Bytes(s) => {
+                s.step();
+            }
+        }
     }
 
     /// Generations so far.
     pub fn generation(&self) -> usize {
-        self.sim.steps()
+        match &self.engine {
+            Engine::Bits(b) => b.generation(),
+            Engine::Bytes(s) => s.steps(),
+        }
     }
 
     /// Live cells (state 1).
     pub fn population(&self) -> usize {
-        self.sim.state().iter().filter(|&&c| c == 1).count()
+        match &self.engine {
+            Engine::Bits(b) => b.population(),
+            Engine::Bytes(s) => s.state().iter().filter(|&&c| c == 1).count(),
+        }
     }
 
     /// The board as an RLE pattern of the whole grid, with the rule and grid suffix.
@@ -92,12 +127,15 @@ impl Board {
             comments: vec![format!("C generation {}", self.generation())],
             rule: Some(self.rule.notation()),
             topology: Some(self.topology),
-            cells: self.sim.state().to_owned(),
+            cells: self.cells(),
         }
     }
 
-    /// The cells.
-    pub fn cells(&self) -> ndarray::ArrayView2<'_, u8> {
-        self.sim.state()
+    /// The cells (for Life-like rules, unpacked from their bits).
+    pub fn cells(&self) -> Array2<u8> {
+        match &self.engine {
+            Engine::Bits(b) => b.cells(),
+            Engine::Bytes(s) => s.state().to_owned(),
+        }
     }
 }

@@ -135,6 +135,14 @@ pub enum CoreError {
         /// Its value (NaN when it has none).
         value: f64,
     },
+    /// A boundary that a schedule cannot run with.
+    #[error("boundary {boundary} is not supported here: {reason}")]
+    UnsupportedBoundary {
+        /// The boundary given.
+        boundary: String,
+        /// What the schedule supports.
+        reason: &'static str,
+    },
     /// A cell index outside the lattice.
     #[error("cell {cell:?} is outside the lattice of shape {shape:?}")]
     OutOfBounds {

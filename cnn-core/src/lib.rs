@@ -3,6 +3,7 @@
 #![forbid(unsafe_code)]
 #![deny(clippy::unwrap_used, clippy::expect_used)]
 
+mod bits;
 mod boundary;
 mod cell;
 mod correlate;
@@ -24,6 +25,7 @@ mod template;
 pub mod verify;
 mod window;
 
+pub use bits::{BitGrid, BitLife};
 pub use boundary::{Boundaries, Boundary};
 pub use cell::{Cell, Real};
 pub use correlate::{bias_map, correlate};

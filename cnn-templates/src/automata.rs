@@ -78,6 +78,16 @@ impl LifeLike {
         }
     }
 
+    /// The birth mask: bit n set when a dead cell with n live neighbours is born.
+    pub fn birth_mask(&self) -> u16 {
+        self.birth
+    }
+
+    /// The survival mask: bit n set when a live cell with n live neighbours survives.
+    pub fn survive_mask(&self) -> u16 {
+        self.survive
+    }
+
     /// Reads `B3/S23` (any case, also `B3S23` and `B36/S23`), or the older `S/B` form `23/3`.
     ///
     /// # Errors
