@@ -2,15 +2,17 @@
 //! `G − x` at the start must equal the published optimal length (relative error ≤ 1e-4).
 //!
 //! ```text
-//! cargo run --release --example movingai -- MAP SCEN
+//! cargo run --release --example movingai -- MAP SCEN [--serial]
 //! ```
 //!
 //! One field is computed per distinct goal (the exact ordered schedule of cnn-core, under the
-//! Moving AI rule: no corner cutting) and reused for that goal's rows. The last line is
-//! `N passed, M failed`; the exit code is non-zero if M > 0.
+//! Moving AI rule: no corner cutting) and reused for that goal's rows. The goals are solved in
+//! parallel, one reusable solver per thread (`--serial`: one after another, the same
+//! results). The last line is `N passed, M failed`; the exit code is non-zero if M > 0.
 
 use cnn::planning::{Diagonals, Diffusion, GridMap, parse_scenarios};
 use cnn::templates::{CellSize, DistanceTemplate, Metric};
+use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::process::ExitCode;
 
@@ -25,15 +27,19 @@ fn main() -> ExitCode {
 }
 
 fn run() -> Result<ExitCode, Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let serial = args.iter().any(|a| a == "--serial");
+    args.retain(|a| a != "--serial");
     let [map_path, scen_path] = args.as_slice() else {
-        return Err("usage: movingai MAP SCEN".into());
+        return Err("usage: movingai MAP SCEN [--serial]".into());
     };
     let read = |p: &str| std::fs::read_to_string(p).map_err(|e| format!("cannot read {p}: {e}"));
     let map = GridMap::parse_movingai(&read(map_path)?).map_err(|e| format!("{map_path}: {e}"))?;
     let rows = parse_scenarios(&read(scen_path)?).map_err(|e| format!("{scen_path}: {e}"))?;
     let distances = DistanceTemplate::new(cnn::Moore(1), Metric::Octile, CellSize::UNIT)?;
-    let diffusion = Diffusion::new(&map, distances, Diagonals::NoCornerCutting)?;
+    // Each field is solved serially; the goals are spread over the threads.
+    let diffusion = Diffusion::new(&map, distances, Diagonals::NoCornerCutting)?
+        .with_execution(cnn::Execution::Serial);
 
     let mut by_goal: BTreeMap<(usize, usize), Vec<usize>> = BTreeMap::new();
     for (k, row) in rows.iter().enumerate() {
@@ -52,45 +58,70 @@ fn run() -> Result<ExitCode, Box<dyn std::error::Error>> {
     }
     let (mut passed, mut failed, mut worst) = (0usize, 0usize, 0.0f64);
     let started = std::time::Instant::now();
-    let mut field = diffusion.goal_fields()?;
-    for (goal, indices) in &by_goal {
-        field.solve(*goal)?;
-        for &k in indices {
-            let row = &rows[k];
-            let ok = match field.path_length(row.start) {
-                Some(length) => {
-                    let error = if row.optimal == 0.0 {
-                        length.abs()
-                    } else {
-                        (length - row.optimal).abs() / row.optimal
-                    };
-                    worst = worst.max(error);
-                    if error > 1e-4 {
-                        eprintln!(
-                            "row {}: start {:?} goal {:?}: field says {length}, optimal is {}",
-                            k + 2,
-                            row.start,
-                            row.goal,
-                            row.optimal
-                        );
-                    }
-                    error <= 1e-4
-                }
-                None => {
+    let goals: Vec<(&(usize, usize), &Vec<usize>)> = by_goal.iter().collect();
+    // Every row's field length, by goal: the same whether the goals run in parallel or not.
+    let solve = |fields: &mut cnn::planning::GoalFields<'_>,
+                 (goal, indices): &(&(usize, usize), &Vec<usize>)|
+     -> Result<Vec<(usize, Option<f64>)>, cnn::planning::PlanningError> {
+        fields.solve(**goal)?;
+        Ok(indices
+            .iter()
+            .map(|&k| (k, fields.path_length(rows[k].start)))
+            .collect())
+    };
+    let lengths: Vec<Vec<(usize, Option<f64>)>> = if serial {
+        let mut fields = diffusion.goal_fields()?;
+        goals
+            .iter()
+            .map(|g| solve(&mut fields, g))
+            .collect::<Result<_, _>>()?
+    } else {
+        goals
+            .par_iter()
+            .map_init(
+                || diffusion.goal_fields(),
+                |fields, g| match fields {
+                    Ok(f) => solve(f, g),
+                    Err(e) => Err(e.clone()),
+                },
+            )
+            .collect::<Result<_, _>>()?
+    };
+    for (k, length) in lengths.into_iter().flatten() {
+        let row = &rows[k];
+        let ok = match length {
+            Some(length) => {
+                let error = if row.optimal == 0.0 {
+                    length.abs()
+                } else {
+                    (length - row.optimal).abs() / row.optimal
+                };
+                worst = worst.max(error);
+                if error > 1e-4 {
                     eprintln!(
-                        "row {}: start {:?} cannot reach goal {:?}",
+                        "row {}: start {:?} goal {:?}: field says {length}, optimal is {}",
                         k + 2,
                         row.start,
-                        row.goal
+                        row.goal,
+                        row.optimal
                     );
-                    false
                 }
-            };
-            if ok {
-                passed += 1;
-            } else {
-                failed += 1;
+                error <= 1e-4
             }
+            None => {
+                eprintln!(
+                    "row {}: start {:?} cannot reach goal {:?}",
+                    k + 2,
+                    row.start,
+                    row.goal
+                );
+                false
+            }
+        };
+        if ok {
+            passed += 1;
+        } else {
+            failed += 1;
         }
     }
     println!(
