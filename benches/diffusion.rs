@@ -1,5 +1,5 @@
-//! The diffusion field (paper.md eqs. 3–7) against `pathfinding::dijkstra_all`, and one dense
-//! (max, +) step.
+//! The diffusion field (paper.md eqs. 3–7) against `pathfinding::dijkstra_all` and a plain
+//! binary-heap Dijkstra over a `Vec`, and one dense (max, +) step.
 //!
 //! `cargo bench --bench diffusion`
 
@@ -91,6 +91,16 @@ fn random_1024(c: &mut Criterion) {
     });
     group.bench_function("pathfinding_dijkstra_all", |b| {
         b.iter(|| dijkstra_scaled(&free, goal))
+    });
+
+    let cols = free.ncols();
+    let heap = binary_heap_dijkstra(&free, goal);
+    assert_matches("binary_heap_dijkstra", &exact, 1e-3, |(i, j)| {
+        let d = heap[i * cols + j];
+        (d != u64::MAX).then(|| d as f64 / SCALE)
+    });
+    group.bench_function("binary_heap_dijkstra", |b| {
+        b.iter(|| binary_heap_dijkstra(&free, goal))
     });
     group.finish();
 }

@@ -138,6 +138,33 @@ pub fn dijkstra_scaled(
     })
 }
 
+/// A plain binary-heap Dijkstra over a `Vec` (no hash map), the same integer-scaled costs and
+/// Moving AI moves: the fairer peer a performance-minded user writes. Returns the cost of
+/// every cell, `u64::MAX` where unreachable.
+pub fn binary_heap_dijkstra(free: &Array2<bool>, goal: (usize, usize)) -> Vec<u64> {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    let cols = free.ncols();
+    let mut dist = vec![u64::MAX; free.len()];
+    let mut heap = BinaryHeap::new();
+    dist[goal.0 * cols + goal.1] = 0;
+    heap.push(Reverse((0u64, goal.0 * cols + goal.1)));
+    while let Some(Reverse((d, v))) = heap.pop() {
+        if d > dist[v] {
+            continue;
+        }
+        for (to, diagonal) in moves(free, (v / cols, v % cols)) {
+            let u = to.0 * cols + to.1;
+            let nd = d + if diagonal { DIAGONAL } else { STRAIGHT };
+            if nd < dist[u] {
+                dist[u] = nd;
+                heap.push(Reverse((nd, u)));
+            }
+        }
+    }
+    dist
+}
+
 /// A path cost `straight + diagonal·√2` kept exact as counts: the oracle's cost type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Octile(u32, u32);
