@@ -298,30 +298,36 @@ struct RowSums<'a> {
 }
 
 impl RowSums<'_> {
+    /// Word `w` of row `r` with its west and east neighbours: `(west, cell, east)`, bit j of
+    /// `west` holding cell j − 1 and of `east` cell j + 1. Padding bits are 0 in the cell
+    /// word; `west` may carry a real bit into the padding, which the stepper's mask clears.
+    #[inline(always)]
+    fn neighbours(&self, r: usize, w: usize) -> (u64, u64, u64) {
+        let words = self.words;
+        let row = &self.data[r * words..(r + 1) * words];
+        let x = row[w];
+        let west_carry = if w > 0 {
+            row[w - 1] >> 63
+        } else if self.torus {
+            (row[words - 1] >> self.last_bit) & 1
+        } else {
+            0
+        };
+        let east = if w + 1 < words {
+            (x >> 1) | (row[w + 1] << 63)
+        } else if self.torus {
+            (x >> 1) | ((row[0] & 1) << self.last_bit)
+        } else {
+            x >> 1
+        };
+        ((x << 1) | west_carry, x, east)
+    }
+
     /// Fills `three` and `two` for row `r`.
     #[inline]
     fn fill(&self, r: usize, three: &mut [Sum2], two: &mut [Sum2]) {
-        let words = self.words;
-        let row = &self.data[r * words..(r + 1) * words];
-        for w in 0..words {
-            let x = row[w];
-            let west_carry = if w > 0 {
-                row[w - 1] >> 63
-            } else if self.torus {
-                (row[words - 1] >> self.last_bit) & 1
-            } else {
-                0
-            };
-            let west = (x << 1) | west_carry;
-            let east = if w + 1 < words {
-                (x >> 1) | (row[w + 1] << 63)
-            } else if self.torus {
-                (x >> 1) | ((row[0] & 1) << self.last_bit)
-            } else {
-                x >> 1
-            };
-            // Padding bits are 0 in x; west may carry a real bit into the padding, which the
-            // final mask clears.
+        for w in 0..self.words {
+            let (west, x, east) = self.neighbours(r, w);
             let (s2, c2) = (west ^ east, west & east);
             two[w] = (s2, c2);
             three[w] = (s2 ^ x, c2 | (s2 & x));
@@ -398,5 +404,131 @@ impl Band {
             std::mem::swap(&mut here2, &mut below2);
         }
         changed
+    }
+}
+
+/// A Wolfram elementary rule (0–255) on a 1-D lattice of bits: the new cell is bit
+/// `4·left + 2·centre + right` of the rule's number, 64 cells a word.
+///
+/// ```
+/// use cnn_core::{BitElementary, Boundary, Execution};
+/// use ndarray::arr1;
+/// // Rule 90 from one live cell draws Sierpinski's triangle.
+/// let mut ca = BitElementary::new(arr1(&[0u8, 0, 0, 1, 0, 0, 0]).view(), 90, Boundary::Fixed(0), Execution::Serial)?;
+/// ca.step();
+/// assert_eq!(ca.cells().to_vec(), vec![0, 0, 1, 0, 1, 0, 0]);
+/// ca.step();
+/// assert_eq!(ca.cells().to_vec(), vec![0, 1, 0, 0, 0, 1, 0]);
+/// # Ok::<(), cnn_core::CoreError>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct BitElementary {
+    grid: BitGrid,
+    next: Vec<u64>,
+    number: u8,
+    torus: bool,
+    exec: Execution,
+    generation: usize,
+}
+
+impl BitElementary {
+    /// Rule `number` on `cells` (non-zero is alive), on a ring (`Boundary::Periodic`) or with
+    /// dead cells outside (`Boundary::Fixed(0)`).
+    ///
+    /// # Errors
+    /// [`CoreError::EmptyLattice`]; [`CoreError::NeighbourhoodTooWide`] for a ring of fewer
+    /// than 3 cells; [`CoreError::UnsupportedBoundary`] for any other boundary.
+    pub fn new(
+        cells: ndarray::ArrayView1<'_, u8>,
+        number: u8,
+        boundary: Boundary<u8>,
+        exec: Execution,
+    ) -> Result<Self, CoreError> {
+        let torus = match boundary {
+            Boundary::Periodic => true,
+            Boundary::Fixed(0) => false,
+            other => {
+                return Err(CoreError::UnsupportedBoundary {
+                    boundary: format!("{other:?}"),
+                    reason: "bit-packed automata run on a ring (Periodic) or with dead cells outside (Fixed(0))",
+                });
+            }
+        };
+        let grid = BitGrid::from_cells(cells.insert_axis(ndarray::Axis(0)))?;
+        if torus && grid.cols < 3 {
+            return Err(CoreError::NeighbourhoodTooWide {
+                axis: 0,
+                width: 3,
+                extent: grid.cols,
+            });
+        }
+        let n = grid.data.len();
+        Ok(BitElementary {
+            grid,
+            next: vec![0; n],
+            number,
+            torus,
+            exec,
+            generation: 0,
+        })
+    }
+
+    /// One generation; returns whether any cell changed.
+    pub fn step(&mut self) -> bool {
+        let g = &self.grid;
+        let words = g.words;
+        let sums = RowSums {
+            data: &g.data,
+            words,
+            last_bit: (g.cols - 1) % 64,
+            torus: self.torus,
+        };
+        let (number, last_mask) = (self.number, g.last_mask());
+        let patterns: Vec<u32> = (0..8).filter(|p| (number >> p) & 1 == 1).collect();
+        let one = |w: usize, out: &mut u64| -> bool {
+            let (west, x, east) = sums.neighbours(0, w);
+            let pick = |v: u64, set: bool| if set { v } else { !v };
+            let mut new = patterns.iter().fold(0u64, |acc, &p| {
+                acc | (pick(west, p & 4 != 0) & pick(x, p & 2 != 0) & pick(east, p & 1 != 0))
+            });
+            if w + 1 == words {
+                new &= last_mask;
+            }
+            let changed = new != x;
+            *out = new;
+            changed
+        };
+        let changed = match self.exec {
+            Execution::Serial => self
+                .next
+                .iter_mut()
+                .enumerate()
+                .fold(false, |c, (w, o)| one(w, o) | c),
+            _ => self
+                .next
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(1024)
+                .map(|(w, o)| one(w, o))
+                .reduce(|| false, |a, b| a | b),
+        };
+        std::mem::swap(&mut self.grid.data, &mut self.next);
+        self.generation += 1;
+        changed
+    }
+
+    /// Generations so far.
+    pub fn generation(&self) -> usize {
+        self.generation
+    }
+
+    /// Live cells.
+    pub fn population(&self) -> usize {
+        self.grid.population()
+    }
+
+    /// The lattice as bytes: 1 alive, 0 dead.
+    pub fn cells(&self) -> ndarray::Array1<u8> {
+        self.grid.to_cells().row(0).to_owned()
     }
 }

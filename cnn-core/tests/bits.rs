@@ -108,3 +108,37 @@ proptest! {
         prop_assert_eq!(bits.cells(), reference.state().to_owned());
     }
 }
+
+fn wolfram(number: u8) -> impl Fn(u8, &Window<'_, u8>) -> u8 + Sync {
+    move |_: u8, w: &Window<'_, u8>| {
+        let index = ((w.get(0) & 1) << 2) | ((w.get(1) & 1) << 1) | (w.get(2) & 1);
+        (number >> index) & 1
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(96))]
+
+    /// Every elementary rule as bits agrees with the byte engine, on rings and bounded lines
+    /// of any length, serially and in parallel.
+    #[test]
+    fn elementary_bits_agree_with_bytes(
+        line in prop::collection::vec(any::<bool>(), 3..3000),
+        number in any::<u8>(),
+        ring in any::<bool>(),
+    ) {
+        let cells = ndarray::Array1::from_iter(line.iter().map(|&b| u8::from(b)));
+        let boundary = if ring { Boundary::Periodic } else { Boundary::Fixed(0) };
+        let rule = FnRule::new(Moore(1), 1, wolfram(number)).unwrap();
+        let mut reference = Synchronous::new(&rule, cells.clone(), boundary, Execution::Serial).unwrap();
+        let mut serial = cnn_core::BitElementary::new(cells.view(), number, boundary, Execution::Serial).unwrap();
+        let mut parallel = cnn_core::BitElementary::new(cells.view(), number, boundary, Execution::Parallel).unwrap();
+        for _ in 0..10 {
+            reference.step();
+            serial.step();
+            parallel.step();
+            prop_assert_eq!(serial.cells(), reference.state().to_owned());
+            prop_assert_eq!(parallel.cells(), serial.cells());
+        }
+    }
+}
