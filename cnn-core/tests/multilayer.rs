@@ -76,10 +76,10 @@ proptest! {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
-    /// A network's centre-only feedback (read without a halo) computes what the halo path of a
-    /// DT-CNN rule computes, bit for bit.
+    /// A discrete network whose feedback is the centre tap alone (a halo of radius 0)
+    /// computes what the DT-CNN rule on the synchronous schedule computes, bit for bit.
     #[test]
-    fn centre_only_feedback_matches_the_halo_path(
+    fn centre_only_feedback_matches_the_dt_cnn_rule(
         a in -3.0f64..3.0,
         seed in prop::collection::vec(-2.0f64..2.0, 60),
         bias in prop::collection::vec(-1.0f64..1.0, 60),

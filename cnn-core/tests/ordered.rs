@@ -124,14 +124,12 @@ proptest! {
         c in case(true),
         boundary in boundary_strategy(),
     ) {
-        let shape = c.x0.shape().to_vec();
         let mut k = 0;
         let template = SpaceVariantTemplate::from_fn(Moore(1), c.x0.raw_dim(), |o, _| {
             if o.iter().all(|&q| q == 0) { return 0.0; }
             k += 1;
             -c.cost_maps[k % c.cost_maps.len()]
         }).unwrap();
-        let _ = shape;
         let rule = MaxPlusRule::new(&template, c.x0.raw_dim()).unwrap()
             .with_output(Output::Abs)
             .with_gain(c.u.view()).unwrap()

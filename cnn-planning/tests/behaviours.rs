@@ -36,6 +36,54 @@ fn assert_clean(w: &AsciiMap, sim: &Simulator, report: &RunReport) {
     }
 }
 
+/// From the positions and the map alone: robots on the goal, or unable to get closer to it
+/// (every neighbour nearer the goal, by a Dijkstra written here over integer-scaled octile
+/// costs, is taken by another robot). The count to hold the simulator's `reached` to.
+fn packed(
+    w: &AsciiMap,
+    positions: &[(usize, usize)],
+    goal: (usize, usize),
+    no_cutting: bool,
+) -> usize {
+    let (rows, cols) = (w.map.rows(), w.map.cols());
+    let free = |i: isize, j: isize| {
+        i >= 0
+            && j >= 0
+            && (i as usize) < rows
+            && (j as usize) < cols
+            && w.map.is_free((i as usize, j as usize))
+    };
+    let next = |&(i, j): &(usize, usize)| {
+        let mut out = Vec::new();
+        for di in -1isize..=1 {
+            for dj in -1isize..=1 {
+                let (a, b) = (i as isize + di, j as isize + dj);
+                let diagonal = di != 0 && dj != 0;
+                let cut = diagonal
+                    && !(free(i as isize + di, j as isize) && free(i as isize, j as isize + dj));
+                if (di, dj) != (0, 0) && free(a, b) && !(no_cutting && cut) {
+                    out.push((
+                        (a as usize, b as usize),
+                        if diagonal { 1_482_910u64 } else { 1_048_576 },
+                    ));
+                }
+            }
+        }
+        out
+    };
+    let mut dist = pathfinding::prelude::dijkstra_all(&goal, next);
+    dist.insert(goal, (goal, 0));
+    positions
+        .iter()
+        .filter(|&&p| {
+            p == goal
+                || next(&p)
+                    .iter()
+                    .all(|&(q, _)| dist[&q].1 >= dist[&p].1 || positions.contains(&q))
+        })
+        .count()
+}
+
 const OPEN: &str = "
     0.........
     ..........
@@ -105,6 +153,13 @@ fn a_team_with_a_common_goal_surrounds_it() {
         );
         assert_clean(&w, &sim, &report);
         assert!(report.settled());
+        let no_cutting = diagonals == Diagonals::NoCornerCutting;
+        assert_eq!(
+            packed(&w, sim.positions(), goal, no_cutting),
+            4,
+            "at {:?}",
+            sim.positions()
+        );
         assert_eq!(report.reached(), 4, "{report:?}");
         assert!(sim.positions().contains(&goal));
     }
@@ -120,6 +175,12 @@ fn the_team_also_gets_there_with_a_continual_field() {
     };
     let (sim, report) = run(&w, CommonGoal::new(goal), config);
     assert_clean(&w, &sim, &report);
+    assert_eq!(
+        packed(&w, sim.positions(), goal, false),
+        4,
+        "at {:?}",
+        sim.positions()
+    );
     assert_eq!(report.reached(), 4, "{report:?}");
 }
 
@@ -322,6 +383,24 @@ fn every_formation_forms_at_the_goal() {
         );
         assert!(report.time_to_form.is_some());
         assert_eq!(report.reached(), 6, "{formation:?}");
+        // From the positions alone: the leader on the goal and the followers exactly on the
+        // formation's cells behind it, for one of the four headings.
+        let positions = sim.positions();
+        assert!(positions.contains(&goal), "{formation:?}: {positions:?}");
+        let mut followers: Vec<_> = positions.iter().copied().filter(|&p| p != goal).collect();
+        followers.sort_unstable();
+        let formed = [(-1, 0), (1, 0), (0, -1), (0, 1)]
+            .into_iter()
+            .any(|heading| {
+                let mut cells: Vec<_> = formation
+                    .slots(goal, heading, followers.len(), w.map.rows(), w.map.cols())
+                    .into_iter()
+                    .map(|(c, _)| c)
+                    .collect();
+                cells.sort_unstable();
+                cells == followers
+            });
+        assert!(formed, "{formation:?}: followers at {followers:?}");
     }
 }
 

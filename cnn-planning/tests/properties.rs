@@ -8,7 +8,6 @@ use cnn_planning::{
     Behaviour, CommonGoal, Diagonals, FieldMode, Formation, GoalMotion, GridMap, InFormation,
     SimConfig, Simulator, Surround, Swarm, assignment_error, count_collisions,
 };
-use ndarray::Array2;
 use proptest::prelude::*;
 
 fn behaviour(kind: u8, goal: (usize, usize), formation: u8) -> Box<dyn Behaviour> {
@@ -70,28 +69,33 @@ proptest! {
         }
         let report = sim.run().unwrap();
         prop_assert_eq!(report.collisions(), 0);
-        // Checked again from the raw trajectories, independently of the report.
-        prop_assert_eq!(count_collisions(sim.trajectories()), (0, 0));
-        for t in sim.trajectories() {
-            prop_assert_eq!(t.len(), report.steps + 1);
-            for &c in t {
+        // Everything below is checked from the raw trajectories and the map alone.
+        let paths = sim.trajectories();
+        prop_assert_eq!(paths.len(), chosen.len());
+        for (path, &start) in paths.iter().zip(&chosen) {
+            prop_assert_eq!(path[0], start);
+            prop_assert_eq!(path.len(), report.steps + 1);
+            for &c in path {
                 prop_assert!(free[c], "robot on obstacle {:?}", c);
             }
-            for w in t.windows(2) {
-                prop_assert!(w[0].0.abs_diff(w[1].0) <= 1 && w[0].1.abs_diff(w[1].1) <= 1);
-            }
-        }
-        for (a, ta) in sim.trajectories().iter().enumerate() {
-            for tb in &sim.trajectories()[a + 1..] {
-                for t in 0..ta.len() {
-                    prop_assert_ne!(ta[t], tb[t]);
+            for w in path.windows(2) {
+                let (a, b) = (w[0], w[1]);
+                prop_assert!(a.0.abs_diff(b.0) <= 1 && a.1.abs_diff(b.1) <= 1, "jump {:?} -> {:?}", a, b);
+                if no_cutting && a.0 != b.0 && a.1 != b.1 {
+                    prop_assert!(free[(a.0, b.1)] && free[(b.0, a.1)], "corner cut {:?} -> {:?}", a, b);
                 }
             }
         }
-        if matches!(sim.trajectories().len(), 1) {
-            prop_assert!(report.robots.len() == 1);
+        for t in 0..report.steps {
+            for (a, pa) in paths.iter().enumerate() {
+                for pb in &paths[a + 1..] {
+                    prop_assert_ne!(pa[t + 1], pb[t + 1], "two robots in one cell at tick {}", t + 1);
+                    prop_assert!(!(pa[t] == pb[t + 1] && pb[t] == pa[t + 1]), "a swap at tick {}", t + 1);
+                }
+            }
         }
-        let _ = Array2::<u8>::zeros((1, 1));
+        // The simulator's own counter agrees with what the trajectories show.
+        prop_assert_eq!(count_collisions(paths), (0, 0));
     }
 
     #[test]

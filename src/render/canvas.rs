@@ -309,7 +309,19 @@ impl Animation {
     /// # Errors
     /// Any I/O or encoding error, with the path.
     pub fn save_gif(&self, path: &Path) -> std::io::Result<()> {
-        let (w, h) = (self.width as u16, self.height as u16);
+        // GIF sizes are 16-bit: a larger canvas is an error, never a truncated size.
+        let size = |v: usize, what: &str| {
+            u16::try_from(v).map_err(|_| {
+                std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    format!(
+                        "{}: a GIF is at most 65535 pixels {what}, this animation is {v}",
+                        path.display()
+                    ),
+                )
+            })
+        };
+        let (w, h) = (size(self.width, "wide")?, size(self.height, "high")?);
         write_atomically(path, |out| {
             let mut encoder = gif::Encoder::new(out, w, h, &[]).map_err(std::io::Error::other)?;
             encoder
