@@ -145,8 +145,8 @@ fn run() -> Result<(), String> {
             )
         }
         Source::File(path) => {
-            let text =
-                std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+            let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+            let text = TemFile::text(&bytes);
             let (file, warnings) =
                 TemFile::parse_lenient(&text).map_err(|e| format!("{}: {e}", path.display()))?;
             for w in warnings {

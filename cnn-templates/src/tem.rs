@@ -178,11 +178,28 @@ impl TemFile {
         Self::read(text, false).map(|(file, _)| file)
     }
 
+    /// The text of a `.tem` file's bytes: UTF-8, or else Latin-1 (every byte one character),
+    /// so that a comment in any 8-bit encoding never stops a file — MULLER.tem's "Müller"
+    /// is the byte 0xFC. The numbers and keywords are ASCII either way.
+    ///
+    /// ```
+    /// assert_eq!(cnn_templates::TemFile::text(b"%M\xfcller"), "%Müller");
+    /// assert_eq!(cnn_templates::TemFile::text("%Müller".as_bytes()), "%Müller");
+    /// ```
+    pub fn text(bytes: &[u8]) -> String {
+        match std::str::from_utf8(bytes) {
+            Ok(text) => text.to_string(),
+            Err(_) => bytes.iter().map(|&b| char::from(b)).collect(),
+        }
+    }
+
     /// Like [`TemFile::parse`], but a matrix row with more entries than the neighbourhood
-    /// needs keeps its first `2r + 1` and the rest are reported, line by line, instead of
-    /// failing; and a matrix whose first row has another odd length than the neighbourhood
-    /// says is read at its own size, also reported. A few files of the CANDY library need this
-    /// (a `0.0` typed `0 0`; 5 × 5 matrices under `Neighborhood: 1`).
+    /// needs is reported, line by line, instead of failing: one entry too many where two
+    /// neighbouring entries are bare integers is read as a decimal split by a stray space
+    /// (EDGEA's `0 0` for `0.0`), and otherwise the first `2r + 1` are kept; and a matrix
+    /// whose first row has another odd length than the neighbourhood says is read at its own
+    /// size, also reported. A few files of the CANDY library need this (5 × 5 matrices under
+    /// `Neighborhood: 1`).
     ///
     /// # Errors
     /// [`TemError`] for anything else that is wrong.
@@ -292,7 +309,8 @@ impl TemFile {
                                 "the end of the file",
                             ));
                         };
-                        let tokens: Vec<&str> = r.split_whitespace().collect();
+                        let mut tokens: Vec<String> =
+                            r.split_whitespace().map(str::to_string).collect();
                         let known = keyword(r).is_some_and(|(w, _, _)| is_keyword(&w));
                         if rows.is_empty()
                             && header.is_none()
@@ -321,11 +339,34 @@ impl TemFile {
                         {
                             return Err(err(l, &expected, r));
                         }
+                        if tokens.len() == side + 1 {
+                            if let Some(i) = split_decimal(&tokens) {
+                                // EDGEA's `0.0  0 0  0.15 0.0  0.0`: a decimal point typed as
+                                // a space. Joining the pair keeps every other entry in its
+                                // column, and gives EDGEA the symmetric control its rows and
+                                // its feedback have.
+                                let joined = format!("{}.{}", tokens[i], tokens[i + 1]);
+                                warnings.push(err(
+                                    l,
+                                    &format!(
+                                        "{expected}; read \"{} {}\" as the decimal {joined} split by a stray space",
+                                        tokens[i],
+                                        tokens[i + 1]
+                                    ),
+                                    r,
+                                ));
+                                tokens.splice(i..i + 2, [joined]);
+                            }
+                        }
                         if tokens.len() > side {
-                            warnings.push(err(l, &expected, r));
+                            warnings.push(err(
+                                l,
+                                &format!("{expected}; the first {side} are kept"),
+                                r,
+                            ));
                         }
                         let row: Vec<Entry> =
-                            tokens.into_iter().take(side).map(parse_entry).collect();
+                            tokens.iter().take(side).map(|t| parse_entry(t)).collect();
                         if row
                             .iter()
                             .any(|e| matches!(e, Entry::Number(v) if !v.is_finite()))
@@ -730,4 +771,19 @@ pub fn run_file(
     );
     let max_steps = crate::program::step_limit(radius, discrete, rows, cols, options);
     crate::program::settle(net, output, discrete, max_steps, options)
+}
+
+/// The first pair of neighbouring tokens that look like one decimal split by a space: two
+/// bare integers (`0 0`, `-1 5`).
+fn split_decimal(tokens: &[String]) -> Option<usize> {
+    let bare = |t: &str, sign: bool| {
+        let digits = if sign {
+            t.strip_prefix('-').unwrap_or(t)
+        } else {
+            t
+        };
+        !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit())
+    };
+    (0..tokens.len().saturating_sub(1))
+        .find(|&i| bare(&tokens[i], true) && bare(&tokens[i + 1], false))
 }

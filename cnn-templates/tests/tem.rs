@@ -20,7 +20,7 @@ fn candy() -> Vec<(String, String)> {
             let bytes = std::fs::read(&p).unwrap();
             (
                 p.file_name().unwrap().to_string_lossy().to_string(),
-                String::from_utf8_lossy(&bytes).to_string(),
+                TemFile::text(&bytes),
             )
         })
         .collect();
@@ -69,6 +69,26 @@ fn all_165_candy_files_parse_and_round_trip() {
         ("EDGEA.tem".into(), vec![21, 28, 31]),
     ];
     assert_eq!(defective, expected);
+    // MULLER's comment is Latin-1: read as such, not replaced.
+    let muller = &files.iter().find(|(n, _)| n == "MULLER.tem").unwrap().1;
+    assert!(muller.contains("Müller-Lyer"), "{}", &muller[..80]);
+    // EDGEA's `0.0  0 0  0.15 0.0  0.0` is a split decimal: its control is symmetric.
+    let edgea = &files.iter().find(|(n, _)| n == "EDGEA.tem").unwrap().1;
+    let (t, warnings) = TemFile::parse_lenient(edgea).unwrap();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.to_string().contains("read \"0 0\" as the decimal 0.0")),
+        "{warnings:?}"
+    );
+    let layers = t.linear_layers().unwrap();
+    let b = &layers[0].control[0].1;
+    assert_eq!(
+        b,
+        &b.slice(ndarray::s![..;-1, ..;-1]).to_owned(),
+        "control {b:?}"
+    );
+    assert_eq!(b[(3, 2)], 0.15);
     // Most of the library is linear; the rest (nonlinear, delayed, sequenced) is read only.
     assert!(linear > 100, "{linear} linear files");
     assert!(multi >= 2, "{multi} linear multi-layer files");
