@@ -1,116 +1,285 @@
-//! Runs a CNN template on a PNG image until stable.
+//! Runs a CNN template on a PNG image: until stable, or to a time.
 //!
 //! ```text
 //! cargo run --release --example apply -- --template NAME INPUT.png OUTPUT.png
 //! cargo run --release --example apply -- --tem FILE.tem INPUT.png OUTPUT.png
+//! cargo run --release --example apply -- --list
+//! cargo run --release --example apply -- --template EDGE --show
 //! ```
 //!
-//! Options:
-//! - `--initial FILE.png`: x(0), or the second image P2 of the logic operations and the marker
-//!   image of CONNECTIVITY and FIGREC;
-//! - `--boundary fixed:V|zero-flux|periodic`: replaces the template's boundary (state and input);
-//! - `--dt DT` and `--max-steps N`: the integration;
-//! - `--gray`: write the raw output as grays instead of thresholding it at 0;
-//! - `--compare FILE.png`: also write input | output side by side.
-//!
-//! Images: black = +1, white = −1, grays linear in between. It prints the steps and the
-//! simulated time, and exits non-zero with a one-line message on any error.
+//! `--help` lists every option. Images: black = +1, white = −1, grays linear in between. It
+//! prints the steps and the simulated time, and exits with code 2 and a one-line message on
+//! any error; a run that does not settle writes nothing unless `--time` or `--max-steps`
+//! asked for the state at a time.
 
 use cnn::templates::{
-    PixelMode, Recipe, RunOptions, TemFile, parse_boundary, read_png, run_file, side_by_side,
-    write_png,
+    Initial, LIBRARY, PixelMode, Program, Recipe, RunOptions, TemFile, parse_boundary, read_png,
+    side_by_side, write_png,
 };
-use cnn::{Boundaries, Boundary};
+use cnn::{Boundaries, Boundary, CloningTemplate, Template};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-const USAGE: &str = "usage: apply (--template NAME | --tem FILE.tem) INPUT.png OUTPUT.png [--initial FILE.png] [--boundary fixed:V|zero-flux|periodic] [--dt DT] [--max-steps N] [--gray] [--compare FILE.png]";
+const USAGE: &str = "usage: apply (--template NAME | --tem FILE.tem) [INPUT.png OUTPUT.png] \
+[--initial FILE.png] [--boundary B | --state-boundary B --input-boundary B] [--dt DT] \
+[--tolerance TOL | --time T] [--max-steps N] [--threshold T] [--gray] [--compare FILE.png] \
+[--show] | --list";
+
+const HELP: &str = "Runs a Cellular Neural Network template on a PNG image.
+
+  --template NAME        a template of the library (--list shows them)
+  --tem FILE.tem         a CANDY template file (single-layer, linear)
+  INPUT.png OUTPUT.png   the input image and where the output goes
+  --initial FILE.png     the initial state x(0): the second image of the logic operations,
+                         the marker of CONNECTIVITY and FIGREC; for any other template it
+                         replaces the template's own x(0) (a note says so)
+  --boundary B           the boundary of state and input: fixed:V, zero-flux or periodic
+  --state-boundary B     the state's boundary alone (with --input-boundary)
+  --input-boundary B     the input's boundary alone
+  --dt DT                the time step (default 0.1)
+  --tolerance TOL        stop when max |dx/dt| <= TOL (default 1e-4)
+  --time T               write the state at time T instead of running until stable
+  --max-steps N          the step limit; a run that reaches it writes the state then
+  --threshold T          the threshold of THRESHOLD (black where the input > T)
+  --gray                 write the output in grays instead of thresholding it at 0
+  --compare FILE.png     also write input | output side by side
+  --show                 print A, B, z, x(0), the boundaries and the time step used
+  --list                 the library's templates, one a line";
 
 enum Source {
     Named(String),
     File(PathBuf),
 }
 
+#[derive(Default)]
 struct Args {
-    source: Source,
-    input: PathBuf,
-    output: PathBuf,
+    source: Option<Source>,
+    positional: Vec<PathBuf>,
     initial: Option<PathBuf>,
     boundary: Option<Boundary<f64>>,
-    dt: f64,
+    state_boundary: Option<Boundary<f64>>,
+    input_boundary: Option<Boundary<f64>>,
+    dt: Option<f64>,
+    tolerance: Option<f64>,
+    time: Option<f64>,
     max_steps: Option<usize>,
+    threshold: Option<f64>,
     gray: bool,
     compare: Option<PathBuf>,
+    show: bool,
+    list: bool,
 }
 
-fn parse_args() -> Result<Args, String> {
-    let mut it = std::env::args().skip(1);
-    let (mut source, mut positional) = (None, Vec::new());
-    let (mut initial, mut boundary, mut dt, mut max_steps, mut gray, mut compare) =
-        (None, None, 0.1, None, false, None);
+/// Sets an option once: a second value is an error, not last-wins.
+fn once<T>(slot: &mut Option<T>, name: &str, value: T) -> Result<(), String> {
+    if slot.is_some() {
+        return Err(format!("{name} is given twice"));
+    }
+    *slot = Some(value);
+    Ok(())
+}
+
+fn boundary(name: &str, v: &str) -> Result<Boundary<f64>, String> {
+    let text = match v.strip_prefix("fixed:") {
+        Some(value) => format!("fixed({value})"),
+        None => v.to_string(),
+    };
+    parse_boundary(&text)
+        .ok_or_else(|| format!("{name} {v:?}: expected fixed:V, zero-flux or periodic"))
+}
+
+fn number(name: &str, v: &str, positive: bool) -> Result<f64, String> {
+    v.parse::<f64>()
+        .ok()
+        .filter(|d| d.is_finite() && (!positive || *d > 0.0))
+        .ok_or_else(|| {
+            let kind = if positive {
+                "a positive number"
+            } else {
+                "a number"
+            };
+            format!("{name} {v:?}: expected {kind}")
+        })
+}
+
+fn parse_args(argv: &[String]) -> Result<Args, String> {
+    let mut args = Args::default();
+    let mut it = argv.iter();
     while let Some(a) = it.next() {
-        let mut value = |name: &str| {
+        let mut value = || {
             it.next()
-                .ok_or_else(|| format!("{name} needs a value; {USAGE}"))
+                .cloned()
+                .ok_or_else(|| format!("{a} needs a value; {USAGE}"))
         };
         match a.as_str() {
-            "--template" => source = Some(Source::Named(value("--template")?)),
-            "--tem" => source = Some(Source::File(PathBuf::from(value("--tem")?))),
-            "--initial" => initial = Some(PathBuf::from(value("--initial")?)),
-            "--boundary" => {
-                let v = value("--boundary")?;
-                let text = if let Some(value) = v.strip_prefix("fixed:") {
-                    format!("fixed({value})")
-                } else {
-                    v.clone()
-                };
-                boundary = Some(parse_boundary(&text).ok_or_else(|| {
-                    format!("--boundary {v:?}: expected fixed:V, zero-flux or periodic")
-                })?);
+            "--template" => {
+                let v = value()?;
+                if args.source.is_some() {
+                    return Err("give one of --template and --tem, once".into());
+                }
+                args.source = Some(Source::Named(v));
             }
-            "--dt" => {
-                let v = value("--dt")?;
-                dt = v
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|d| d.is_finite() && *d > 0.0)
-                    .ok_or_else(|| format!("--dt {v:?}: expected a positive number"))?;
+            "--tem" => {
+                let v = value()?;
+                if args.source.is_some() {
+                    return Err("give one of --template and --tem, once".into());
+                }
+                args.source = Some(Source::File(PathBuf::from(v)));
             }
+            "--initial" => once(&mut args.initial, a, PathBuf::from(value()?))?,
+            "--boundary" => once(&mut args.boundary, a, boundary(a, &value()?)?)?,
+            "--state-boundary" => once(&mut args.state_boundary, a, boundary(a, &value()?)?)?,
+            "--input-boundary" => once(&mut args.input_boundary, a, boundary(a, &value()?)?)?,
+            "--dt" => once(&mut args.dt, a, number(a, &value()?, true)?)?,
+            "--tolerance" => once(&mut args.tolerance, a, number(a, &value()?, true)?)?,
+            "--time" => once(&mut args.time, a, number(a, &value()?, true)?)?,
+            "--threshold" => once(&mut args.threshold, a, number(a, &value()?, false)?)?,
             "--max-steps" => {
-                let v = value("--max-steps")?;
-                max_steps = Some(v.parse::<usize>().ok().filter(|&n| n > 0).ok_or_else(|| {
+                let v = value()?;
+                let n = v.parse::<usize>().ok().filter(|&n| n > 0).ok_or_else(|| {
                     format!("--max-steps {v:?}: expected a positive whole number")
-                })?);
+                })?;
+                once(&mut args.max_steps, a, n)?;
             }
-            "--gray" => gray = true,
-            "--compare" => compare = Some(PathBuf::from(value("--compare")?)),
-            "-h" | "--help" => return Err(USAGE.to_string()),
+            "--compare" => once(&mut args.compare, a, PathBuf::from(value()?))?,
+            "--gray" => args.gray = true,
+            "--show" => args.show = true,
+            "--list" => args.list = true,
             other if other.starts_with("--") => {
                 return Err(format!("unknown option {other}; {USAGE}"));
             }
-            other => positional.push(PathBuf::from(other)),
+            other => args.positional.push(PathBuf::from(other)),
         }
     }
-    let source = source.ok_or_else(|| format!("give --template NAME or --tem FILE; {USAGE}"))?;
-    let [input, output]: [PathBuf; 2] = positional
-        .try_into()
-        .map_err(|_| format!("expected INPUT.png and OUTPUT.png; {USAGE}"))?;
-    Ok(Args {
-        source,
-        input,
-        output,
-        initial,
-        boundary,
-        dt,
-        max_steps,
-        gray,
-        compare,
-    })
+    if args.boundary.is_some() && (args.state_boundary.is_some() || args.input_boundary.is_some()) {
+        return Err("--boundary sets both boundaries: give it, or --state-boundary and --input-boundary, not both".into());
+    }
+    if args.time.is_some() && (args.tolerance.is_some() || args.max_steps.is_some()) {
+        return Err("--time writes the state at a time: --tolerance and --max-steps are for runs until stable".into());
+    }
+    Ok(args)
 }
 
-fn run() -> Result<(), String> {
-    let args = parse_args()?;
-    let input = read_png(&args.input).map_err(|e| e.to_string())?;
+/// The program to run, and a name for messages.
+fn program(args: &Args) -> Result<(String, Program), String> {
+    match args
+        .source
+        .as_ref()
+        .ok_or(format!("give --template NAME or --tem FILE; {USAGE}"))?
+    {
+        Source::Named(name) => {
+            let recipe = match args.threshold {
+                Some(t) if name.eq_ignore_ascii_case("THRESHOLD") => {
+                    Recipe::threshold(t).map_err(|e| e.to_string())?
+                }
+                Some(_) => {
+                    return Err(format!(
+                        "--threshold: {name} has no threshold (only THRESHOLD has)"
+                    ));
+                }
+                None => Recipe::lookup(name).map_err(|e| e.to_string())?.clone(),
+            };
+            let program = recipe.program().map_err(|e| e.to_string())?;
+            Ok((recipe.name.to_string(), program))
+        }
+        Source::File(path) => {
+            if args.threshold.is_some() {
+                return Err(
+                    "--threshold is for the THRESHOLD template; a file carries its own z".into(),
+                );
+            }
+            let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+            let (file, warnings) = TemFile::parse_lenient(&TemFile::text(&bytes))
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+            for w in warnings {
+                eprintln!("apply: warning: {}: {w}", path.display());
+            }
+            let program = file
+                .program()
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+            let name = path.display().to_string();
+            Ok((name.clone(), program.with_name(name)))
+        }
+    }
+}
+
+fn matrix(t: &CloningTemplate<f64>) -> String {
+    let r = t.offsets().radius().into_iter().max().unwrap_or(0) as isize;
+    (-r..=r)
+        .map(|i| {
+            (-r..=r)
+                .map(|j| format!("{:7.3}", t.weight_at(&[i, j]).unwrap_or(0.0)))
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .collect::<Vec<_>>()
+        .join("\n    ")
+}
+
+fn show(name: &str, program: &Program, options: &RunOptions, size: Option<(usize, usize)>) {
+    let t = program.template();
+    let initial = match program.initial() {
+        Initial::Input => "the input image".to_string(),
+        Initial::Constant(c) => format!("{c} everywhere"),
+        Initial::Second => "the --initial image".to_string(),
+    };
+    let b = options.boundaries.unwrap_or(program.boundaries());
+    println!("{name}");
+    println!("  A =\n    {}", matrix(&t.a));
+    println!("  B =\n    {}", matrix(&t.b));
+    println!("  z = {}", t.z);
+    println!("  x(0) = {initial}");
+    println!(
+        "  state boundary {:?}, input boundary {:?}",
+        b.state, b.input
+    );
+    println!("  output {:?}", program.output());
+    println!(
+        "  dt = {} ({:?}), tolerance {}",
+        options.dt, options.integrator, options.tolerance
+    );
+    if let Some((rows, cols)) = size {
+        println!(
+            "  step limit {} on this {cols} × {rows} image",
+            program.step_limit(rows, cols, options)
+        );
+    }
+}
+
+fn run(argv: &[String]) -> Result<(), String> {
+    let args = parse_args(argv)?;
+    if args.list {
+        for r in LIBRARY.iter() {
+            println!("{:<14} {}", r.name, r.summary);
+        }
+        return Ok(());
+    }
+    let (name, mut program) = program(&args)?;
+    let boundaries = match (args.boundary, args.state_boundary, args.input_boundary) {
+        (Some(b), _, _) => Some(Boundaries::both(b)),
+        (None, None, None) => None,
+        (None, s, i) => Some(Boundaries {
+            state: s.unwrap_or(program.boundaries().state),
+            input: i.unwrap_or(program.boundaries().input),
+        }),
+    };
+    let options = RunOptions {
+        dt: args.dt.unwrap_or(0.1),
+        tolerance: args.tolerance.unwrap_or(1e-4),
+        max_steps: args.max_steps,
+        boundaries,
+        ..RunOptions::default()
+    };
+    let paths = match args.positional.as_slice() {
+        [] if args.show => None,
+        [input, output] => Some((input.clone(), output.clone())),
+        _ => return Err(format!("expected INPUT.png and OUTPUT.png; {USAGE}")),
+    };
+    let Some((input_path, output_path)) = paths else {
+        show(&name, &program, &options, None);
+        return Ok(());
+    };
+    let input = read_png(&input_path).map_err(|e| e.to_string())?;
     let initial = args
         .initial
         .as_ref()
@@ -127,47 +296,33 @@ fn run() -> Result<(), String> {
                 input.nrows()
             ));
         }
+        if program.initial() != Initial::Second {
+            eprintln!(
+                "apply: note: {name} starts from {}; --initial replaces it",
+                match program.initial() {
+                    Initial::Constant(c) => format!("x(0) = {c}"),
+                    _ => "x(0) = the input".to_string(),
+                }
+            );
+            program = program.with_initial(Initial::Second);
+        }
     }
-    let options = RunOptions {
-        dt: args.dt,
-        max_steps: args.max_steps,
-        boundaries: args.boundary.map(Boundaries::both),
-        ..RunOptions::default()
-    };
-    let (name, outcome) = match &args.source {
-        Source::Named(name) => {
-            let recipe = Recipe::lookup(name).map_err(|e| e.to_string())?;
-            (
-                recipe.name.to_string(),
-                recipe
-                    .run_with(input.view(), initial.as_ref().map(|i| i.view()), &options)
-                    .map_err(|e| e.to_string())?,
-            )
-        }
-        Source::File(path) => {
-            let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-            let text = TemFile::text(&bytes);
-            let (file, warnings) =
-                TemFile::parse_lenient(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-            for w in warnings {
-                eprintln!("apply: warning: {}: {w}", path.display());
-            }
-            let outcome = run_file(
-                &file,
-                input.view(),
-                initial.as_ref().map(|i| i.view()),
-                &options,
-            )
-            .map_err(|e| format!("{}: {e}", path.display()))?;
-            (path.display().to_string(), outcome)
-        }
-    };
+    if args.show {
+        show(&name, &program, &options, Some(input.dim()));
+    }
+    let second = initial.as_ref().map(|i| i.view());
+    let outcome = match (args.time, args.max_steps) {
+        (Some(t), _) => program.run_to(input.view(), second, &options, t),
+        (None, Some(_)) => program.run_partial(input.view(), second, &options),
+        (None, None) => program.run(input.view(), second, &options),
+    }
+    .map_err(|e| format!("{name}: {e}"))?;
     let mode = if args.gray {
         PixelMode::Gray
     } else {
         PixelMode::Threshold
     };
-    write_png(&args.output, outcome.output.view(), mode).map_err(|e| e.to_string())?;
+    write_png(&output_path, outcome.output.view(), mode).map_err(|e| e.to_string())?;
     if let Some(path) = &args.compare {
         write_png(
             path,
@@ -176,19 +331,32 @@ fn run() -> Result<(), String> {
         )
         .map_err(|e| e.to_string())?;
     }
+    let how = match (args.time, outcome.report.converged) {
+        (Some(t), _) => format!("the state at time {t}"),
+        (None, true) => "settled".to_string(),
+        (None, false) => format!(
+            "not settled (residual {:.2e}), the state after the step limit",
+            outcome.report.residual
+        ),
+    };
     println!(
-        "{name}: {} × {} image, {} steps, simulated time {:.2}, wrote {}",
+        "{name}: {} × {} image, {} steps, simulated time {:.2}, {how}, wrote {}",
         input.ncols(),
         input.nrows(),
         outcome.steps,
         outcome.time,
-        args.output.display()
+        output_path.display()
     );
     Ok(())
 }
 
 fn main() -> ExitCode {
-    match run() {
+    let argv: Vec<String> = std::env::args().skip(1).collect();
+    if argv.iter().any(|a| a == "--help" || a == "-h") {
+        println!("{HELP}\n\n{USAGE}");
+        return ExitCode::SUCCESS;
+    }
+    match run(&argv) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("apply: {e}");

@@ -126,18 +126,17 @@ impl Program {
         step_limit(self.radius(), self.discrete, rows, cols, options)
     }
 
-    /// Runs the program on `input` until stable. `second` is the image that
-    /// [`Initial::Second`] starts from.
+    /// The network of this program on `input` (x(0) from `second` for [`Initial::Second`]),
+    /// with `options.boundaries` in place of the program's when given.
     ///
     /// # Errors
-    /// [`TemplateError::MissingSecondImage`], shape mismatches, bad options, or a run that
-    /// does not settle ([`TemplateError::Run`] carrying the report).
-    pub fn run(
+    /// [`TemplateError::MissingSecondImage`] or shape mismatches.
+    pub fn network(
         &self,
         input: ArrayView2<'_, f64>,
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
-    ) -> Result<Outcome, TemplateError> {
+    ) -> Result<Network<f64, Ix2>, TemplateError> {
         let dim = input.raw_dim();
         let initial = match self.initial {
             Initial::Input => input.to_owned(),
@@ -158,18 +157,150 @@ impl Program {
             }
         };
         let boundaries = options.boundaries.unwrap_or(self.boundaries);
-        let output = self.output;
-        let network =
-            self.template
-                .network(input, initial, boundaries, output, options.execution)?;
+        Ok(self
+            .template
+            .network(input, initial, boundaries, self.output, options.execution)?)
+    }
+
+    /// Runs the program on `input` until stable. `second` is the image that
+    /// [`Initial::Second`] starts from.
+    ///
+    /// # Errors
+    /// [`TemplateError::MissingSecondImage`], shape mismatches, bad options, or a run that
+    /// does not settle ([`TemplateError::Run`] carrying the report).
+    pub fn run(
+        &self,
+        input: ArrayView2<'_, f64>,
+        second: Option<ArrayView2<'_, f64>>,
+        options: &RunOptions,
+    ) -> Result<Outcome, TemplateError> {
+        let network = self.network(input, second, options)?;
         let (rows, cols) = input.dim();
         settle(
             network,
-            output,
+            self.output,
             self.discrete,
             self.step_limit(rows, cols, options),
             options,
         )
+    }
+
+    /// Like [`Program::run`], but a run that reaches its step limit is an outcome, not an
+    /// error: the state then, with `report.ended == Ended::StepLimit`. For a caller that asked
+    /// for the state after a number of steps.
+    ///
+    /// # Errors
+    /// As for [`Program::run`], except the step limit.
+    pub fn run_partial(
+        &self,
+        input: ArrayView2<'_, f64>,
+        second: Option<ArrayView2<'_, f64>>,
+        options: &RunOptions,
+    ) -> Result<Outcome, TemplateError> {
+        let (rows, cols) = input.dim();
+        let limit = self.step_limit(rows, cols, options);
+        let network = self.network(input, second, options)?;
+        let stop = Stop::new(
+            if self.discrete {
+                0.0
+            } else {
+                options.tolerance
+            },
+            limit,
+        )?;
+        let output = self.output;
+        let finish = |state: Option<Array2<f64>>, report: Report, time: f64| {
+            let state = state.ok_or(cnn_core::CoreError::NoSuchLayer {
+                index: 0,
+                layers: 0,
+            })?;
+            Ok(Outcome {
+                output: state.mapv(|x| output.apply(x)),
+                state,
+                steps: report.steps,
+                time,
+                report,
+            })
+        };
+        let settled = |r: Result<Report, cnn_core::RunError>| match r {
+            Ok(report) => Ok(report),
+            Err(cnn_core::RunError::NotSettled { report, .. }) => Ok(report),
+            Err(e) => Err(TemplateError::Run(e)),
+        };
+        if self.discrete {
+            let mut sim = network.discrete();
+            let report = settled(sim.run_until_stable(&stop))?;
+            finish(
+                sim.state(0).map(|s| s.to_owned()),
+                report,
+                report.steps as f64,
+            )
+        } else {
+            let mut sim = network.continuous(options.integrator, options.dt)?;
+            let report = settled(sim.run_until_stable(&stop))?;
+            let time = sim.time();
+            finish(sim.state(0).map(|s| s.to_owned()), report, time)
+        }
+    }
+
+    /// The state at time `t` (in discrete time, after `t` steps, rounded up), settled or not:
+    /// for templates read "after a certain time" and for oscillating ones.
+    ///
+    /// # Errors
+    /// As for [`Program::network`], bad options, a `t` that is negative or not finite, or a
+    /// state that diverges.
+    pub fn run_to(
+        &self,
+        input: ArrayView2<'_, f64>,
+        second: Option<ArrayView2<'_, f64>>,
+        options: &RunOptions,
+        t: f64,
+    ) -> Result<Outcome, TemplateError> {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(TemplateError::NonFinite {
+                what: "time t",
+                value: t,
+            });
+        }
+        let network = self.network(input, second, options)?;
+        let output = self.output;
+        let (state, steps, time, residual) = if self.discrete {
+            let mut sim = network.discrete();
+            let steps = t.ceil() as usize;
+            let residual = sim.run_for(steps, |_, _| {})?;
+            (
+                sim.state(0).map(|s| s.to_owned()),
+                steps,
+                steps as f64,
+                residual,
+            )
+        } else {
+            let mut sim = network.continuous(options.integrator, options.dt)?;
+            let residual = sim.advance_to(t)?;
+            use cnn_core::Stepper;
+            (
+                sim.state(0).map(|s| s.to_owned()),
+                sim.steps(),
+                sim.time(),
+                residual,
+            )
+        };
+        let state = state.ok_or(cnn_core::CoreError::NoSuchLayer {
+            index: 0,
+            layers: 0,
+        })?;
+        Ok(Outcome {
+            output: state.mapv(|x| output.apply(x)),
+            state,
+            steps,
+            time,
+            report: Report {
+                steps,
+                residual,
+                converged: false,
+                ended: cnn_core::Ended::StepLimit,
+            },
+        })
     }
 }
 

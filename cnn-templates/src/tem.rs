@@ -178,6 +178,19 @@ impl TemFile {
         Self::read(text, false).map(|(file, _)| file)
     }
 
+    /// This single-layer linear file as a [`crate::Program`], as its `%Setting:` says: x(0)
+    /// is the input (`P`), a constant (`1`, `Arbitrary(0)`), or the second image (`P2`); the
+    /// boundary is the file's (default `Fixed(0)`) for state and input; a `%CNNModel:`
+    /// DT-CNN is stepped in discrete time with the hard limiter, the others integrated with
+    /// the saturation.
+    ///
+    /// # Errors
+    /// [`TemplateError::Unsupported`] for multi-layer or nonlinear files, a layer fed by a
+    /// second input, or a control or feedback split over several matrices.
+    pub fn program(&self) -> Result<crate::Program, TemplateError> {
+        program(self)
+    }
+
     /// The text of a `.tem` file's bytes: UTF-8, or else Latin-1 (every byte one character),
     /// so that a comment in any 8-bit encoding never stops a file — MULLER.tem's "Müller"
     /// is the byte 0xFC. The numbers and keywords are ASCII either way.
@@ -676,11 +689,82 @@ pub fn network(
     Ok(b.build()?)
 }
 
-/// Runs a single-layer linear `.tem` file on `input` until stable, as its `%Setting:` says:
-/// x(0) is the input (`P`), a constant (`1`, `Arbitrary(0)`), or `initial` (`P2`, or whenever
-/// `initial` is given); the boundary is the file's (default `Fixed(0)`) unless
-/// `options.boundaries` replaces it. Files whose `%CNNModel:` is a DT-CNN are stepped in
-/// discrete time with the hard limiter; the others are integrated with the saturation.
+/// See [`TemFile::program`]: a single-layer linear file as a program, as its `%Setting:` says: x(0)
+/// is the input (`P`), a constant (`1`, `Arbitrary(0)`), or the second image (`P2`, or
+/// [`crate::Initial::Second`] whenever a caller gives one); the boundary is the file's
+/// (default `Fixed(0)`) for state and input; a `%CNNModel:` DT-CNN is stepped in discrete time
+/// with the hard limiter, the others integrated with the saturation.
+///
+/// # Errors
+/// [`TemplateError::Unsupported`] for multi-layer or nonlinear files, a layer fed by a second
+/// input, or a control or feedback split over several matrices.
+pub(crate) fn program(file: &TemFile) -> Result<crate::Program, TemplateError> {
+    let layers = file.linear_layers()?;
+    let [layer] = layers.as_slice() else {
+        return Err(TemplateError::Unsupported {
+            feature: format!("running a {}-layer file on one image", layers.len()),
+        });
+    };
+    let single = |what: &str,
+                  list: &[(usize, Array2<f64>)]|
+     -> Result<Option<CloningTemplate<f64>>, TemplateError> {
+        match list {
+            [] => Ok(None),
+            [(0, m)] => Ok(Some(CloningTemplate::from_dense(m.view())?)),
+            _ => Err(TemplateError::Unsupported {
+                feature: format!("a {what} from another layer or input, or in several matrices"),
+            }),
+        }
+    };
+    let zero = || CloningTemplate::centre(2, 0.0);
+    let a = single("feedback", &layer.feedback)?.map_or_else(zero, Ok)?;
+    let b = single("control", &layer.control)?.map_or_else(zero, Ok)?;
+    let setting = file.setting();
+    let initial = match setting
+        .as_ref()
+        .map(|s| s.initial.trim().to_ascii_uppercase())
+    {
+        Some(s) if s == "P" || s == "P1" => crate::Initial::Input,
+        Some(s) if s.starts_with('P') => crate::Initial::Second,
+        Some(s) => {
+            let inner = s
+                .strip_prefix("ARBITRARY(")
+                .and_then(|r| r.strip_suffix(')'))
+                .unwrap_or(&s);
+            crate::Initial::Constant(
+                inner
+                    .trim()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .unwrap_or(0.0),
+            )
+        }
+        None => crate::Initial::Constant(0.0),
+    };
+    let boundary = setting
+        .as_ref()
+        .and_then(Setting::boundary)
+        .unwrap_or(Boundary::Fixed(0.0));
+    let discrete = file.is_discrete();
+    Ok(crate::Program::new(cnn_core::ChuaYang {
+        a,
+        b,
+        z: layer.current,
+    })
+    .with_name(".tem file")
+    .with_initial(initial)
+    .with_boundaries(cnn_core::Boundaries::both(boundary))
+    .with_output(if discrete {
+        Output::Step
+    } else {
+        Output::Saturation
+    })
+    .discrete(discrete))
+}
+
+/// Runs a single-layer linear `.tem` file on `input` until stable: [`program`], with `initial`
+/// as x(0) whenever it is given.
 ///
 /// # Errors
 /// [`TemplateError::Unsupported`] for multi-layer or nonlinear files or a missing `P2`,
@@ -691,86 +775,15 @@ pub fn run_file(
     initial: Option<ArrayView2<'_, f64>>,
     options: &crate::RunOptions,
 ) -> Result<crate::Outcome, TemplateError> {
-    use cnn_core::Boundaries;
-    let layers = file.linear_layers()?;
-    if layers.len() != 1 {
+    let mut program = file.program()?;
+    if initial.is_some() {
+        program = program.with_initial(crate::Initial::Second);
+    } else if program.initial() == crate::Initial::Second {
         return Err(TemplateError::Unsupported {
-            feature: format!("running a {}-layer file on one image", layers.len()),
+            feature: "an initial state P2 without an initial image".to_string(),
         });
     }
-    let setting = file.setting();
-    let dim = input.raw_dim();
-    let x0 = match (
-        initial,
-        setting
-            .as_ref()
-            .map(|s| s.initial.trim().to_ascii_uppercase()),
-    ) {
-        (Some(img), _) => {
-            if img.dim() != input.dim() {
-                return Err(cnn_core::CoreError::ShapeMismatch {
-                    what: "initial image",
-                    expected: input.shape().to_vec(),
-                    found: img.shape().to_vec(),
-                }
-                .into());
-            }
-            img.to_owned()
-        }
-        (None, Some(s)) if s == "P" || s == "P1" => input.to_owned(),
-        (None, Some(s)) if s.starts_with("P") => {
-            return Err(TemplateError::Unsupported {
-                feature: format!("initial state {s} without an initial image"),
-            });
-        }
-        (None, Some(s)) => {
-            let inner = s
-                .strip_prefix("ARBITRARY(")
-                .and_then(|r| r.strip_suffix(')'))
-                .unwrap_or(&s);
-            Array2::from_elem(
-                dim,
-                inner
-                    .trim()
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .unwrap_or(0.0),
-            )
-        }
-        (None, None) => Array2::zeros(dim),
-    };
-    let boundary = setting
-        .as_ref()
-        .and_then(Setting::boundary)
-        .unwrap_or(Boundary::Fixed(0.0));
-    let boundaries = options.boundaries.unwrap_or(Boundaries::both(boundary));
-    let discrete = file.is_discrete();
-    let output = if discrete {
-        Output::Step
-    } else {
-        Output::Saturation
-    };
-    let net = network(
-        file,
-        &[x0],
-        &[input],
-        output,
-        boundaries.state,
-        boundaries.input,
-        options.execution,
-    )?;
-    let (rows, cols) = input.dim();
-    let radius = crate::program::template_radius(
-        layers
-            .iter()
-            .flat_map(|l| l.feedback.iter().chain(&l.control))
-            .map(|(_, t)| CloningTemplate::from_dense(t.view()))
-            .collect::<Result<Vec<_>, _>>()?
-            .iter(),
-    );
-    let max_steps = crate::program::step_limit(radius, discrete, rows, cols, options);
-    crate::program::settle(net, output, discrete, max_steps, options)
+    program.run(input, initial, options)
 }
 
 /// The first pair of neighbouring tokens that look like one decimal split by a space: two

@@ -1,0 +1,193 @@
+//! The `apply` example as a user steers it: help, the list, what is shown, runs to a time,
+//! thresholds, x(0) replaced with a note, separate boundaries, conflicting options refused,
+//! and a run that does not settle writing nothing.
+//!
+//! A workspace test: it runs the example binary that `cargo test` builds beside this test.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn apply() -> Command {
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().unwrap().parent().unwrap();
+    let bin = dir
+        .join("examples")
+        .join(format!("apply{}", std::env::consts::EXE_SUFFIX));
+    assert!(
+        bin.exists(),
+        "{} is missing: cargo test builds the examples",
+        bin.display()
+    );
+    Command::new(bin)
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn dir(test: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("cnn-apply-{}-{test}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A 12 × 12 image: a black square on white, and a mid-gray stripe.
+fn image(dir: &Path) -> PathBuf {
+    let mut img = ndarray::Array2::from_elem((12, 12), -1.0);
+    img.slice_mut(ndarray::s![3..8, 3..8]).fill(1.0);
+    img.slice_mut(ndarray::s![10, ..]).fill(0.2);
+    let path = dir.join("in.png");
+    cnn::templates::write_png(&path, img.view(), cnn::templates::PixelMode::Gray).unwrap();
+    path
+}
+
+fn refused(out: &Output, says: &str) {
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert_eq!(err.lines().count(), 1, "one line: {err}");
+    assert!(err.contains(says), "{err:?} should say {says:?}");
+}
+
+#[test]
+fn help_list_and_show() {
+    let out = apply().arg("--help").output().unwrap();
+    assert!(out.status.success());
+    assert!(text(&out.stdout).contains("--state-boundary"));
+    let out = apply().arg("--list").output().unwrap();
+    assert!(out.status.success());
+    let list = text(&out.stdout);
+    assert_eq!(list.lines().count(), cnn::templates::LIBRARY.len());
+    assert!(list.lines().any(|l| l.starts_with("EDGE ")));
+    let out = apply()
+        .args(["--template", "EDGE", "--show"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let shown = text(&out.stdout);
+    for want in [
+        "A =",
+        "B =",
+        "z = -1",
+        "x(0) =",
+        "state boundary",
+        "dt = 0.1",
+    ] {
+        assert!(shown.contains(want), "{want:?} in {shown}");
+    }
+    assert!(shown.contains("  8.000"), "EDGE's centre 8 in B: {shown}");
+}
+
+#[test]
+fn runs_to_a_time_with_a_threshold_and_boundaries() {
+    let d = dir("runs");
+    let input = image(&d);
+    let out_png = d.join("out.png");
+    let run = |extra: &[&str]| {
+        apply()
+            .args(["--template", "THRESHOLD"])
+            .arg(&input)
+            .arg(&out_png)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    // Black where the input > 0.5: the stripe (0.2) stays white; with 0.0 it turns black.
+    let out = run(&["--threshold", "0.5"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let y = cnn::templates::read_png(&out_png).unwrap();
+    assert!(y[(10, 5)] < 0.0 && y[(5, 5)] > 0.0);
+    let out = run(&["--threshold", "0.0"]);
+    assert!(out.status.success());
+    assert!(cnn::templates::read_png(&out_png).unwrap()[(10, 5)] > 0.0);
+    // The state at a time, not settled.
+    let out = run(&["--time", "0.3", "--gray"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("the state at time 0.3"),
+        "{}",
+        text(&out.stdout)
+    );
+    // Separate boundaries are shown as given.
+    let out = run(&[
+        "--state-boundary",
+        "fixed:-1",
+        "--input-boundary",
+        "zero-flux",
+        "--show",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(text(&out.stdout).contains("state boundary Fixed(-1.0), input boundary ZeroFlux"));
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn initial_is_never_silently_ignored() {
+    let d = dir("initial");
+    let input = image(&d);
+    let out = apply()
+        .args(["--template", "EDGE"])
+        .arg(&input)
+        .arg(d.join("out.png"))
+        .arg("--initial")
+        .arg(&input)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("--initial replaces it"),
+        "{}",
+        text(&out.stderr)
+    );
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn conflicts_and_runs_that_do_not_settle() {
+    let d = dir("conflicts");
+    let input = image(&d);
+    let out_png = d.join("out.png");
+    let with = |extra: &[&str]| {
+        apply()
+            .args(["--template", "EDGE"])
+            .arg(&input)
+            .arg(&out_png)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    refused(
+        &with(&["--dt", "0.1", "--dt", "0.2"]),
+        "--dt is given twice",
+    );
+    refused(
+        &with(&["--boundary", "periodic", "--state-boundary", "zero-flux"]),
+        "not both",
+    );
+    refused(
+        &with(&["--time", "1", "--tolerance", "1e-3"]),
+        "--time writes the state",
+    );
+    refused(&with(&["--threshold", "0.5"]), "EDGE has no threshold");
+    refused(&with(&["--tem", "x.tem"]), "one of --template and --tem");
+    // PROP1's wave takes longer than 3 steps: without --max-steps nothing is written...
+    let prop = |extra: &[&str]| {
+        apply()
+            .args(["--template", "PROP1"])
+            .arg(&input)
+            .arg(&out_png)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let _ = std::fs::remove_file(&out_png);
+    let out = prop(&["--max-steps", "3", "--tolerance", "1e-12"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("not settled"),
+        "{}",
+        text(&out.stdout)
+    );
+    assert!(out_png.exists(), "--max-steps asked for the state then");
+    std::fs::remove_file(&out_png).unwrap();
+    std::fs::remove_dir_all(&d).unwrap();
+}
