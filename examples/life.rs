@@ -106,10 +106,10 @@ fn run() -> Result<(), String> {
         }
     }
     if let Some(path) = out {
-        let tmp = path.with_extension("rle.tmp");
-        std::fs::write(&tmp, board.pattern().write())
-            .map_err(|e| format!("{}: {e}", path.display()))?;
-        std::fs::rename(&tmp, &path).map_err(|e| format!("{}: {e}", path.display()))?;
+        cnn::render::write_atomically(&path, |out| {
+            std::io::Write::write_all(out, board.pattern().write().as_bytes())
+        })
+        .map_err(|e| e.to_string())?;
     }
     report(&board);
     Ok(())

@@ -141,33 +141,49 @@ pub fn write_png(
 ) -> Result<(), ImageError> {
     let (h, w) = lattice.dim();
     let pixels: Vec<u8> = lattice.iter().map(|&v| gray_level(v, mode)).collect();
+    write_atomically(path, |out| {
+        let mut encoder = png::Encoder::new(out, w as u32, h as u32);
+        encoder.set_color(png::ColorType::Grayscale);
+        encoder.set_depth(png::BitDepth::Eight);
+        let mut writer = encoder.write_header().map_err(std::io::Error::other)?;
+        writer
+            .write_image_data(&pixels)
+            .map_err(std::io::Error::other)?;
+        writer.finish().map_err(std::io::Error::other)
+    })
+    .map_err(|e| ImageError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// Runs `write` on a temporary file beside `path`, then renames it to `path`: a reader never
+/// sees a half-written file, and a failed write leaves nothing behind.
+///
+/// # Errors
+/// The I/O error of creating, writing or renaming, with the path in its message.
+pub fn write_atomically(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let name = path
         .file_name()
-        .ok_or_else(|| io(path, "not a file path"))?;
+        .ok_or_else(|| std::io::Error::other(format!("{} is not a file path", path.display())))?;
     let tmp = path.with_file_name(format!(".{}.tmp", name.to_string_lossy()));
-    let result = (|| -> Result<(), String> {
-        let mut out = BufWriter::new(File::create(&tmp).map_err(|e| e.to_string())?);
-        {
-            let mut encoder = png::Encoder::new(&mut out, w as u32, h as u32);
-            encoder.set_color(png::ColorType::Grayscale);
-            encoder.set_depth(png::BitDepth::Eight);
-            let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
-            writer
-                .write_image_data(&pixels)
-                .map_err(|e| e.to_string())?;
-            writer.finish().map_err(|e| e.to_string())?;
-        }
-        out.flush().map_err(|e| e.to_string())?;
-        Ok(())
+    let result = (|| {
+        let mut out = BufWriter::new(File::create(&tmp)?);
+        write(&mut out)?;
+        out.flush()?;
+        out.into_inner().map_err(|e| e.into_error())?.sync_all()
     })();
     match result {
-        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| io(path, e)),
-        Err(message) => {
+        Ok(()) => std::fs::rename(&tmp, path),
+        Err(e) => {
             let _ = std::fs::remove_file(&tmp);
-            Err(ImageError::Io {
-                path: path.display().to_string(),
-                message,
-            })
+            Err(std::io::Error::new(
+                e.kind(),
+                format!("{}: {e}", path.display()),
+            ))
         }
     }
 }

@@ -19,7 +19,7 @@ pub use distance::{CellSize, DistanceTemplate, Metric};
 pub use error::TemplateError;
 pub use image::{
     ImageError, MAX_PIXELS, PixelMode, gray_level, read_png, read_png_limited, side_by_side,
-    write_png,
+    write_atomically, write_png,
 };
 pub use library::{Initial, LIBRARY, Recipe, RunOptions};
 pub use program::{Outcome, Program};

@@ -1,8 +1,6 @@
 //! An RGB raster to draw on, written out through the `png` and `gif` crates.
 
 use super::font::glyph;
-use std::fs::File;
-use std::io::{BufWriter, Write};
 use std::path::Path;
 
 /// An RGB colour.
@@ -239,35 +237,9 @@ impl Canvas {
 }
 
 /// Runs `write` on a temporary file beside `path`, then renames it to `path`: a reader never
-/// sees a half-written file, and a failed write leaves nothing behind.
-///
-/// # Errors
-/// The I/O error of creating, writing or renaming, with the path in its message.
-pub fn write_atomically(
-    path: &Path,
-    write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
-) -> std::io::Result<()> {
-    let name = path
-        .file_name()
-        .ok_or_else(|| std::io::Error::other(format!("{} is not a file path", path.display())))?;
-    let tmp = path.with_file_name(format!(".{}.tmp", name.to_string_lossy()));
-    let result = (|| {
-        let mut out = BufWriter::new(File::create(&tmp)?);
-        write(&mut out)?;
-        out.flush()?;
-        out.into_inner().map_err(|e| e.into_error())?.sync_all()
-    })();
-    match result {
-        Ok(()) => std::fs::rename(&tmp, path),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(std::io::Error::new(
-                e.kind(),
-                format!("{}: {e}", path.display()),
-            ))
-        }
-    }
-}
+/// sees a half-written file, and a failed write leaves nothing behind. (The one atomic write
+/// of the workspace, from `cnn-templates`.)
+pub use crate::templates::write_atomically;
 
 /// An animated GIF assembled from canvases of one size.
 pub struct Animation {
