@@ -36,7 +36,8 @@ const HELP: &str = "Runs a Cellular Neural Network template on a PNG image.
   --boundary B           the boundary of state and input: fixed:V, zero-flux or periodic
   --state-boundary B     the state's boundary alone (with --input-boundary)
   --input-boundary B     the input's boundary alone
-  --dt DT                the time step (default 0.1)
+  --dt DT                the time step (default 0.1 for the library's templates; for a
+                         file, from its feedback: min(0.1, 0.3 / rho), --show prints it)
   --tolerance TOL        stop when max |dx/dt| <= TOL (default 1e-4)
   --time T               write the state at time T instead of running until stable
   --max-steps N          the step limit; a run that reaches it writes the state then
@@ -263,8 +264,15 @@ fn run(argv: &[String]) -> Result<(), String> {
             input: i.unwrap_or(program.boundaries().input),
         }),
     };
+    // A file's step comes from its template unless --dt says otherwise; the library's
+    // recipes keep the 0.1 they were tested with.
+    let dt = match (&args.source, args.dt) {
+        (_, Some(dt)) => dt,
+        (Some(Source::File(_)), None) => program.suggested_dt(),
+        _ => 0.1,
+    };
     let options = RunOptions {
-        dt: args.dt.unwrap_or(0.1),
+        dt,
         tolerance: args.tolerance.unwrap_or(1e-4),
         max_steps: args.max_steps,
         boundaries,

@@ -118,6 +118,29 @@ impl Program {
         template_radius([&self.template.a, &self.template.b])
     }
 
+    /// A time step for this template: `min(0.1, 0.3 / ρ)`, where `ρ = |a₀₀ − 1| + Σ_{k≠0} |a_k|`
+    /// bounds (Gershgorin) the rates of the linearised dynamics `dx/dt = −x + A⊛x`. A template
+    /// with strong feedback switches its cells fast, and a fixed step of 0.1 can then flip a
+    /// pixel that a smaller step keeps (CANDY's CONCCONT: ρ = 6.5, step 0.046). For EDGE-like
+    /// templates (a₀₀ = 1, no other feedback) it is 0.1.
+    pub fn suggested_dt(&self) -> f64 {
+        use cnn_core::Template;
+        let a = &self.template.a;
+        let rho: f64 = a
+            .offsets()
+            .iter()
+            .zip(a.weight_values())
+            .map(|(o, &w)| {
+                if o.iter().all(|&c| c == 0) {
+                    (w - 1.0).abs()
+                } else {
+                    w.abs()
+                }
+            })
+            .sum();
+        if rho > 0.0 { (0.3 / rho).min(0.1) } else { 0.1 }
+    }
+
     /// The step limit of a run on a `rows × cols` image when `options.max_steps` is `None`.
     /// Propagating templates need time in proportion to the distance a wave crosses, counted
     /// in template radii: a budget of `200 + 40·(rows + cols)/radius` time units, divided by

@@ -107,3 +107,46 @@ fn the_outcome_writes_a_thresholded_png() {
     std::fs::remove_dir_all(&dir).unwrap();
     assert_eq!(back, dilate(&image, 2));
 }
+
+/// CONCCONT's strong feedback gets a smaller step, and with it the result of a much finer
+/// step; EDGE keeps 0.1.
+#[test]
+fn the_suggested_step_follows_the_feedback() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../shared/data/candy/CONCCONT.tem"
+    );
+    let text = cnn_templates::TemFile::text(&std::fs::read(path).unwrap());
+    let program = cnn_templates::TemFile::parse(&text)
+        .unwrap()
+        .program()
+        .unwrap();
+    let dt = program.suggested_dt();
+    assert!((dt - 0.3 / 6.5).abs() < 1e-12, "{dt}");
+    assert_eq!(
+        Recipe::lookup("EDGE")
+            .unwrap()
+            .program()
+            .unwrap()
+            .suggested_dt(),
+        0.1
+    );
+    // A ragged blob: the suggested step and a step five times finer agree pixel for pixel.
+    let image = Array2::from_shape_fn((24, 24), |(i, j)| {
+        let (y, x) = (i as f64 - 11.5, j as f64 - 11.5);
+        let r = (x * x + y * y).sqrt() + 2.0 * ((3.0 * x.atan2(y)).sin());
+        if r < 8.0 { 1.0 } else { -1.0 }
+    });
+    let at = |dt: f64| {
+        let options = RunOptions {
+            dt,
+            ..RunOptions::default()
+        };
+        program
+            .run(image.view(), None, &options)
+            .unwrap()
+            .output
+            .mapv(|y| y > 0.0)
+    };
+    assert_eq!(at(dt), at(dt / 5.0));
+}
