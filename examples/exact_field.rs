@@ -47,18 +47,12 @@ fn run(n: usize) -> Result<(), Box<dyn std::error::Error>> {
     let goal = (n / 2, n / 2);
     let mut free = Array2::from_shape_fn((n, n), |_| next() % 100 >= 20);
     free[goal] = true;
-    let blocked = |i: isize, j: isize| {
-        i < 0 || j < 0 || i as usize >= n || j as usize >= n || !free[(i as usize, j as usize)]
-    };
     let base = CloningTemplate::from_fn(Moore(1), 2, |o| {
         -((o[0] * o[0] + o[1] * o[1]) as f32).sqrt()
     })?;
     // The gates live only until the rule is compiled (one bit per cell and diagonal after).
     let rule = {
-        let gated = GatedTemplate::from_fn(base, Ix2(n, n), |o, (i, j)| {
-            let (i, j) = (i as isize, j as isize);
-            !(o[0] != 0 && o[1] != 0 && (blocked(i + o[0], j) || blocked(i, j + o[1])))
-        })?;
+        let gated = GatedTemplate::box_free(base, free.view())?;
         let u = free.mapv(|f| if f { 1.0f32 } else { 0.0 });
         let mut held = Array2::from_elem((n, n), false);
         held[goal] = true;

@@ -53,22 +53,11 @@ pub fn central_free_cell(free: &Array2<bool>) -> (usize, usize) {
 /// eq. 6 under the Moving AI rule: weights −dist, diagonals gated by u, the goal held at G.
 pub fn diffusion_rule<T: cnn::Real>(free: &Array2<bool>, goal: (usize, usize)) -> MaxPlusRule<T> {
     let (rows, cols) = free.dim();
-    let blocked = |i: isize, j: isize| {
-        i < 0
-            || j < 0
-            || i as usize >= rows
-            || j as usize >= cols
-            || !free[(i as usize, j as usize)]
-    };
     let base = CloningTemplate::from_fn(Moore(1), 2, |o| {
         T::from_f64(-((o[0] * o[0] + o[1] * o[1]) as f64).sqrt()).unwrap()
     })
     .unwrap();
-    let gated = GatedTemplate::from_fn(base, Ix2(rows, cols), |o, (i, j)| {
-        let (i, j) = (i as isize, j as isize);
-        !(o[0] != 0 && o[1] != 0 && (blocked(i + o[0], j) || blocked(i, j + o[1])))
-    })
-    .unwrap();
+    let gated = GatedTemplate::box_free(base, free.view()).unwrap();
     let u = free.mapv(|f| if f { T::one() } else { T::zero() });
     let mut held = Array2::from_elem((rows, cols), false);
     held[goal] = true;

@@ -2,7 +2,7 @@
 
 use crate::error::CoreError;
 use crate::neighbourhood::{Neighbourhood, Offsets};
-use ndarray::{Array, ArrayView, ArrayViewD, Dimension};
+use ndarray::{Array, ArrayView, ArrayViewD, Dimension, IntoDimension};
 
 /// The weights of one tap.
 #[derive(Debug, Clone)]
@@ -314,6 +314,98 @@ impl<T: Copy, D: Dimension> GatedTemplate<T, D> {
                 } else {
                     Some(gate)
                 }
+            })
+            .collect();
+        Ok(GatedTemplate { base, gates })
+    }
+
+    /// `base` with tap `k` open at a cell only where every cell the step passes over is inside
+    /// the lattice and free: the box spanned by the cell and its neighbour at the tap's
+    /// offset, without those two. A diagonal step needs both cells beside it (the Moving AI
+    /// rule, "no corner cutting"), a longer step the rest of the rectangle it crosses; a step
+    /// to an adjacent cell along an axis, and the centre tap, stay open everywhere (whether the
+    /// cells themselves are free is the gain's business). Any dimension.
+    ///
+    /// ```
+    /// use cnn_core::{CloningTemplate, GatedTemplate, Moore, Template, Weights};
+    /// use ndarray::arr2;
+    /// let free = arr2(&[[true, false], [true, true]]);
+    /// let base = CloningTemplate::from_fn(Moore(1), 2, |_| -1.0)?;
+    /// let t = GatedTemplate::box_free(base, free.view())?;
+    /// let tap = |o: [isize; 2]| t.offsets().iter().position(|p| p == o).unwrap();
+    /// let open = |k: usize, cell: (usize, usize)| match t.weights(k) {
+    ///     Weights::Gated { gate, .. } => gate[[cell.0, cell.1]],
+    ///     _ => true,
+    /// };
+    /// // From (0, 0) the diagonal to (1, 1) passes the blocked (0, 1): closed. From (1, 1) the
+    /// // diagonal to (0, 0) passes it too; the step up from (1, 0) passes over nothing.
+    /// assert!(!open(tap([1, 1]), (0, 0)));
+    /// assert!(!open(tap([-1, -1]), (1, 1)));
+    /// assert!(open(tap([-1, 0]), (1, 0)));
+    /// # Ok::<(), cnn_core::CoreError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`CoreError::EmptyLattice`] or [`CoreError::DimensionMismatch`].
+    pub fn box_free(
+        base: CloningTemplate<T>,
+        free: ArrayView<'_, bool, D>,
+    ) -> Result<Self, CoreError> {
+        let shape = free.shape().to_vec();
+        crate::grid::cell_count(&shape)?;
+        if base.offsets().ndim() != shape.len() {
+            return Err(CoreError::DimensionMismatch {
+                what: "gated template",
+                expected: shape.len(),
+                found: base.offsets().ndim(),
+            });
+        }
+        let dim = free.raw_dim();
+        let n = shape.len();
+        let gates = base
+            .offsets()
+            .iter()
+            .map(|o| {
+                // The cells passed over: offsets p with p_a between 0 and o_a on every axis,
+                // other than 0 and o themselves.
+                let mut passed: Vec<Vec<isize>> = Vec::new();
+                let mut p: Vec<isize> = o.iter().map(|&d| d.min(0)).collect();
+                'walk: loop {
+                    if p.iter().any(|&c| c != 0) && p.as_slice() != o {
+                        passed.push(p.clone());
+                    }
+                    let mut axis = n;
+                    loop {
+                        if axis == 0 {
+                            break 'walk;
+                        }
+                        axis -= 1;
+                        if p[axis] < o[axis].max(0) {
+                            p[axis] += 1;
+                            break;
+                        }
+                        p[axis] = o[axis].min(0);
+                    }
+                }
+                if passed.is_empty() {
+                    return None;
+                }
+                let gate = Array::from_shape_fn(dim.clone(), |cell| {
+                    let cell = cell.into_dimension();
+                    let cell = cell.slice();
+                    passed.iter().all(|p| {
+                        let mut q = D::zeros(n);
+                        for (a, (&x, &d)) in cell.iter().zip(p).enumerate() {
+                            let v = x as isize + d;
+                            if v < 0 || v >= shape[a] as isize {
+                                return false;
+                            }
+                            q[a] = v as usize;
+                        }
+                        free[q]
+                    })
+                });
+                (!gate.iter().all(|&g| g)).then_some(gate)
             })
             .collect();
         Ok(GatedTemplate { base, gates })

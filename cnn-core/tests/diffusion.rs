@@ -48,7 +48,8 @@ fn rule_for(
         };
         if gated {
             let base = CloningTemplate::from_fn(Moore(1), 2, distance_weight).unwrap();
-            let t = GatedTemplate::from_fn(base, dim, |o, (i, j)| !cut(o, i, j)).unwrap();
+            // The engine's own box rule, against the cut written out here (the weight maps).
+            let t = GatedTemplate::box_free(base, free.view()).unwrap();
             MaxPlusRule::new(&t, dim)
         } else {
             let t = SpaceVariantTemplate::from_fn(Moore(1), dim, |o, (i, j)| {

@@ -73,28 +73,13 @@ impl Diffusion {
         diagonals: Diagonals,
     ) -> Result<Self, PlanningError> {
         let free = map.free();
-        let (rows, cols) = free.dim();
-        let blocked = |i: isize, j: isize| {
-            i < 0
-                || j < 0
-                || i as usize >= rows
-                || j as usize >= cols
-                || !free[(i as usize, j as usize)]
-        };
-        let open = |o: &[isize], (i, j): (usize, usize)| {
-            if diagonals == Diagonals::All || o[0] == 0 || o[1] == 0 {
-                return true;
-            }
-            // Every cell of the rectangle spanned by the step must be free.
-            let (i, j) = (i as isize, j as isize);
-            let rows = if o[0] > 0 { 0..=o[0] } else { o[0]..=0 };
-            rows.clone().all(|di| {
-                let cols = if o[1] > 0 { 0..=o[1] } else { o[1]..=0 };
-                cols.into_iter().all(|dj| !blocked(i + di, j + dj))
-            })
+        // The Moving AI rule keeps a step only where the whole box it spans is free.
+        let gate = |base: cnn_core::CloningTemplate<f64>| match diagonals {
+            Diagonals::All => Ok(GatedTemplate::new(base)),
+            Diagonals::NoCornerCutting => GatedTemplate::box_free(base, free.view()),
         };
         let steady_base = distances.max_plus::<f64>()?;
-        let steady = GatedTemplate::from_fn(steady_base, free.raw_dim(), open)?;
+        let steady = gate(steady_base)?;
         let offsets: Vec<Vec<isize>> = distances
             .offsets()
             .iter()
@@ -110,7 +95,7 @@ impl Diffusion {
             .collect();
         let decaying_base =
             cnn_core::CloningTemplate::new(cnn_core::Offsets::new(2, offsets)?, 2, costs)?;
-        let decaying = GatedTemplate::from_fn(decaying_base, free.raw_dim(), open)?;
+        let decaying = gate(decaying_base)?;
         let longest = distances.distances().iter().copied().fold(0.0, f64::max);
         let g = 2.0 * (map.free_count() as f64 + 1.0) * longest.max(1.0) + 1.0;
         let gain = map.free().mapv(|f| if f { 1.0 } else { 0.0 });
