@@ -763,7 +763,7 @@ pub(crate) fn program(file: &TemFile) -> Result<crate::Program, TemplateError> {
     .discrete(discrete))
 }
 
-/// Runs a single-layer linear `.tem` file on `input` until stable: [`program`], with `initial`
+/// Runs a single-layer linear `.tem` file on `input` until stable: [`TemFile::program`], with `initial`
 /// as x(0) whenever it is given.
 ///
 /// # Errors
