@@ -2,14 +2,13 @@
 //! Golly comparison tests).
 
 use crate::templates::{Pattern, Rule, Topology};
-use crate::{BitLife, Boundary, CoreError, Execution, Stepper, Synchronous};
-use ndarray::{Array2, Ix2};
+use crate::{BitGenerations, BitLife, Boundary, CoreError, Execution};
+use ndarray::Array2;
 
-/// How a board steps: Life-like rules as bits (64 cells a word), Generations rules a byte a
-/// cell.
+/// How a board steps: as bits, 64 cells a word (Generations rules as bit-planes).
 enum Engine {
     Bits(BitLife),
-    Bytes(Box<Synchronous<u8, Ix2, Rule>>),
+    Planes(BitGenerations),
 }
 
 /// A pattern placed on its bounded grid, ready to step.
@@ -79,12 +78,14 @@ impl Board {
                 boundary,
                 exec,
             )?),
-            Rule::Generations(_) => Engine::Bytes(Box::new(Synchronous::new(
-                rule.clone(),
-                board,
+            Rule::Generations(g) => Engine::Planes(BitGenerations::new(
+                board.view(),
+                g.life().birth_mask(),
+                g.life().survive_mask(),
+                g.states(),
                 boundary,
                 exec,
-            )?)),
+            )?),
         };
         Ok(Board {
             engine,
@@ -99,8 +100,8 @@ impl Board {
             Engine::Bits(b) => {
                 b.step();
             }
-            Engine::Bytes(s) => {
-                s.step();
+            Engine::Planes(p) => {
+                p.step();
             }
         }
     }
@@ -109,7 +110,7 @@ impl Board {
     pub fn generation(&self) -> usize {
         match &self.engine {
             Engine::Bits(b) => b.generation(),
-            Engine::Bytes(s) => s.steps(),
+            Engine::Planes(p) => p.generation(),
         }
     }
 
@@ -117,7 +118,7 @@ impl Board {
     pub fn population(&self) -> usize {
         match &self.engine {
             Engine::Bits(b) => b.population(),
-            Engine::Bytes(s) => s.state().iter().filter(|&&c| c == 1).count(),
+            Engine::Planes(p) => p.population(),
         }
     }
 
@@ -131,11 +132,11 @@ impl Board {
         }
     }
 
-    /// The cells (for Life-like rules, unpacked from their bits).
+    /// The cells, unpacked from their bits.
     pub fn cells(&self) -> Array2<u8> {
         match &self.engine {
             Engine::Bits(b) => b.cells(),
-            Engine::Bytes(s) => s.state().to_owned(),
+            Engine::Planes(p) => p.cells(),
         }
     }
 }

@@ -346,6 +346,20 @@ struct Band {
 impl Band {
     /// Steps the rows from `first` into `out` (whole rows); returns whether any changed.
     fn step(&self, first: usize, out: &mut [u64], sums: &RowSums<'_>, rule: &Counts) -> bool {
+        self.step_with(first, out, sums, &|x, ones, twos, fours, eights| {
+            rule.apply(x, ones, twos, fours, eights)
+        })
+    }
+
+    /// Like [`Band::step`], the new word given by `next(x, ones, twos, fours, eights)` from the
+    /// cells and the bit-planes of their live-neighbour count.
+    fn step_with(
+        &self,
+        first: usize,
+        out: &mut [u64],
+        sums: &RowSums<'_>,
+        next: &impl Fn(u64, u64, u64, u64, u64) -> u64,
+    ) -> bool {
         let (rows, words) = (self.rows, self.words);
         let neighbour = |r: isize| -> Option<usize> {
             if (0..rows as isize).contains(&r) {
@@ -391,7 +405,7 @@ impl Band {
                 let fours = t_carry ^ t_carry2;
                 let eights = t_carry & t_carry2;
                 let x = x_row[w];
-                let mut new = rule.apply(x, ones, twos, fours, eights);
+                let mut new = next(x, ones, twos, fours, eights);
                 if w + 1 == words {
                     new &= self.last_mask;
                 }
@@ -530,5 +544,201 @@ impl BitElementary {
     /// The lattice as bytes: 1 alive, 0 dead.
     pub fn cells(&self) -> ndarray::Array1<u8> {
         self.grid.to_cells().row(0).to_owned()
+    }
+}
+
+/// A Generations rule (`B…/S…/C…`, Brian's Brain is B2/S/C3) on a 2-D lattice of bits: the
+/// states 0 (dead), 1 (alive) and 2…C−1 (dying, counted as dead neighbours, ageing by one a
+/// step, back to 0 after C−1) kept as ⌈log₂ C⌉ bit-planes, 64 cells a word. The live
+/// neighbour count comes from the alive plane with the same adder as [`BitLife`].
+#[derive(Debug, Clone)]
+pub struct BitGenerations {
+    /// Bit-plane `p` of every cell's state, one [`BitGrid`] each.
+    planes: Vec<BitGrid>,
+    alive: BitGrid,
+    next: Vec<Vec<u64>>,
+    rule: BitLifeRule,
+    states: u8,
+    torus: bool,
+    exec: Execution,
+    generation: usize,
+}
+
+/// Birth and survival masks, shared by the Life and Generations steppers.
+#[derive(Debug, Clone, Copy)]
+struct BitLifeRule {
+    birth: u16,
+    survive: u16,
+}
+
+impl BitGenerations {
+    /// The rule `birth`/`survive` with `states` states (2–255) on `cells` (values ≥ `states`
+    /// are read as `states − 1`), on a torus or with dead cells outside.
+    ///
+    /// # Errors
+    /// As for [`BitLife::new`], and [`CoreError::InvalidCount`] for fewer than 2 states.
+    pub fn new(
+        cells: ArrayView2<'_, u8>,
+        birth: u16,
+        survive: u16,
+        states: u8,
+        boundary: Boundary<u8>,
+        exec: Execution,
+    ) -> Result<Self, CoreError> {
+        if states < 2 {
+            return Err(CoreError::InvalidCount {
+                what: "states of a Generations rule",
+                value: usize::from(states),
+                rule: "at least 2",
+            });
+        }
+        // The boundary and size checks are BitLife's.
+        let probe = BitLife::new(cells, birth, survive, boundary, exec)?;
+        let bits = (u32::from(states) - 1).max(1).ilog2() as usize + 1;
+        let clamped = cells.mapv(|c| c.min(states - 1));
+        let planes = (0..bits)
+            .map(|p| BitGrid::from_cells(clamped.mapv(|c| (c >> p) & 1).view()))
+            .collect::<Result<Vec<_>, _>>()?;
+        let alive = BitGrid::from_cells(clamped.mapv(|c| u8::from(c == 1)).view())?;
+        let n = alive.data.len();
+        Ok(BitGenerations {
+            planes,
+            alive,
+            next: vec![vec![0; n]; bits],
+            rule: BitLifeRule {
+                birth: birth & 0x1ff,
+                survive: survive & 0x1ff,
+            },
+            states,
+            torus: probe.torus,
+            exec,
+            generation: 0,
+        })
+    }
+
+    /// One generation; returns whether any cell changed.
+    pub fn step(&mut self) -> bool {
+        let g = &self.alive;
+        let (words, rows) = (g.words, g.rows);
+        let sums = RowSums {
+            data: &g.data,
+            words,
+            last_bit: (g.cols - 1) % 64,
+            torus: self.torus,
+        };
+        let shape = Band {
+            rows,
+            words,
+            torus: self.torus,
+            last_mask: g.last_mask(),
+        };
+        let born = Counts::new(self.rule.birth, 0);
+        let stays = Counts::new(0, self.rule.survive);
+        let (planes, states) = (&self.planes, u32::from(self.states));
+        let bits = planes.len();
+        // Per word: the counts' born and survive masks, then the new planes.
+        let mut counts = vec![(0u64, 0u64); g.data.len()];
+        let band_rows = match self.exec {
+            Execution::Serial => rows,
+            _ => rows
+                .div_ceil(4 * rayon::current_num_threads().max(1))
+                .max(8),
+        };
+        let fill = |(b, out): (usize, &mut [(u64, u64)])| {
+            let mut born_words = vec![0u64; out.len()];
+            let mut stay_words = vec![0u64; out.len()];
+            shape.step_with(b * band_rows, &mut born_words, &sums, &|_, o, t, f, e| {
+                born.apply(0, o, t, f, e)
+            });
+            shape.step_with(b * band_rows, &mut stay_words, &sums, &|_, o, t, f, e| {
+                stays.apply(u64::MAX, o, t, f, e)
+            });
+            for ((c, b), s) in out.iter_mut().zip(born_words).zip(stay_words) {
+                *c = (b, s);
+            }
+        };
+        match self.exec {
+            Execution::Serial => counts
+                .chunks_mut(band_rows * words)
+                .enumerate()
+                .for_each(fill),
+            _ => counts
+                .par_chunks_mut(band_rows * words)
+                .enumerate()
+                .for_each(fill),
+        }
+        let last_mask = g.last_mask();
+        let mut changed = false;
+        let mut alive_next = vec![0u64; g.data.len()];
+        for (w, &(b, s)) in counts.iter().enumerate() {
+            let plane = |p: usize| planes[p].data[w];
+            let is = |v: u32| {
+                (0..bits).fold(u64::MAX, |m, p| {
+                    m & if (v >> p) & 1 == 1 {
+                        plane(p)
+                    } else {
+                        !plane(p)
+                    }
+                })
+            };
+            let (dead, alive) = (is(0), is(1));
+            let last = is(states - 1);
+            let dying = !dead & !alive;
+            let to_one = (dead & b) | (alive & s);
+            let to_two = if states > 2 { alive & !s } else { 0 };
+            let ageing = dying & !last;
+            // state + 1 on the ageing cells, bit-sliced: a ripple carry.
+            let mut carry = ageing;
+            let mut new = [0u64; 8];
+            for (p, out) in new.iter_mut().enumerate().take(bits) {
+                let x = plane(p);
+                let sum = (x & ageing) ^ carry;
+                carry &= x;
+                let one = u64::from(p == 0) * u64::MAX;
+                let two = u64::from(p == 1) * u64::MAX;
+                *out = sum | (to_one & one) | (to_two & two);
+                if (w + 1) % words == 0 {
+                    *out &= last_mask;
+                }
+            }
+            for (p, &v) in new.iter().enumerate().take(bits) {
+                changed |= v != plane(p);
+                self.next[p][w] = v;
+            }
+            alive_next[w] = to_one
+                & if (w + 1) % words == 0 {
+                    last_mask
+                } else {
+                    u64::MAX
+                };
+        }
+        for (plane, next) in self.planes.iter_mut().zip(self.next.iter_mut()) {
+            std::mem::swap(&mut plane.data, next);
+        }
+        self.alive.data = alive_next;
+        self.generation += 1;
+        changed
+    }
+
+    /// Generations so far.
+    pub fn generation(&self) -> usize {
+        self.generation
+    }
+
+    /// Cells in state 1.
+    pub fn population(&self) -> usize {
+        self.alive.population()
+    }
+
+    /// The states as bytes.
+    pub fn cells(&self) -> Array2<u8> {
+        let (rows, cols) = (self.alive.rows, self.alive.cols);
+        Array2::from_shape_fn((rows, cols), |(i, j)| {
+            self.planes
+                .iter()
+                .enumerate()
+                .map(|(p, g)| u8::from(g.get(i, j)) << p)
+                .sum()
+        })
     }
 }

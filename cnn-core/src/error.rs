@@ -135,6 +135,16 @@ pub enum CoreError {
         /// Its value (NaN when it has none).
         value: f64,
     },
+    /// A count setting out of its range.
+    #[error("{what} = {value} is invalid: it must be {rule}")]
+    InvalidCount {
+        /// Which setting.
+        what: &'static str,
+        /// The rejected value.
+        value: usize,
+        /// The range it must lie in.
+        rule: &'static str,
+    },
     /// A boundary that a schedule cannot run with.
     #[error("boundary {boundary} is not supported here: {reason}")]
     UnsupportedBoundary {

@@ -142,3 +142,51 @@ proptest! {
         }
     }
 }
+
+/// A Generations rule written out a byte a cell: 0 dead, 1 alive, 2.. dying.
+fn generations(birth: u16, survive: u16, states: u8) -> impl Fn(u8, &Window<'_, u8>) -> u8 + Sync {
+    move |c: u8, w: &Window<'_, u8>| {
+        let n = w.iter().filter(|&v| v == 1).count() - usize::from(c == 1);
+        match c {
+            0 => u8::from((birth >> n) & 1 == 1),
+            1 if (survive >> n) & 1 == 1 => 1,
+            1 if states > 2 => 2,
+            1 => 0,
+            k if k + 1 < states => k + 1,
+            _ => 0,
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Every Generations rule as bit-planes agrees with the byte engine, serial and parallel.
+    #[test]
+    fn generations_bits_agree_with_bytes(
+        soup in prop::collection::vec(any::<u8>(), 3 * 3..40 * 90),
+        cols in 3usize..90,
+        birth in 0u16..512,
+        survive in 0u16..512,
+        states in 2u8..20,
+        torus in any::<bool>(),
+    ) {
+        let rows = (soup.len() / cols).max(3);
+        prop_assume!(rows * cols <= soup.len());
+        let cells = Array2::from_shape_fn((rows, cols), |(i, j)| soup[i * cols + j] % states);
+        let boundary = if torus { Boundary::Periodic } else { Boundary::Fixed(0) };
+        let rule = FnRule::new(Moore(1), 2, generations(birth, survive, states)).unwrap();
+        let mut reference = Synchronous::new(&rule, cells.clone(), boundary, Execution::Serial).unwrap();
+        let mut serial = cnn_core::BitGenerations::new(cells.view(), birth, survive, states, boundary, Execution::Serial).unwrap();
+        let mut parallel = cnn_core::BitGenerations::new(cells.view(), birth, survive, states, boundary, Execution::Parallel).unwrap();
+        prop_assert_eq!(serial.cells(), cells.clone());
+        for g in 1..=8 {
+            reference.step();
+            serial.step();
+            parallel.step();
+            prop_assert_eq!(&serial.cells(), &reference.state().to_owned(), "generation {}", g);
+            prop_assert_eq!(parallel.cells(), serial.cells());
+        }
+        prop_assert_eq!(serial.population(), reference.state().iter().filter(|&&c| c == 1).count());
+    }
+}

@@ -230,6 +230,11 @@ impl Generations {
         self.states
     }
 
+    /// The birth and survival rule of the live cells.
+    pub fn life(&self) -> &LifeLike {
+        &self.life
+    }
+
     /// The rule in B/S/C notation.
     pub fn notation(&self) -> String {
         format!("{}/C{}", self.life.notation(), self.states)
