@@ -3,6 +3,9 @@
 //! given shape, boundaries, output functions, obstacle masks, and the non-finite numbers that
 //! every entry point must refuse.
 //!
+//! Like proptest's own, the template strategies panic on parameters that describe nothing
+//! (no axes, or more than 2²⁴ taps).
+//!
 //! ```
 //! use cnn_core::strategy::{grid, symmetric_template};
 //! use cnn_core::verify::symmetric;
@@ -23,10 +26,15 @@ use proptest::prelude::*;
 use std::ops::{Range, RangeInclusive};
 
 /// The taps of `Moore(r)` in `ndim` axes, and for each tap the index of its mirror.
+///
+/// # Panics
+/// For `ndim = 0` or more than 2²⁴ taps: strategy parameters, like proptest's own ranges,
+/// are the test author's to get right.
 fn taps(ndim: usize, r: usize) -> (Offsets, Vec<usize>) {
-    let offsets = Moore(r)
-        .offsets(ndim)
-        .unwrap_or_else(|_| unreachable!("Moore(r) has (2r+1)^d offsets"));
+    let offsets = match Moore(r).offsets(ndim) {
+        Ok(o) => o,
+        Err(e) => panic!("template strategy with {ndim} axes and radius {r}: {e}"),
+    };
     let mirror = offsets
         .iter()
         .map(|o| {
@@ -129,8 +137,9 @@ pub fn lattice(
 ) -> impl Strategy<Value = ArrayD<f64>> {
     let n: usize = shape.iter().product();
     proptest::collection::vec(values, n).prop_map(move |v| {
-        ArrayD::from_shape_vec(IxDyn(&shape), v)
-            .unwrap_or_else(|_| unreachable!("one value per cell"))
+        // from_shape_fn visits the cells in C order: one drawn value each.
+        let mut values = v.into_iter();
+        ArrayD::from_shape_fn(IxDyn(&shape), |_| values.next().unwrap_or_default())
     })
 }
 
@@ -141,9 +150,8 @@ pub fn grid(
     values: RangeInclusive<f64>,
 ) -> impl Strategy<Value = Array2<f64>> {
     (rows, cols).prop_flat_map(move |(r, c)| {
-        proptest::collection::vec(values.clone(), r * c).prop_map(move |v| {
-            Array2::from_shape_vec((r, c), v).unwrap_or_else(|_| unreachable!("r·c values"))
-        })
+        proptest::collection::vec(values.clone(), r * c)
+            .prop_map(move |v| Array2::from_shape_fn((r, c), |(i, j)| v[i * c + j]))
     })
 }
 
@@ -165,9 +173,8 @@ pub fn free_mask(
 ) -> impl Strategy<Value = Array2<bool>> {
     let p = density.clamp(0.0, 1.0);
     (rows, cols).prop_flat_map(move |(r, c)| {
-        proptest::collection::vec(proptest::bool::weighted(1.0 - p), r * c).prop_map(move |v| {
-            Array2::from_shape_vec((r, c), v).unwrap_or_else(|_| unreachable!("r·c cells"))
-        })
+        proptest::collection::vec(proptest::bool::weighted(1.0 - p), r * c)
+            .prop_map(move |v| Array2::from_shape_fn((r, c), |(i, j)| v[i * c + j]))
     })
 }
 
