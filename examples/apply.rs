@@ -16,7 +16,7 @@ use cnn::templates::{
     Initial, LIBRARY, PixelMode, Program, Recipe, RunOptions, TemFile, parse_boundary, read_png,
     side_by_side, write_png,
 };
-use cnn::{Boundaries, Boundary, CloningTemplate, Template};
+use cnn::{Boundaries, Boundary};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -204,37 +204,13 @@ fn program(args: &Args) -> Result<(String, Program), String> {
     }
 }
 
-fn matrix(t: &CloningTemplate<f64>) -> String {
-    let r = t.offsets().radius().into_iter().max().unwrap_or(0) as isize;
-    (-r..=r)
-        .map(|i| {
-            (-r..=r)
-                .map(|j| format!("{:7.3}", t.weight_at(&[i, j]).unwrap_or(0.0)))
-                .collect::<Vec<_>>()
-                .join(" ")
-        })
-        .collect::<Vec<_>>()
-        .join("\n    ")
-}
-
-fn show(name: &str, program: &Program, options: &RunOptions, size: Option<(usize, usize)>) {
-    let t = program.template();
-    let initial = match program.initial() {
-        Initial::Input => "the input image".to_string(),
-        Initial::Constant(c) => format!("{c} everywhere"),
-        Initial::Second => "the --initial image".to_string(),
+fn show(program: &Program, options: &RunOptions, size: Option<(usize, usize)>) {
+    // The boundaries actually used: the options' when given.
+    let shown = match options.boundaries {
+        Some(b) => program.clone().with_boundaries(b),
+        None => program.clone(),
     };
-    let b = options.boundaries.unwrap_or(program.boundaries());
-    println!("{name}");
-    println!("  A =\n    {}", matrix(&t.a));
-    println!("  B =\n    {}", matrix(&t.b));
-    println!("  z = {}", t.z);
-    println!("  x(0) = {initial}");
-    println!(
-        "  state boundary {:?}, input boundary {:?}",
-        b.state, b.input
-    );
-    println!("  output {:?}", program.output());
+    println!("{shown}");
     println!(
         "  dt = {} ({:?}), tolerance {}",
         options.dt, options.integrator, options.tolerance
@@ -284,7 +260,7 @@ fn run(argv: &[String]) -> Result<(), String> {
         _ => return Err(format!("expected INPUT.png and OUTPUT.png; {USAGE}")),
     };
     let Some((input_path, output_path)) = paths else {
-        show(&name, &program, &options, None);
+        show(&program, &options, None);
         return Ok(());
     };
     let input = read_png(&input_path).map_err(|e| e.to_string())?;
@@ -316,7 +292,7 @@ fn run(argv: &[String]) -> Result<(), String> {
         }
     }
     if args.show {
-        show(&name, &program, &options, Some(input.dim()));
+        show(&program, &options, Some(input.dim()));
     }
     let second = initial.as_ref().map(|i| i.view());
     let outcome = match (args.time, args.max_steps) {

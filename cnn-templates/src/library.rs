@@ -3,6 +3,13 @@
 //!
 //! Values and conventions are those of `../shared/reference/templates.md`: templates are
 //! correlations, black = +1 and white = −1.
+//!
+//! The boundaries differ from the reference table where the documented behaviour needs it,
+//! and say so: HOLE and CCD_HOR/VERT/DIAG read a white state outside (`Fixed(−1)`), so that
+//! their waves start at the border, and FIGREC a white output outside; CORNER, FIGDEL,
+//! DILATION and EROSION read a white input outside, so that border pixels see white, not
+//! gray, neighbours; EDGE, EDGEGRAY, SHADSIM and PROP1 use zero flux; the rest `Fixed(0)`. Every recipe prints its A, B, z, x(0) and boundaries with
+//! `recipe.program()?.to_string()` (`apply --template NAME --show`).
 
 use crate::error::TemplateError;
 use crate::program::{Outcome, Program};

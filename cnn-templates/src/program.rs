@@ -413,3 +413,58 @@ impl Outcome {
         write_png(path, self.output.view(), mode)
     }
 }
+
+/// A template as a square matrix of its weights, rows top to bottom.
+fn matrix(t: &cnn_core::CloningTemplate<f64>) -> String {
+    use cnn_core::Template;
+    let r = t.offsets().radius().into_iter().max().unwrap_or(0) as isize;
+    (-r..=r)
+        .map(|i| {
+            (-r..=r)
+                .map(|j| format!("{:7.3}", t.weight_at(&[i, j]).unwrap_or(0.0)))
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .collect::<Vec<_>>()
+        .join("\n    ")
+}
+
+/// The program as a user checks it: A, B, z, x(0), the boundaries, the output function and
+/// the time mode.
+///
+/// ```
+/// let edge = cnn_templates::Recipe::lookup("EDGE")?.program()?;
+/// let text = edge.to_string();
+/// assert!(text.contains("z = -1") && text.contains("state boundary ZeroFlux"));
+/// # Ok::<(), cnn_templates::TemplateError>(())
+/// ```
+impl std::fmt::Display for Program {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let t = &self.template;
+        let initial = match self.initial {
+            Initial::Input => "the input image".to_string(),
+            Initial::Constant(c) => format!("{c} everywhere"),
+            Initial::Second => "the second image".to_string(),
+        };
+        writeln!(f, "{}", self.name)?;
+        writeln!(f, "  A =\n    {}", matrix(&t.a))?;
+        writeln!(f, "  B =\n    {}", matrix(&t.b))?;
+        writeln!(f, "  z = {}", t.z)?;
+        writeln!(f, "  x(0) = {initial}")?;
+        writeln!(
+            f,
+            "  state boundary {:?}, input boundary {:?}",
+            self.boundaries.state, self.boundaries.input
+        )?;
+        write!(
+            f,
+            "  output {:?}, {} time",
+            self.output,
+            if self.discrete {
+                "discrete"
+            } else {
+                "continuous"
+            }
+        )
+    }
+}
