@@ -101,6 +101,31 @@ impl BitGrid {
     }
 }
 
+/// Whether a bit stepper on `grid` wraps around (`Periodic`) or has dead cells outside
+/// (`Fixed(0)`); a wrapped axis needs 3 cells. `axes` pairs each lattice axis with its extent.
+fn wraps(boundary: Boundary<u8>, axes: &[(usize, usize)]) -> Result<bool, CoreError> {
+    let torus = match boundary {
+        Boundary::Periodic => true,
+        Boundary::Fixed(0) => false,
+        other => {
+            return Err(CoreError::UnsupportedBoundary {
+                boundary: format!("{other:?}"),
+                reason: "bit-packed automata run on a torus or ring (Periodic) or with dead cells outside (Fixed(0))",
+            });
+        }
+    };
+    if torus {
+        if let Some(&(axis, extent)) = axes.iter().find(|&&(_, extent)| extent < 3) {
+            return Err(CoreError::NeighbourhoodTooWide {
+                axis,
+                width: 3,
+                extent,
+            });
+        }
+    }
+    Ok(torus)
+}
+
 /// An outer-totalistic two-state rule on the Moore neighbourhood, stepped as bits: a dead
 /// cell with `n` live neighbours is born when bit `n` of `birth` is set, a live one survives
 /// when bit `n` of `survive` is set (Conway's Life: birth `1 << 3`, survive `1 << 2 | 1 << 3`).
@@ -143,28 +168,8 @@ impl BitLife {
         boundary: Boundary<u8>,
         exec: Execution,
     ) -> Result<Self, CoreError> {
-        let torus = match boundary {
-            Boundary::Periodic => true,
-            Boundary::Fixed(0) => false,
-            other => {
-                return Err(CoreError::UnsupportedBoundary {
-                    boundary: format!("{other:?}"),
-                    reason: "bit-packed automata run on a torus (Periodic) or with dead cells outside (Fixed(0))",
-                });
-            }
-        };
         let grid = BitGrid::from_cells(cells)?;
-        if torus {
-            for (axis, extent) in [(0, grid.rows), (1, grid.cols)] {
-                if extent < 3 {
-                    return Err(CoreError::NeighbourhoodTooWide {
-                        axis,
-                        width: 3,
-                        extent,
-                    });
-                }
-            }
-        }
+        let torus = wraps(boundary, &[(0, grid.rows), (1, grid.cols)])?;
         let n = grid.data.len();
         Ok(BitLife {
             grid,
@@ -346,20 +351,6 @@ struct Band {
 impl Band {
     /// Steps the rows from `first` into `out` (whole rows); returns whether any changed.
     fn step(&self, first: usize, out: &mut [u64], sums: &RowSums<'_>, rule: &Counts) -> bool {
-        self.step_with(first, out, sums, &|x, ones, twos, fours, eights| {
-            rule.apply(x, ones, twos, fours, eights)
-        })
-    }
-
-    /// Like [`Band::step`], the new word given by `next(x, ones, twos, fours, eights)` from the
-    /// cells and the bit-planes of their live-neighbour count.
-    fn step_with(
-        &self,
-        first: usize,
-        out: &mut [u64],
-        sums: &RowSums<'_>,
-        next: &impl Fn(u64, u64, u64, u64, u64) -> u64,
-    ) -> bool {
         let (rows, words) = (self.rows, self.words);
         let neighbour = |r: isize| -> Option<usize> {
             if (0..rows as isize).contains(&r) {
@@ -405,7 +396,7 @@ impl Band {
                 let fours = t_carry ^ t_carry2;
                 let eights = t_carry & t_carry2;
                 let x = x_row[w];
-                let mut new = next(x, ones, twos, fours, eights);
+                let mut new = rule.apply(x, ones, twos, fours, eights);
                 if w + 1 == words {
                     new &= self.last_mask;
                 }
@@ -458,24 +449,8 @@ impl BitElementary {
         boundary: Boundary<u8>,
         exec: Execution,
     ) -> Result<Self, CoreError> {
-        let torus = match boundary {
-            Boundary::Periodic => true,
-            Boundary::Fixed(0) => false,
-            other => {
-                return Err(CoreError::UnsupportedBoundary {
-                    boundary: format!("{other:?}"),
-                    reason: "bit-packed automata run on a ring (Periodic) or with dead cells outside (Fixed(0))",
-                });
-            }
-        };
         let grid = BitGrid::from_cells(cells.insert_axis(ndarray::Axis(0)))?;
-        if torus && grid.cols < 3 {
-            return Err(CoreError::NeighbourhoodTooWide {
-                axis: 0,
-                width: 3,
-                extent: grid.cols,
-            });
-        }
+        let torus = wraps(boundary, &[(0, grid.cols)])?;
         let n = grid.data.len();
         Ok(BitElementary {
             grid,
@@ -557,18 +532,12 @@ pub struct BitGenerations {
     planes: Vec<BitGrid>,
     alive: BitGrid,
     next: Vec<Vec<u64>>,
-    rule: BitLifeRule,
+    birth: u16,
+    survive: u16,
     states: u8,
     torus: bool,
     exec: Execution,
     generation: usize,
-}
-
-/// Birth and survival masks, shared by the Life and Generations steppers.
-#[derive(Debug, Clone, Copy)]
-struct BitLifeRule {
-    birth: u16,
-    survive: u16,
 }
 
 impl BitGenerations {
@@ -592,25 +561,22 @@ impl BitGenerations {
                 rule: "at least 2",
             });
         }
-        // The boundary and size checks are BitLife's.
-        let probe = BitLife::new(cells, birth, survive, boundary, exec)?;
         let bits = (u32::from(states) - 1).max(1).ilog2() as usize + 1;
         let clamped = cells.mapv(|c| c.min(states - 1));
         let planes = (0..bits)
             .map(|p| BitGrid::from_cells(clamped.mapv(|c| (c >> p) & 1).view()))
             .collect::<Result<Vec<_>, _>>()?;
         let alive = BitGrid::from_cells(clamped.mapv(|c| u8::from(c == 1)).view())?;
+        let torus = wraps(boundary, &[(0, alive.rows), (1, alive.cols)])?;
         let n = alive.data.len();
         Ok(BitGenerations {
             planes,
             alive,
             next: vec![vec![0; n]; bits],
-            rule: BitLifeRule {
-                birth: birth & 0x1ff,
-                survive: survive & 0x1ff,
-            },
+            birth: birth & 0x1ff,
+            survive: survive & 0x1ff,
             states,
-            torus: probe.torus,
+            torus,
             exec,
             generation: 0,
         })
@@ -632,30 +598,20 @@ impl BitGenerations {
             torus: self.torus,
             last_mask: g.last_mask(),
         };
-        let born = Counts::new(self.rule.birth, 0);
-        let stays = Counts::new(0, self.rule.survive);
+        // One pass over the alive plane: for a live cell the rule gives whether it survives,
+        // for any other cell whether it would be born.
+        let rule = Counts::new(self.birth, self.survive);
         let (planes, states) = (&self.planes, u32::from(self.states));
         let bits = planes.len();
-        // Per word: the counts' born and survive masks, then the new planes.
-        let mut counts = vec![(0u64, 0u64); g.data.len()];
+        let mut counts = vec![0u64; g.data.len()];
         let band_rows = match self.exec {
             Execution::Serial => rows,
             _ => rows
                 .div_ceil(4 * rayon::current_num_threads().max(1))
                 .max(8),
         };
-        let fill = |(b, out): (usize, &mut [(u64, u64)])| {
-            let mut born_words = vec![0u64; out.len()];
-            let mut stay_words = vec![0u64; out.len()];
-            shape.step_with(b * band_rows, &mut born_words, &sums, &|_, o, t, f, e| {
-                born.apply(0, o, t, f, e)
-            });
-            shape.step_with(b * band_rows, &mut stay_words, &sums, &|_, o, t, f, e| {
-                stays.apply(u64::MAX, o, t, f, e)
-            });
-            for ((c, b), s) in out.iter_mut().zip(born_words).zip(stay_words) {
-                *c = (b, s);
-            }
+        let fill = |(b, out): (usize, &mut [u64])| {
+            shape.step(b * band_rows, out, &sums, &rule);
         };
         match self.exec {
             Execution::Serial => counts
@@ -670,7 +626,7 @@ impl BitGenerations {
         let last_mask = g.last_mask();
         let mut changed = false;
         let mut alive_next = vec![0u64; g.data.len()];
-        for (w, &(b, s)) in counts.iter().enumerate() {
+        for (w, &r) in counts.iter().enumerate() {
             let plane = |p: usize| planes[p].data[w];
             let is = |v: u32| {
                 (0..bits).fold(u64::MAX, |m, p| {
@@ -684,8 +640,8 @@ impl BitGenerations {
             let (dead, alive) = (is(0), is(1));
             let last = is(states - 1);
             let dying = !dead & !alive;
-            let to_one = (dead & b) | (alive & s);
-            let to_two = if states > 2 { alive & !s } else { 0 };
+            let to_one = (dead | alive) & r;
+            let to_two = if states > 2 { alive & !r } else { 0 };
             let ageing = dying & !last;
             // state + 1 on the ageing cells, bit-sliced: a ripple carry.
             let mut carry = ageing;

@@ -146,7 +146,15 @@ impl Program {
     /// in template radii: a budget of `200 + 40·(rows + cols)/radius` time units, divided by
     /// `dt` in continuous time and taken as a number of steps in discrete time.
     pub fn step_limit(&self, rows: usize, cols: usize, options: &RunOptions) -> usize {
-        step_limit(self.radius(), self.discrete, rows, cols, options)
+        options.max_steps.unwrap_or_else(|| {
+            let time = 200.0 + 40.0 * (rows + cols) as f64 / self.radius() as f64;
+            let steps = if self.discrete {
+                time
+            } else {
+                time / options.dt
+            };
+            steps.ceil() as usize
+        })
     }
 
     /// The network of this program on `input` (x(0) from `second` for [`Initial::Second`]),
@@ -197,15 +205,7 @@ impl Program {
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
     ) -> Result<Outcome, TemplateError> {
-        let network = self.network(input, second, options)?;
-        let (rows, cols) = input.dim();
-        settle(
-            network,
-            self.output,
-            self.discrete,
-            self.step_limit(rows, cols, options),
-            options,
-        )
+        self.settle(input, second, options, false)
     }
 
     /// Like [`Program::run`], but a run that reaches its step limit is an outcome, not an
@@ -220,50 +220,44 @@ impl Program {
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
     ) -> Result<Outcome, TemplateError> {
+        self.settle(input, second, options, true)
+    }
+
+    /// Runs until stable or the step limit: the one run function of recipes, programs and
+    /// `.tem` files. With `partial`, a reached limit is an outcome instead of an error.
+    fn settle(
+        &self,
+        input: ArrayView2<'_, f64>,
+        second: Option<ArrayView2<'_, f64>>,
+        options: &RunOptions,
+        partial: bool,
+    ) -> Result<Outcome, TemplateError> {
         let (rows, cols) = input.dim();
-        let limit = self.step_limit(rows, cols, options);
         let network = self.network(input, second, options)?;
-        let stop = Stop::new(
-            if self.discrete {
-                0.0
-            } else {
-                options.tolerance
-            },
-            limit,
-        )?;
-        let output = self.output;
-        let finish = |state: Option<Array2<f64>>, report: Report, time: f64| {
-            let state = state.ok_or(cnn_core::CoreError::NoSuchLayer {
-                index: 0,
-                layers: 0,
-            })?;
-            Ok(Outcome {
-                output: state.mapv(|x| output.apply(x)),
-                state,
-                steps: report.steps,
-                time,
-                report,
-            })
+        let tolerance = if self.discrete {
+            0.0
+        } else {
+            options.tolerance
         };
+        let stop = Stop::new(tolerance, self.step_limit(rows, cols, options))?;
         let settled = |r: Result<Report, cnn_core::RunError>| match r {
-            Ok(report) => Ok(report),
-            Err(cnn_core::RunError::NotSettled { report, .. }) => Ok(report),
-            Err(e) => Err(TemplateError::Run(e)),
+            Err(cnn_core::RunError::NotSettled { report, .. }) if partial => Ok(report),
+            other => other,
         };
-        if self.discrete {
+        let (report, state, time) = if self.discrete {
             let mut sim = network.discrete();
             let report = settled(sim.run_until_stable(&stop))?;
-            finish(
-                sim.state(0).map(|s| s.to_owned()),
+            (
                 report,
+                sim.state(0).map(|s| s.to_owned()),
                 report.steps as f64,
             )
         } else {
             let mut sim = network.continuous(options.integrator, options.dt)?;
             let report = settled(sim.run_until_stable(&stop))?;
-            let time = sim.time();
-            finish(sim.state(0).map(|s| s.to_owned()), report, time)
-        }
+            (report, sim.state(0).map(|s| s.to_owned()), sim.time())
+        };
+        outcome(state, self.output, report, time)
     }
 
     /// The state at time `t` (in discrete time, after `t` steps, rounded up), settled or not:
@@ -308,27 +302,18 @@ impl Program {
                 residual,
             )
         };
-        let state = state.ok_or(cnn_core::CoreError::NoSuchLayer {
-            index: 0,
-            layers: 0,
-        })?;
-        Ok(Outcome {
-            output: state.mapv(|x| output.apply(x)),
-            state,
+        let report = Report {
             steps,
-            time,
-            report: Report {
-                steps,
-                residual,
-                converged: false,
-                ended: cnn_core::Ended::StepLimit,
-            },
-        })
+            residual,
+            converged: false,
+            ended: cnn_core::Ended::StepLimit,
+        };
+        outcome(state, output, report, time)
     }
 }
 
 /// The largest reach of any of `templates` along any axis, at least 1.
-pub(crate) fn template_radius<'a>(
+fn template_radius<'a>(
     templates: impl IntoIterator<Item = &'a cnn_core::CloningTemplate<f64>>,
 ) -> usize {
     use cnn_core::Template;
@@ -340,40 +325,13 @@ pub(crate) fn template_radius<'a>(
         .max(1)
 }
 
-/// See [`Program::step_limit`].
-pub(crate) fn step_limit(
-    radius: usize,
-    discrete: bool,
-    rows: usize,
-    cols: usize,
-    options: &RunOptions,
-) -> usize {
-    options.max_steps.unwrap_or_else(|| {
-        let time = 200.0 + 40.0 * (rows + cols) as f64 / radius.max(1) as f64;
-        let steps = if discrete { time } else { time / options.dt };
-        steps.ceil() as usize
-    })
-}
-
-/// Runs a single-layer network until stable: the one run function of recipes, programs and
-/// `.tem` files.
-pub(crate) fn settle(
-    network: Network<f64, Ix2>,
+/// The outcome of a run that ended in `state` (the network's layer 0).
+fn outcome(
+    state: Option<Array2<f64>>,
     output: Output,
-    discrete: bool,
-    max_steps: usize,
-    options: &RunOptions,
+    report: Report,
+    time: f64,
 ) -> Result<Outcome, TemplateError> {
-    let (report, state, time) = if discrete {
-        let mut sim = network.discrete();
-        let report = sim.run_until_stable(&Stop::new(0.0, max_steps)?)?;
-        let state = sim.state(0).map(|s| s.to_owned());
-        (report, state, report.steps as f64)
-    } else {
-        let mut sim = network.continuous(options.integrator, options.dt)?;
-        let report = sim.run_until_stable(&Stop::new(options.tolerance, max_steps)?)?;
-        (report, sim.state(0).map(|s| s.to_owned()), sim.time())
-    };
     let state = state.ok_or(cnn_core::CoreError::NoSuchLayer {
         index: 0,
         layers: 0,
