@@ -12,6 +12,8 @@
 //! `agents N, solved S/N, makespan M, sum of costs C`. Bad arguments or files give one line
 //! on stderr and exit code 2; no output file is left half-written.
 
+mod common;
+
 use cnn::planning::mapf::{Mapf, MapfConfig, MapfOutcome, MapfPlan, Moves, Search};
 use cnn::planning::{Cell, GridMap, read_scenarios};
 use cnn::render;
@@ -121,18 +123,7 @@ fn parse(argv: &[String]) -> Result<Args, String> {
 }
 
 fn run(args: &Args) -> Result<(), String> {
-    // Outputs are checked before the run, so that a long run never ends in a write error.
-    for (flag, path) in [("--csv", &args.csv), ("--gif", &args.gif)] {
-        if let Some(path) = path {
-            let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
-            if dir.is_some_and(|d| !d.is_dir()) || path.is_dir() {
-                return Err(format!(
-                    "{flag} {}: no such directory to write into",
-                    path.display()
-                ));
-            }
-        }
-    }
+    common::check_outputs(&[("--csv", &args.csv), ("--gif", &args.gif)])?;
     let map = GridMap::from_file(&args.map).map_err(|e| e.to_string())?;
     let rows = read_scenarios(&args.scen).map_err(|e| e.to_string())?;
     if rows.len() < args.agents {

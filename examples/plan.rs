@@ -13,6 +13,8 @@
 //! collisions counted from the trajectories. Bad arguments or files give one line on stderr
 //! and exit code 2; no output file is left half-written.
 
+mod common;
+
 use cnn::planning::{
     Behaviour, Cell, CommonGoal, Diffusion, Formation, GoalMotion, GridMap, InFormation, Outcome,
     SimConfig, Simulator, Surround, Swarm, count_collisions, random_starts, read_scenarios,
@@ -135,18 +137,7 @@ fn parse(argv: &[String]) -> Result<Args, String> {
 }
 
 fn run(args: &Args) -> Result<(), String> {
-    // Outputs are checked before the run, so that a long run never ends in a write error.
-    for (flag, path) in [("--csv", &args.csv), ("--gif", &args.gif)] {
-        if let Some(path) = path {
-            let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
-            if dir.is_some_and(|d| !d.is_dir()) || path.is_dir() {
-                return Err(format!(
-                    "{flag} {}: no such directory to write into",
-                    path.display()
-                ));
-            }
-        }
-    }
+    common::check_outputs(&[("--csv", &args.csv), ("--gif", &args.gif)])?;
     let map = GridMap::from_file(&args.map).map_err(|e| e.to_string())?;
     let mut config = match args.rule.as_deref() {
         None => SimConfig::for_map(&map),

@@ -4,26 +4,10 @@
 //!
 //! A workspace test: it runs the example binary that `cargo test` builds beside this test.
 
+mod common;
+
+use common::{example, refused, text};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn apply() -> Command {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    let bin = dir
-        .join("examples")
-        .join(format!("apply{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.exists(),
-        "{} is missing: cargo test builds the examples",
-        bin.display()
-    );
-    Command::new(bin)
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
 
 fn dir(test: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("cnn-apply-{}-{test}", std::process::id()));
@@ -41,24 +25,17 @@ fn image(dir: &Path) -> PathBuf {
     path
 }
 
-fn refused(out: &Output, says: &str) {
-    let err = text(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
-    assert_eq!(err.lines().count(), 1, "one line: {err}");
-    assert!(err.contains(says), "{err:?} should say {says:?}");
-}
-
 #[test]
 fn help_list_and_show() {
-    let out = apply().arg("--help").output().unwrap();
+    let out = example("apply").arg("--help").output().unwrap();
     assert!(out.status.success());
     assert!(text(&out.stdout).contains("--state-boundary"));
-    let out = apply().arg("--list").output().unwrap();
+    let out = example("apply").arg("--list").output().unwrap();
     assert!(out.status.success());
     let list = text(&out.stdout);
     assert_eq!(list.lines().count(), cnn::templates::LIBRARY.len());
     assert!(list.lines().any(|l| l.starts_with("EDGE ")));
-    let out = apply()
+    let out = example("apply")
         .args(["--template", "EDGE", "--show"])
         .output()
         .unwrap();
@@ -83,7 +60,7 @@ fn runs_to_a_time_with_a_threshold_and_boundaries() {
     let input = image(&d);
     let out_png = d.join("out.png");
     let run = |extra: &[&str]| {
-        apply()
+        example("apply")
             .args(["--template", "THRESHOLD"])
             .arg(&input)
             .arg(&out_png)
@@ -124,7 +101,7 @@ fn runs_to_a_time_with_a_threshold_and_boundaries() {
 fn initial_is_never_silently_ignored() {
     let d = dir("initial");
     let input = image(&d);
-    let out = apply()
+    let out = example("apply")
         .args(["--template", "EDGE"])
         .arg(&input)
         .arg(d.join("out.png"))
@@ -147,7 +124,7 @@ fn conflicts_and_runs_that_do_not_settle() {
     let input = image(&d);
     let out_png = d.join("out.png");
     let with = |extra: &[&str]| {
-        apply()
+        example("apply")
             .args(["--template", "EDGE"])
             .arg(&input)
             .arg(&out_png)
@@ -171,7 +148,7 @@ fn conflicts_and_runs_that_do_not_settle() {
     refused(&with(&["--tem", "x.tem"]), "one of --template and --tem");
     // PROP1's wave takes longer than 3 steps: without --max-steps nothing is written...
     let prop = |extra: &[&str]| {
-        apply()
+        example("apply")
             .args(["--template", "PROP1"])
             .arg(&input)
             .arg(&out_png)

@@ -6,28 +6,15 @@
 //! A workspace test: it runs the example binary that `cargo test` builds beside this test, on
 //! the maps of `../shared/data/movingai/mapf`.
 
+mod common;
+
+use common::{example, refused, text};
 #[path = "../benches/common/pibt.rs"]
 mod pibt;
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
 type Cell = (usize, usize);
-
-fn mapf() -> Command {
-    // target/<profile>/deps/mapf-HASH → target/<profile>/examples/mapf
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    let bin = dir
-        .join("examples")
-        .join(format!("mapf{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.exists(),
-        "{} is missing: cargo test builds the examples",
-        bin.display()
-    );
-    Command::new(bin)
-}
 
 fn data(name: &str) -> String {
     let p = format!(
@@ -36,10 +23,6 @@ fn data(name: &str) -> String {
     );
     assert!(PathBuf::from(&p).exists(), "{p} is missing");
     p
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
 }
 
 /// The map as `(free, rows, cols)`, read here: `.`, `G` and `S` are passable.
@@ -176,7 +159,7 @@ fn every_benchmark_instance_is_solved_validly_and_no_worse_than_plain_pibt() {
         let (free, _, cols) = read_map(&map_path);
         for &n in counts {
             let csv = dir.join(format!("{map}-{n}.csv"));
-            let out = mapf()
+            let out = example("mapf")
                 .args([
                     &map_path,
                     &scen_path,
@@ -215,55 +198,47 @@ fn every_benchmark_instance_is_solved_validly_and_no_worse_than_plain_pibt() {
     eprintln!("plain PIBT did not finish within 2000 ticks on: {peer_failed:?}");
 }
 
-fn refused(out: &Output, says: &str) {
-    let err = text(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
-    assert_eq!(err.lines().count(), 1, "one line: {err}");
-    assert!(err.contains(says), "{err:?} should say {says:?}");
-    assert!(!err.contains("panicked"), "{err}");
-}
-
 #[test]
 fn help_and_bad_arguments() {
-    let out = mapf().arg("--help").output().unwrap();
+    let out = example("mapf").arg("--help").output().unwrap();
     assert!(out.status.success());
     assert!(text(&out.stdout).contains("usage: mapf MAP.map SCEN.scen"));
     let map = data("random-32-32-10.map");
     let scen = data("random-32-32-10-random-1.scen");
     refused(
-        &mapf().args([&map, &scen]).output().unwrap(),
+        &example("mapf").args([&map, &scen]).output().unwrap(),
         "--agents is needed",
     );
     refused(
-        &mapf()
+        &example("mapf")
             .args([&map, &scen, "--agents", "0"])
             .output()
             .unwrap(),
         "positive integer",
     );
     refused(
-        &mapf()
+        &example("mapf")
             .args([&map, &scen, "--agents", "100000"])
             .output()
             .unwrap(),
         "has only",
     );
     refused(
-        &mapf()
+        &example("mapf")
             .args([&map, &scen, "--agents", "5", "--moves", "6"])
             .output()
             .unwrap(),
         "--moves is 4 or 8",
     );
     refused(
-        &mapf()
+        &example("mapf")
             .args([&map, "/nonexistent.scen", "--agents", "5"])
             .output()
             .unwrap(),
         "nonexistent",
     );
     refused(
-        &mapf()
+        &example("mapf")
             .args([
                 &data("maze-32-32-2.map"),
                 &data("warehouse-10-20-10-2-1-even-1.scen"),
@@ -275,7 +250,7 @@ fn help_and_bad_arguments() {
         "map",
     );
     refused(
-        &mapf()
+        &example("mapf")
             .args([
                 &map,
                 &scen,
@@ -295,7 +270,7 @@ fn the_paper_rule_and_an_animation() {
     let dir = std::env::temp_dir().join(format!("cnn-mapf-gif-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let gif = dir.join("run.gif");
-    let out = mapf()
+    let out = example("mapf")
         .args([
             &data("maze-32-32-2.map"),
             &data("maze-32-32-2-even-1.scen"),

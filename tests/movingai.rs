@@ -4,21 +4,11 @@
 //! A workspace test: it runs the example binary that `cargo test` builds beside this test, on
 //! `../shared/data/movingai/dao/arena.map`.
 
-use std::process::Command;
+mod common;
 
 fn movingai(extra: &[&str]) -> (String, String) {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    let bin = dir
-        .join("examples")
-        .join(format!("movingai{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.exists(),
-        "{} is missing: cargo test builds the examples",
-        bin.display()
-    );
     let data = format!("{}/../shared/data/movingai/dao", env!("CARGO_MANIFEST_DIR"));
-    let out = Command::new(bin)
+    let out = common::example("movingai")
         .args([
             format!("{data}/arena.map"),
             format!("{data}/arena.map.scen"),

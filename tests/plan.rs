@@ -4,23 +4,10 @@
 //! A workspace test: it runs the example binary that `cargo test` builds beside this test, on
 //! a map from `../shared/data/movingai`.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn plan() -> Command {
-    // target/<profile>/deps/plan-HASH → target/<profile>/examples/plan
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    let bin = dir
-        .join("examples")
-        .join(format!("plan{}", std::env::consts::EXE_SUFFIX));
-    assert!(
-        bin.exists(),
-        "{} is missing: cargo test builds the examples",
-        bin.display()
-    );
-    Command::new(bin)
-}
+use common::{example, refused, text};
+use std::path::PathBuf;
 
 fn map() -> String {
     let p = format!(
@@ -31,21 +18,9 @@ fn map() -> String {
     p
 }
 
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn refused(out: &Output, says: &str) {
-    let err = text(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
-    assert_eq!(err.lines().count(), 1, "one line: {err}");
-    assert!(err.contains(says), "{err:?} should say {says:?}");
-    assert!(!err.contains("panicked"), "{err}");
-}
-
 #[test]
 fn help_goes_to_stdout() {
-    let out = plan().arg("--help").output().unwrap();
+    let out = example("plan").arg("--help").output().unwrap();
     assert!(out.status.success());
     assert!(text(&out.stdout).contains("usage: plan MAP.map"));
 }
@@ -55,7 +30,7 @@ fn a_run_ends_with_its_summary_line_and_writes_every_tick() {
     let dir = std::env::temp_dir().join(format!("cnn-plan-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("run.csv");
-    let out = plan()
+    let out = example("plan")
         .args([
             &map(),
             "--robots",
@@ -95,7 +70,7 @@ fn robots_can_start_on_a_scenario_files_starts() {
         "{}/../shared/data/movingai/mapf/random-64-64-20-even-1.scen",
         env!("CARGO_MANIFEST_DIR")
     );
-    let out = plan()
+    let out = example("plan")
         .args([
             &map(),
             "--robots",
@@ -119,53 +94,77 @@ fn robots_can_start_on_a_scenario_files_starts() {
 
 #[test]
 fn bad_arguments_and_files_get_one_line_and_exit_2() {
-    refused(&plan().output().unwrap(), "no map given");
-    refused(&plan().arg("no-such.map").output().unwrap(), "no-such.map");
+    refused(&example("plan").output().unwrap(), "no map given");
     refused(
-        &plan()
+        &example("plan").arg("no-such.map").output().unwrap(),
+        "no-such.map",
+    );
+    refused(
+        &example("plan")
             .args([&map(), "--behaviour", "dance"])
             .output()
             .unwrap(),
         "--behaviour",
     );
     refused(
-        &plan().args([&map(), "--robots", "-3"]).output().unwrap(),
+        &example("plan")
+            .args([&map(), "--robots", "-3"])
+            .output()
+            .unwrap(),
         "--robots",
     );
     refused(
-        &plan().args([&map(), "--robots", "0"]).output().unwrap(),
+        &example("plan")
+            .args([&map(), "--robots", "0"])
+            .output()
+            .unwrap(),
         "--robots",
     );
     refused(
-        &plan().args([&map(), "--goal", "1;2"]).output().unwrap(),
+        &example("plan")
+            .args([&map(), "--goal", "1;2"])
+            .output()
+            .unwrap(),
         "--goal",
     );
     refused(
-        &plan().args([&map(), "--goal", "999,999"]).output().unwrap(),
+        &example("plan")
+            .args([&map(), "--goal", "999,999"])
+            .output()
+            .unwrap(),
         "outside",
     );
     refused(
-        &plan().args([&map(), "--rule", "fast"]).output().unwrap(),
+        &example("plan")
+            .args([&map(), "--rule", "fast"])
+            .output()
+            .unwrap(),
         "--rule",
     );
     refused(
-        &plan().args([&map(), "--max-ticks", "0"]).output().unwrap(),
+        &example("plan")
+            .args([&map(), "--max-ticks", "0"])
+            .output()
+            .unwrap(),
         "--max-ticks",
     );
     refused(
-        &plan()
+        &example("plan")
             .args([&map(), "--robots", "100000"])
             .output()
             .unwrap(),
         "cannot place",
     );
     refused(
-        &plan().args([&map(), "--frobnicate"]).output().unwrap(),
+        &example("plan")
+            .args([&map(), "--frobnicate"])
+            .output()
+            .unwrap(),
         "unknown option",
     );
     // A CSV that cannot be written: the error names it, and nothing is left behind.
     let missing = std::env::temp_dir().join("cnn-no-such-dir").join("out.csv");
-    let out = plan()
+    let out = example("plan")
         .args([&map(), "--robots", "3", "--csv"])
         .arg(&missing)
         .output()

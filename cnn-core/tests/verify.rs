@@ -157,7 +157,7 @@ proptest! {
             let report = sim.run_until_stable(&Stop::new(tol, 100_000).unwrap()).unwrap();
             let x = sim.state(0).unwrap().to_owned();
             let y = x.mapv(|v| v.clamp(-1.0, 1.0));
-            let star = correlate_periodic(&a, &y) + correlate_fixed0(&b, &u) + z;
+            let star = correlate(&a, &y, true) + correlate(&b, &u, false) + z;
             let off = (&x - &star).iter().fold(0.0f64, |m, v| m.max(v.abs()));
             prop_assert!(off <= tol, "{integrator:?}: |x − x*| = {off}, {report:?}");
         }
@@ -211,34 +211,20 @@ proptest! {
     }
 }
 
-/// `Σ_k a_k · y[c + k]` on a torus, written out.
-fn correlate_periodic(t: &CloningTemplate<f64>, y: &Array2<f64>) -> Array2<f64> {
+/// `Σ_k a_k · y[c + k]` over a 3 × 3 template, written out: on a torus, or with 0 outside.
+fn correlate(t: &CloningTemplate<f64>, y: &Array2<f64>, torus: bool) -> Array2<f64> {
     let (r, c) = y.dim();
-    Array2::from_shape_fn((r, c), |(i, j)| {
-        (-1..=1isize)
-            .flat_map(|di| (-1..=1isize).map(move |dj| (di, dj)))
-            .map(|(di, dj)| {
-                let w = t.weight_at(&[di, dj]).unwrap_or(0.0);
-                let (p, q) = (
-                    (i as isize + di).rem_euclid(r as isize) as usize,
-                    (j as isize + dj).rem_euclid(c as isize) as usize,
-                );
-                w * y[(p, q)]
-            })
-            .sum()
-    })
-}
-
-/// `Σ_k b_k · u[c + k]` with 0 outside, written out.
-fn correlate_fixed0(t: &CloningTemplate<f64>, u: &Array2<f64>) -> Array2<f64> {
-    let (r, c) = u.dim();
+    let (rows, cols) = (r as isize, c as isize);
     Array2::from_shape_fn((r, c), |(i, j)| {
         (-1..=1isize)
             .flat_map(|di| (-1..=1isize).map(move |dj| (di, dj)))
             .filter_map(|(di, dj)| {
-                let (p, q) = (i as isize + di, j as isize + dj);
-                let inside = (0..r as isize).contains(&p) && (0..c as isize).contains(&q);
-                inside.then(|| t.weight_at(&[di, dj]).unwrap_or(0.0) * u[(p as usize, q as usize)])
+                let (mut p, mut q) = (i as isize + di, j as isize + dj);
+                if torus {
+                    (p, q) = (p.rem_euclid(rows), q.rem_euclid(cols));
+                }
+                let inside = (0..rows).contains(&p) && (0..cols).contains(&q);
+                inside.then(|| t.weight_at(&[di, dj]).unwrap_or(0.0) * y[(p as usize, q as usize)])
             })
             .sum()
     })
