@@ -42,6 +42,7 @@ macro_rules! float_cell {
             fn to_f64(self) -> f64 { self as f64 }
             #[inline]
             fn is_finite(self) -> bool { <$t>::is_finite(self) }
+            #[inline(always)]
             fn max_distance(a: &[Self], b: &[Self]) -> f64 {
                 // Eight lanes, so that the loop vectorises; NaN is counted apart because a
                 // vector max drops it.

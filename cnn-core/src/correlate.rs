@@ -69,16 +69,22 @@ fn correlate_from<S: Semiring<T>, T: Real, D: Dimension>(
         .collect();
     let mut out = vec![init; flat.len()];
     let geom = &halo.geom;
-    for_each_row(exec, &mut out, geom.cols, |row, acc| {
-        let window = RowWindow {
-            halo: &halo.data,
-            taps: &taps,
-            base: geom.row_base(row),
-            first_cell: row * geom.cols,
-            len: geom.cols,
-        };
-        kernel.accumulate_row::<S>(acc, &window);
-        0.0
-    });
+    for_each_row(
+        exec,
+        &mut out,
+        geom.cols,
+        #[inline(always)]
+        |row, acc| {
+            let window = RowWindow {
+                halo: &halo.data,
+                taps: &taps,
+                base: geom.row_base(row),
+                first_cell: row * geom.cols,
+                len: geom.cols,
+            };
+            kernel.accumulate_row::<S>(acc, &window);
+            0.0
+        },
+    );
     Array::from_shape_vec(src.raw_dim(), out).map_err(|_| CoreError::TooLarge { shape })
 }

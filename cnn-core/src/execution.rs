@@ -40,6 +40,31 @@ pub(crate) fn min_items(cells_per_item: usize, floor: usize) -> usize {
     (MIN_TASK_CELLS / cells_per_item.max(1)).max(floor)
 }
 
+/// Runs `f` compiled for the widest vector instructions this CPU has (chosen at run time;
+/// plain code without the `simd` feature). Only code inlined into `f` is widened, so the row
+/// kernels it runs are `#[inline(always)]` down to their arithmetic.
+#[inline(always)]
+pub(crate) fn vectorised<R>(f: impl FnOnce() -> R) -> R {
+    #[cfg(all(feature = "simd", test))]
+    if SCALAR.get() {
+        return f();
+    }
+    #[cfg(feature = "simd")]
+    {
+        pulp::Arch::new().dispatch(f)
+    }
+    #[cfg(not(feature = "simd"))]
+    {
+        f()
+    }
+}
+
+#[cfg(all(feature = "simd", test))]
+thread_local! {
+    /// Set by the tests that compare the vectorised kernels with their scalar twins.
+    pub(crate) static SCALAR: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 /// Calls `f(row, chunk)` on every row-sized chunk of `out` and returns the largest value `f`
 /// returns (NaN sticky). In parallel each task takes at least [`MIN_TASK_CELLS`] cells (and 4
 /// rows), so a small lattice runs as one task; the arithmetic is the same either way.
@@ -54,12 +79,22 @@ where
             .par_chunks_mut(cols)
             .with_min_len(min_items(cols, 4))
             .enumerate()
-            .map(|(i, row)| f(i, row))
+            .map(|(i, row)| {
+                vectorised(
+                    #[inline(always)]
+                    || f(i, row),
+                )
+            })
             .reduce(|| 0.0, max_residual),
         _ => out
             .chunks_mut(cols)
             .enumerate()
-            .map(|(i, row)| f(i, row))
+            .map(|(i, row)| {
+                vectorised(
+                    #[inline(always)]
+                    || f(i, row),
+                )
+            })
             .fold(0.0, max_residual),
     }
 }

@@ -357,9 +357,14 @@ impl<T: crate::Cell> Halo<T> {
         let g = &self.geom;
         let (cols, inner) = (g.cols, &g.inner);
         let fill_slab = |slab: &mut [T], src: &[T]| {
-            for &(lo, po) in inner {
-                f(&src[lo..lo + cols], &mut slab[po..po + cols]);
-            }
+            crate::execution::vectorised(
+                #[inline(always)]
+                || {
+                    for &(lo, po) in inner {
+                        f(&src[lo..lo + cols], &mut slab[po..po + cols]);
+                    }
+                },
+            );
         };
         let end = g.pstart + g.pslab * (g.len / g.lslab);
         let region = &mut self.data[g.pstart..end];

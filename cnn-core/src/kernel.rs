@@ -127,7 +127,7 @@ impl<T: Cell> Kernel<T> {
 
     /// `acc[j] ⊕= ⊕_k w_k ⊗ tap_k[j]` over a row, taps in order. The window's taps must be this
     /// kernel's offsets.
-    #[inline]
+    #[inline(always)]
     pub fn accumulate_row<S: Semiring<T>>(&self, acc: &mut [T], win: &RowWindow<'_, T>) {
         if self.scalar && self.weights.len() <= MAX_BLOCKED_TAPS {
             self.accumulate_row_blocked::<S>(acc, win);
@@ -164,6 +164,7 @@ impl<T: Cell> Kernel<T> {
     /// [`Kernel::accumulate_row`] for cloning kernels, register-blocked: a chunk of cells stays
     /// in registers while every tap is added in order, so each cell is loaded and stored once
     /// rather than once per tap. Per cell the arithmetic is that of `accumulate_cell`.
+    #[inline(always)]
     fn accumulate_row_blocked<S: Semiring<T>>(&self, acc: &mut [T], win: &RowWindow<'_, T>) {
         self.blocked::<S>(acc, win, None, |_, _| {});
     }
@@ -178,7 +179,7 @@ impl<T: Cell> Kernel<T> {
     /// `finish(offset_in_row, chunk)`, and is stored once.
     ///
     /// Only for kernels where [`Kernel::can_block`] holds.
-    #[inline]
+    #[inline(always)]
     pub fn blocked<S: Semiring<T>>(
         &self,
         out: &mut [T],

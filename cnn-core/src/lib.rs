@@ -20,6 +20,8 @@ mod rule;
 mod run;
 mod schedule;
 mod semiring;
+#[cfg(all(test, feature = "simd"))]
+mod simd_twin;
 #[cfg(feature = "proptest")]
 pub mod strategy;
 mod template;

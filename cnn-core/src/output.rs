@@ -92,6 +92,7 @@ impl Output {
     /// Applies the output function to a whole slice, `out[i] = f(x[i])`.
     ///
     /// The loop is specialised per variant so that it vectorises.
+    #[inline(always)]
     pub fn apply_slice<T: Real>(self, x: &[T], out: &mut [T]) {
         let each = |f: &dyn Fn(T) -> T, out: &mut [T]| {
             for (o, &v) in out.iter_mut().zip(x) {

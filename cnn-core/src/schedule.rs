@@ -315,19 +315,25 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Stepper for Synchronous<T, D, R> {
                 let geom = &halo.geom;
                 let cols = geom.cols;
                 let (halo_ref, state_ref) = (&*halo, &*state);
-                let r = for_each_row(exec, next, cols, |row, out| {
-                    let first = row * cols;
-                    let window = RowWindow {
-                        halo: &halo_ref.data,
-                        taps,
-                        base: geom.row_base(row),
-                        first_cell: first,
-                        len: cols,
-                    };
-                    let current = &state_ref[first..first + cols];
-                    rule.next_row(current, &window, out);
-                    T::max_distance(current, out)
-                });
+                let r = for_each_row(
+                    exec,
+                    next,
+                    cols,
+                    #[inline(always)]
+                    |row, out| {
+                        let first = row * cols;
+                        let window = RowWindow {
+                            halo: &halo_ref.data,
+                            taps,
+                            base: geom.row_base(row),
+                            first_cell: first,
+                            len: cols,
+                        };
+                        let current = &state_ref[first..first + cols];
+                        rule.next_row(current, &window, out);
+                        T::max_distance(current, out)
+                    },
+                );
                 std::mem::swap(state, next);
                 halo.fill_from(state, |x, out| rule.source_row(x, out), exec);
                 r

@@ -64,7 +64,7 @@ impl<'a, T: Copy> RowWindow<'a, T> {
     ///
     /// # Panics
     /// When `k` is not a tap index.
-    #[inline]
+    #[inline(always)]
     pub fn tap(&self, k: usize) -> &'a [T] {
         let start = (self.base as isize + self.taps[k]) as usize;
         &self.halo[start..start + self.len]

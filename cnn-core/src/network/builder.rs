@@ -359,10 +359,16 @@ impl<T: Real, D: Dimension> NetworkBuilder<T, D> {
             let layer = &mut layers[*to];
             if constant {
                 let cols = halos[*to].geom.cols;
-                for_each_row(self.exec, &mut layer.bias, cols, |row, acc| {
-                    compiled.accumulate(&sources, row, acc);
-                    0.0
-                });
+                for_each_row(
+                    self.exec,
+                    &mut layer.bias,
+                    cols,
+                    #[inline(always)]
+                    |row, acc| {
+                        compiled.accumulate(&sources, row, acc);
+                        0.0
+                    },
+                );
             } else {
                 layer.interactions.push(compiled);
                 layer.nonlinear = true;

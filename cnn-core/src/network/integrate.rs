@@ -272,15 +272,29 @@ fn advance<T: Real>(
     new: impl Fn(usize, T) -> T + Sync + Send,
 ) -> f64 {
     let inv_dt = 1.0 / dt.to_f64();
-    for_each_row(exec, x, cols, |row, xr| {
-        let first = row * cols;
-        xr.iter_mut().enumerate().fold(0.0, |m, (j, xv)| {
-            let updated = new(first + j, *xv);
-            let r = xv.distance(updated) * inv_dt;
-            *xv = updated;
-            max_residual(m, r)
-        })
-    })
+    for_each_row(
+        exec,
+        x,
+        cols,
+        #[inline(always)]
+        |row, xr| {
+            // In chunks: the update, then the chunk's largest change, each a loop that
+            // vectorises (a fold that carries the residual cell by cell does not).
+            const CHUNK: usize = 64;
+            let mut old = [T::zero(); CHUNK];
+            let mut largest = 0.0;
+            for (c, chunk) in xr.chunks_mut(CHUNK).enumerate() {
+                let first = row * cols + c * CHUNK;
+                let old = &mut old[..chunk.len()];
+                old.copy_from_slice(chunk);
+                for (j, xv) in chunk.iter_mut().enumerate() {
+                    *xv = new(first + j, *xv);
+                }
+                largest = max_residual(largest, T::max_distance(old, chunk));
+            }
+            largest * inv_dt
+        },
+    )
 }
 
 impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
@@ -385,25 +399,31 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
             let tol = self.tolerance;
             let b5 = DP_A[5];
             let (x, tmp, k) = (&self.x, &self.tmp, &self.k);
-            let error = for_each_row(exec, &mut self.next, cols, |row, out| {
-                let first = row * cols;
-                let mut worst = 0.0f64;
-                for (j, o) in out.iter_mut().enumerate() {
-                    let c = first + j;
-                    let mut e = T::zero();
-                    for (s, &b4) in DP_B4.iter().enumerate() {
-                        let b = b5.get(s).copied().unwrap_or(0.0);
-                        e = e + real::<T>(b - b4) * k[s][c];
+            let error = for_each_row(
+                exec,
+                &mut self.next,
+                cols,
+                #[inline(always)]
+                |row, out| {
+                    let first = row * cols;
+                    let mut worst = 0.0f64;
+                    for (j, o) in out.iter_mut().enumerate() {
+                        let c = first + j;
+                        let mut e = T::zero();
+                        for (s, &b4) in DP_B4.iter().enumerate() {
+                            let b = b5.get(s).copied().unwrap_or(0.0);
+                            e = e + real::<T>(b - b4) * k[s][c];
+                        }
+                        let size =
+                            crate::Cell::to_f64(x[c].abs()).max(crate::Cell::to_f64(tmp[c].abs()));
+                        let scale = tol * (1.0 + size);
+                        let r = crate::Cell::to_f64((e * ht).abs()) / scale;
+                        worst = max_residual(worst, r);
+                        *o = tmp[c];
                     }
-                    let size =
-                        crate::Cell::to_f64(x[c].abs()).max(crate::Cell::to_f64(tmp[c].abs()));
-                    let scale = tol * (1.0 + size);
-                    let r = crate::Cell::to_f64((e * ht).abs()) / scale;
-                    worst = max_residual(worst, r);
-                    *o = tmp[c];
-                }
-                worst
-            });
+                    worst
+                },
+            );
             // An infinite estimate of a finite candidate only means a tolerance too small to
             // measure against: reject the step. A non-finite candidate is divergence.
             let error = if error.is_finite() || error.is_nan() {
@@ -452,29 +472,41 @@ const MIN_STEP: f64 = 1e-12;
 
 /// `tmp = x + Σ_j c_j k_j`, the terms added in order.
 fn combine<T: Real>(exec: Execution, tmp: &mut [T], x: &[T], k: &[Vec<T>], c: &[T], cols: usize) {
-    for_each_row(exec, tmp, cols, |row, t| {
-        let first = row * cols;
-        for (j, t) in t.iter_mut().enumerate() {
-            let i = first + j;
-            let mut acc = T::zero();
-            for (kj, &cj) in k.iter().zip(c) {
-                acc = acc + cj * kj[i];
+    for_each_row(
+        exec,
+        tmp,
+        cols,
+        #[inline(always)]
+        |row, t| {
+            let first = row * cols;
+            for (j, t) in t.iter_mut().enumerate() {
+                let i = first + j;
+                let mut acc = T::zero();
+                for (kj, &cj) in k.iter().zip(c) {
+                    acc = acc + cj * kj[i];
+                }
+                *t = x[i] + acc;
             }
-            *t = x[i] + acc;
-        }
-        0.0
-    });
+            0.0
+        },
+    );
 }
 
 /// `tmp = x + h·k`.
 fn stage<T: Real>(exec: Execution, tmp: &mut [T], x: &[T], k: &[T], h: T, cols: usize) {
-    for_each_row(exec, tmp, cols, |row, t| {
-        let first = row * cols;
-        for ((t, &xv), &kv) in t.iter_mut().zip(&x[first..]).zip(&k[first..]) {
-            *t = xv + h * kv;
-        }
-        0.0
-    });
+    for_each_row(
+        exec,
+        tmp,
+        cols,
+        #[inline(always)]
+        |row, t| {
+            let first = row * cols;
+            for ((t, &xv), &kv) in t.iter_mut().zip(&x[first..]).zip(&k[first..]) {
+                *t = xv + h * kv;
+            }
+            0.0
+        },
+    );
 }
 
 /// A network stepped in discrete time (a DT-CNN, single- or multi-layer).

@@ -32,6 +32,7 @@ pub(crate) struct Link<T> {
 
 impl<T: Real> Link<T> {
     /// `acc += A ⊛ halo` over lattice row `row`, whose first cell is `first`.
+    #[inline(always)]
     fn accumulate(&self, halo: &Halo<T>, row: usize, first: usize, acc: &mut [T]) {
         let window = RowWindow {
             halo: &halo.data,
@@ -102,6 +103,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
             let output = self.layers[m].output;
             halo.fill_from(
                 &x[m * n..(m + 1) * n],
+                #[inline(always)]
                 |v, out| output.apply_slice(v, out),
                 exec,
             );
@@ -110,6 +112,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
             let m = *m;
             halo.fill_from(
                 &x[m * n..(m + 1) * n],
+                #[inline(always)]
                 |v, out| out.copy_from_slice(v),
                 exec,
             );
@@ -126,38 +129,44 @@ impl<T: Real, D: Dimension> Network<T, D> {
         for (k, layer) in self.layers.iter().enumerate() {
             let xk = &x[k * n..(k + 1) * n];
             let cols = self.halos[k].geom.cols;
-            for_each_row(exec, &mut out[k * n..(k + 1) * n], cols, |row, acc| {
-                let first = row * cols;
-                acc.copy_from_slice(&layer.bias[first..first + cols]);
-                for link in &layer.links {
-                    let halo = &sources.outputs[link.from];
-                    link.accumulate(halo, row, first, acc);
-                }
-                for interaction in &layer.interactions {
-                    interaction.accumulate(&sources, row, acc);
-                }
-                for line in delays.iter().filter(|l| l.to == k) {
-                    line.link.accumulate(&line.halo, row, first, acc);
-                }
-                let xr = &xk[first..first + cols];
-                if mode == Mode::Continuous {
-                    for (a, &xv) in acc.iter_mut().zip(xr) {
-                        *a = *a - xv;
+            for_each_row(
+                exec,
+                &mut out[k * n..(k + 1) * n],
+                cols,
+                #[inline(always)]
+                |row, acc| {
+                    let first = row * cols;
+                    acc.copy_from_slice(&layer.bias[first..first + cols]);
+                    for link in &layer.links {
+                        let halo = &sources.outputs[link.from];
+                        link.accumulate(halo, row, first, acc);
                     }
-                }
-                if let Some(fixed) = &layer.fixed {
-                    for ((a, &xv), &f) in acc.iter_mut().zip(xr).zip(&fixed[first..]) {
-                        if f {
-                            *a = if mode == Mode::Continuous {
-                                T::zero()
-                            } else {
-                                xv
-                            };
+                    for interaction in &layer.interactions {
+                        interaction.accumulate(&sources, row, acc);
+                    }
+                    for line in delays.iter().filter(|l| l.to == k) {
+                        line.link.accumulate(&line.halo, row, first, acc);
+                    }
+                    let xr = &xk[first..first + cols];
+                    if mode == Mode::Continuous {
+                        for (a, &xv) in acc.iter_mut().zip(xr) {
+                            *a = *a - xv;
                         }
                     }
-                }
-                0.0
-            });
+                    if let Some(fixed) = &layer.fixed {
+                        for ((a, &xv), &f) in acc.iter_mut().zip(xr).zip(&fixed[first..]) {
+                            if f {
+                                *a = if mode == Mode::Continuous {
+                                    T::zero()
+                                } else {
+                                    xv
+                                };
+                            }
+                        }
+                    }
+                    0.0
+                },
+            );
         }
     }
 

@@ -1,0 +1,139 @@
+//! The vectorised row kernels against their scalar twins.
+//!
+//! With the `simd` feature every row kernel runs through [`crate::execution::vectorised`],
+//! compiled a second time for AVX2 and chosen at run time. Rust does not contract or reorder
+//! floating-point operations, so the wide code must give the scalar code's results bit for
+//! bit. These tests run each path twice on one thread, once with the scalar override set, and
+//! compare every value and residual.
+
+use crate::execution::SCALAR;
+use crate::{
+    Boundary, CloningTemplate, DtCnnRule, Execution, GatedTemplate, Integrator, MaxPlusRule, Moore,
+    NetworkBuilder, Output, Stepper, SumProduct, Synchronous, correlate,
+};
+use ndarray::{Array2, ArrayViewD};
+use proptest::prelude::*;
+
+/// Runs `f` with the vectorised kernels, then with the scalar ones, and returns both results.
+fn both<R>(f: impl Fn() -> R) -> (R, R) {
+    let wide = f();
+    SCALAR.set(true);
+    let scalar = f();
+    SCALAR.set(false);
+    (wide, scalar)
+}
+
+/// Bitwise equality, NaN included.
+fn same(a: ArrayViewD<'_, f32>, b: ArrayViewD<'_, f32>) -> bool {
+    a.shape() == b.shape()
+        && a.iter()
+            .zip(b.iter())
+            .all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+/// `steps` steps of `stepper`: the states after each, as bits, and the residuals.
+fn trace<S: Stepper<Cell = f32>>(mut stepper: S, steps: usize) -> (Vec<Vec<u32>>, Vec<u64>) {
+    let mut states = Vec::new();
+    let mut residuals = Vec::new();
+    for _ in 0..steps {
+        residuals.push(stepper.step().to_bits());
+        states.push(stepper.view().iter().map(|v| v.to_bits()).collect());
+    }
+    (states, residuals)
+}
+
+fn template(weights: &[f32], offset: usize) -> CloningTemplate<f32> {
+    let mut k = offset;
+    CloningTemplate::from_fn(Moore(1), 2, |_| {
+        k += 1;
+        weights[k % weights.len()]
+    })
+    .unwrap_or_else(|e| panic!("a finite 3 × 3 template: {e}"))
+}
+
+fn lattice() -> impl Strategy<Value = Array2<f32>> {
+    (1usize..20, 1usize..90).prop_flat_map(|(r, c)| {
+        prop::collection::vec(-2.0f32..2.0, r * c)
+            .prop_map(move |v| Array2::from_shape_vec((r, c), v).unwrap_or_default())
+    })
+}
+
+fn boundary() -> impl Strategy<Value = Boundary<f32>> {
+    prop_oneof![
+        Just(Boundary::ZeroFlux),
+        Just(Boundary::Periodic),
+        (-1.0f32..1.0).prop_map(Boundary::Fixed),
+    ]
+}
+
+fn output() -> impl Strategy<Value = Output> {
+    prop_oneof![
+        Just(Output::Saturation),
+        Just(Output::Identity),
+        Just(Output::Abs),
+        Just(Output::Sign),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    #[test]
+    fn continuous_and_discrete_steps_match_their_scalar_twins(
+        u in lattice(),
+        weights in prop::collection::vec(-1.5f32..1.5, 18),
+        z in -1.0f32..1.0,
+        boundary in boundary(),
+        output in output(),
+    ) {
+        // Periodic axes must be at least as wide as the template.
+        prop_assume!(boundary != Boundary::Periodic || u.nrows() >= 3 && u.ncols() >= 3);
+        let net = || {
+            let mut b = NetworkBuilder::new(u.raw_dim(), Execution::Serial).unwrap();
+            let layer = b.layer(u.mapv(|v| 0.5 * v), output, boundary).unwrap();
+            b.feedback(layer, layer, &template(&weights, 0)).unwrap();
+            b.control(layer, &template(&weights, 9), u.view(), boundary).unwrap();
+            b.bias(layer, z).unwrap();
+            b.build().unwrap()
+        };
+        for integrator in [Integrator::Euler, Integrator::Rk4, Integrator::Dopri5] {
+            let (wide, scalar) = both(|| trace(net().continuous(integrator, 0.05).unwrap(), 4));
+            prop_assert_eq!(wide, scalar, "{:?}", integrator);
+        }
+        let (wide, scalar) = both(|| trace(net().discrete(), 4));
+        prop_assert_eq!(wide, scalar);
+    }
+
+    #[test]
+    fn synchronous_rules_and_correlation_match_their_scalar_twins(
+        x in lattice(),
+        weights in prop::collection::vec(-1.5f32..1.5, 18),
+        boundary in boundary(),
+    ) {
+        prop_assume!(boundary != Boundary::Periodic || x.nrows() >= 3 && x.ncols() >= 3);
+        let a = template(&weights, 0);
+        let (wide, scalar) = both(|| {
+            correlate::<SumProduct, _, _>(&a, x.view(), boundary, Execution::Serial).unwrap()
+        });
+        prop_assert!(same(wide.view().into_dyn(), scalar.view().into_dyn()));
+
+        let dt = DtCnnRule::new(&a, x.view(), Output::Saturation).unwrap();
+        let (wide, scalar) = both(|| {
+            trace(Synchronous::new(dt.clone(), x.clone(), boundary, Execution::Serial).unwrap(), 4)
+        });
+        prop_assert_eq!(wide, scalar);
+
+        let mut k = 0;
+        let gated = GatedTemplate::from_fn(a.clone(), x.raw_dim(), |_, _| {
+            k += 1;
+            k % 3 != 0
+        })
+        .unwrap();
+        let gain = x.mapv(|v| if v > 1.5 { -1.0 } else { 0.0 });
+        let rule = MaxPlusRule::new(&gated, x.raw_dim()).unwrap().with_gain(gain.view()).unwrap();
+        let (wide, scalar) = both(|| {
+            trace(Synchronous::new(rule.clone(), x.clone(), boundary, Execution::Serial).unwrap(), 4)
+        });
+        prop_assert_eq!(wide, scalar);
+    }
+}
