@@ -39,7 +39,7 @@ pub(crate) struct Kernel<T> {
 const MAX_BLOCKED_TAPS: usize = 27;
 
 /// Cells per register block.
-const BLOCK: usize = 16;
+const BLOCK: usize = 32;
 
 impl<T: Cell> Kernel<T> {
     /// Compiles `template` for a lattice of shape `shape` under semiring `S`.

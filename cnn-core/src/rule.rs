@@ -27,6 +27,7 @@ pub trait LocalRule<T: Cell>: Sync {
     fn next(&self, current: T, window: &Window<'_, T>) -> T;
 
     /// The next values of a whole row: `out[j] = next(current[j], window.cell(j))`.
+    #[inline(always)]
     fn next_row(&self, current: &[T], window: &RowWindow<'_, T>, out: &mut [T]) {
         for (j, (o, &c)) in out.iter_mut().zip(current).enumerate() {
             *o = self.next(c, &window.cell(j));
@@ -69,6 +70,7 @@ impl<T: Cell, R: LocalRule<T> + ?Sized> LocalRule<T> for &R {
     fn next(&self, current: T, window: &Window<'_, T>) -> T {
         (**self).next(current, window)
     }
+    #[inline(always)]
     fn next_row(&self, current: &[T], window: &RowWindow<'_, T>, out: &mut [T]) {
         (**self).next_row(current, window, out)
     }
@@ -376,6 +378,37 @@ impl<T: Real> MaxPlusRule<T> {
     }
 }
 
+impl<T: Real> MaxPlusRule<T> {
+    /// [`MaxPlusRule::finish`] over the block `out` of a row whose first cell is `first`,
+    /// starting `start` cells in: one loop per step, so that every loop vectorises.
+    #[inline(always)]
+    fn finish_block(&self, first: usize, current: &[T], start: usize, out: &mut [T]) {
+        let at = first + start;
+        let len = out.len();
+        if let Some(v) = &self.floor {
+            for (o, &v) in out.iter_mut().zip(&v[at..at + len]) {
+                *o = <MaxPlus as Semiring<T>>::add(v, *o);
+            }
+        }
+        if let Some(u) = &self.gain {
+            for (o, &u) in out.iter_mut().zip(&u[at..at + len]) {
+                *o = if u == T::zero() { T::zero() } else { u * *o };
+            }
+        }
+        if let Some(f) = &self.fixed {
+            for ((o, &c), &f) in out
+                .iter_mut()
+                .zip(&current[start..start + len])
+                .zip(&f[at..at + len])
+            {
+                if f {
+                    *o = c;
+                }
+            }
+        }
+    }
+}
+
 impl<T: Real> LocalRule<T> for MaxPlusRule<T> {
     fn neighbourhood(&self) -> &Offsets {
         &self.kernel.offsets
@@ -389,42 +422,22 @@ impl<T: Real> LocalRule<T> for MaxPlusRule<T> {
         self.finish(window.cell, current, acc)
     }
 
+    #[inline(always)]
     fn next_row(&self, current: &[T], window: &RowWindow<'_, T>, out: &mut [T]) {
         let first = window.first_cell;
-        // The steps of `finish`, one loop each, so that every loop vectorises.
-        let finish = |start: usize, out: &mut [T]| {
-            let at = first + start;
-            let len = out.len();
-            if let Some(v) = &self.floor {
-                for (o, &v) in out.iter_mut().zip(&v[at..at + len]) {
-                    *o = <MaxPlus as Semiring<T>>::add(v, *o);
-                }
-            }
-            if let Some(u) = &self.gain {
-                for (o, &u) in out.iter_mut().zip(&u[at..at + len]) {
-                    *o = if u == T::zero() { T::zero() } else { u * *o };
-                }
-            }
-            if let Some(f) = &self.fixed {
-                for ((o, &c), &f) in out
-                    .iter_mut()
-                    .zip(&current[start..start + len])
-                    .zip(&f[at..at + len])
-                {
-                    if f {
-                        *o = c;
-                    }
-                }
-            }
-        };
         if self.kernel.can_block() {
             // Fused: each block is computed and finished in registers, and stored once.
-            self.kernel
-                .blocked::<MaxPlus>(out, window, Some(T::neg_infinity()), finish);
+            self.kernel.blocked::<MaxPlus>(
+                out,
+                window,
+                Some(T::neg_infinity()),
+                #[inline(always)]
+                |start, out| self.finish_block(first, current, start, out),
+            );
         } else {
             out.fill(T::neg_infinity());
             self.kernel.accumulate_row::<MaxPlus>(out, window);
-            finish(0, out);
+            self.finish_block(first, current, 0, out);
         }
     }
 
@@ -517,6 +530,7 @@ impl<T: Real> LocalRule<T> for DtCnnRule<T> {
             .accumulate_cell::<SumProduct>(self.bias[window.cell], window)
     }
 
+    #[inline(always)]
     fn next_row(&self, current: &[T], window: &RowWindow<'_, T>, out: &mut [T]) {
         let first = window.first_cell;
         out.copy_from_slice(&self.bias[first..first + out.len()]);

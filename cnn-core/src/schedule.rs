@@ -261,27 +261,13 @@ fn resident_step<T: Cell, R: LocalRule<T>>(
     exec: Execution,
 ) -> f64 {
     let g: &Geometry = &cur.geom;
-    let (cols, per_slab) = (g.cols, g.inner.len());
     let slabs = g.len / g.lslab;
     let region = &mut next.data[g.pstart..g.pstart + g.pslab * slabs];
     let work = |(s, slab): (usize, &mut [T])| -> f64 {
-        let mut residual = 0.0;
-        for (k, &(_, po)) in g.inner.iter().enumerate() {
-            let row = s * per_slab + k;
-            let base = g.row_base(row);
-            let window = RowWindow {
-                halo: &cur.data,
-                taps,
-                base,
-                first_cell: row * cols,
-                len: cols,
-            };
-            let current = &cur.data[base..base + cols];
-            let out = &mut slab[po..po + cols];
-            rule.next_row(current, &window, out);
-            residual = max_residual(residual, T::max_distance(current, out));
-        }
-        residual
+        crate::execution::vectorised(
+            #[inline(always)]
+            || slab_step(rule, taps, cur, s, slab),
+        )
     };
     match exec {
         #[cfg(feature = "rayon")]
@@ -297,6 +283,37 @@ fn resident_step<T: Cell, R: LocalRule<T>>(
             .map(work)
             .fold(0.0, max_residual),
     }
+}
+
+/// The rows of slab `s` of `cur` into `slab`, the same slab of the next halo; returns the
+/// largest change.
+#[inline(always)]
+fn slab_step<T: Cell, R: LocalRule<T>>(
+    rule: &R,
+    taps: &[isize],
+    cur: &Halo<T>,
+    s: usize,
+    slab: &mut [T],
+) -> f64 {
+    let g: &Geometry = &cur.geom;
+    let (cols, per_slab) = (g.cols, g.inner.len());
+    let mut residual = 0.0;
+    for (k, &(_, po)) in g.inner.iter().enumerate() {
+        let row = s * per_slab + k;
+        let base = g.row_base(row);
+        let window = RowWindow {
+            halo: &cur.data,
+            taps,
+            base,
+            first_cell: row * cols,
+            len: cols,
+        };
+        let current = &cur.data[base..base + cols];
+        let out = &mut slab[po..po + cols];
+        rule.next_row(current, &window, out);
+        residual = max_residual(residual, T::max_distance(current, out));
+    }
+    residual
 }
 
 impl<T: Cell, D: Dimension, R: LocalRule<T>> Stepper for Synchronous<T, D, R> {
