@@ -1,9 +1,9 @@
 //! A multi-layer DT-CNN: the 3-layer Game of Life of CANDY's `LIFE_DT.tem` (its template values
-//! are restated here) agrees with a B3/S23 automaton generation by generation.
+//! are restated here) agrees with B3/S23 generation by generation (the test kit's plain loops,
+//! not the engine's automata).
 
 use cnn_core::{
-    Boundary, CloningTemplate, Execution, FnRule, Moore, NetworkBuilder, Output, Stepper,
-    Synchronous, Window,
+    Boundary, CloningTemplate, Execution, Moore, NetworkBuilder, Output, Stepper, Synchronous,
 };
 use ndarray::{Array2, arr2};
 use proptest::prelude::*;
@@ -59,17 +59,13 @@ proptest! {
         let board = Array2::from_shape_vec((rows, cols), cells).unwrap();
         let exec = if parallel { Execution::Parallel } else { Execution::Serial };
         let mut cnn = life_network(&board, exec);
-        let life = FnRule::new(Moore(1), 2, |alive: bool, w: &Window<'_, bool>| {
-            let n = w.iter().filter(|&b| b).count() - usize::from(alive);
-            n == 3 || (alive && n == 2)
-        }).unwrap();
-        let mut automaton = Synchronous::new(life, board, Boundary::Fixed(false), Execution::Serial).unwrap();
+        let mut expected = board;
         for generation in 1..=12 {
             cnn.step();
             cnn.step();
-            automaton.step();
+            expected = cnn_testkit::life_generation(expected.view());
             let cnn_board = cnn.output(2).unwrap().mapv(|y| y > 0.0);
-            prop_assert_eq!(cnn_board.view(), automaton.state(), "generation {}", generation);
+            prop_assert_eq!(cnn_board, expected.clone(), "generation {}", generation);
         }
     }
 }

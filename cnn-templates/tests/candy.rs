@@ -11,10 +11,7 @@
 //! and is left out of the published package (`exclude` in Cargo.toml); the format's own
 //! tests, which need no files, are in tem.rs and ship with the crate.
 
-use cnn_core::{
-    Boundaries, Boundary, Execution, FnRule, Integrator, Moore, Output, Stepper, Synchronous,
-    Window,
-};
+use cnn_core::{Boundaries, Boundary, Execution, Integrator, Output, Stepper};
 use cnn_templates::tem::{Block, Entry};
 use cnn_templates::{Initial, Program, Recipe, RunOptions, TemFile};
 use cnn_testkit::Edge;
@@ -73,28 +70,10 @@ fn ring() -> impl Iterator<Item = (isize, isize)> {
         .filter(|&o| o != (0, 0))
 }
 
-/// Conway's Life, B3/S23, as a local rule.
-fn life_rule(alive: bool, w: &Window<'_, bool>) -> bool {
-    let n = w.iter().filter(|&b| b).count() - usize::from(alive);
-    n == 3 || (alive && n == 2)
-}
-
-type LifeAutomaton = Synchronous<bool, ndarray::Ix2, FnRule<fn(bool, &Window<'_, bool>) -> bool>>;
-
-/// Conway's Life on `board`, dead beyond the edge, on the automaton engine.
-fn life_automaton(board: Array2<bool>) -> LifeAutomaton {
-    let rule: fn(bool, &Window<'_, bool>) -> bool = life_rule;
-    let rule = FnRule::new(Moore(1), 2, rule).unwrap();
-    Synchronous::new(rule, board, Boundary::Fixed(false), Execution::Serial).unwrap()
-}
-
-/// `generations` of Conway's Life from the black cells of `board`.
+/// `generations` of Conway's Life from the black cells of `board` (the test kit's plain
+/// loops, dead beyond the edge).
 fn life(board: &Array2<f64>, generations: usize) -> Array2<bool> {
-    let mut automaton = life_automaton(board.mapv(|v| v > 0.0));
-    for _ in 0..generations {
-        cnn_core::Stepper::step(&mut automaton);
-    }
-    automaton.state().to_owned()
+    cnn_testkit::life(board.mapv(|v| v > 0.0).view(), generations)
 }
 
 #[test]
@@ -469,13 +448,13 @@ proptest! {
     ) {
         let board = Array2::from_shape_vec((rows, cols), cells).unwrap();
         let mut cnn = life_dt(&board);
-        let mut automaton = life_automaton(board);
+        let mut expected = board;
         for generation in 1..=15 {
             cnn.step();
             cnn.step();
-            automaton.step();
+            expected = cnn_testkit::life_generation(expected.view());
             let board = cnn.output(2).unwrap().mapv(|y| y > 0.0);
-            prop_assert_eq!(board.view(), automaton.state(), "generation {}", generation);
+            prop_assert_eq!(board, expected.clone(), "generation {}", generation);
         }
     }
 

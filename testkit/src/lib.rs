@@ -1,7 +1,8 @@
 //! Independent oracles and proptest generators shared by the tests of the `cnn` crates: an
 //! exact octile Dijkstra over `pathfinding` (costs kept as integer pairs, so that the oracle
-//! shares no floating-point arithmetic with the engine), random occupancy maps, lattice
-//! shapes and lattices. A dev-dependency only; nothing here is part of the engine.
+//! shares no floating-point arithmetic with the engine), Conway's Life in plain loops, random
+//! occupancy maps, lattice shapes and lattices. A dev-dependency only; nothing here is part of
+//! the engine.
 #![forbid(unsafe_code)]
 #![allow(missing_docs, clippy::unwrap_used)]
 
@@ -163,4 +164,35 @@ pub fn at(a: ndarray::ArrayView2<'_, f64>, r: isize, c: isize, edge: Edge) -> f6
         Edge::Clamp => a[(r.clamp(0, h - 1) as usize, c.clamp(0, w - 1) as usize)],
         Edge::Wrap => a[(r.rem_euclid(h) as usize, c.rem_euclid(w) as usize)],
     }
+}
+
+/// One generation of Conway's Life (B3/S23) on `board`, every cell beyond the edge dead:
+/// plain loops over the eight neighbours, independent of the engine's automata.
+pub fn life_generation(board: ndarray::ArrayView2<'_, bool>) -> Array2<bool> {
+    let (h, w) = (board.nrows() as isize, board.ncols() as isize);
+    Array2::from_shape_fn(board.raw_dim(), |(r, c)| {
+        let mut n = 0;
+        for dr in -1..=1isize {
+            for dc in -1..=1isize {
+                let (rr, cc) = (r as isize + dr, c as isize + dc);
+                if (dr, dc) != (0, 0)
+                    && (0..h).contains(&rr)
+                    && (0..w).contains(&cc)
+                    && board[(rr as usize, cc as usize)]
+                {
+                    n += 1;
+                }
+            }
+        }
+        n == 3 || (board[(r, c)] && n == 2)
+    })
+}
+
+/// `generations` generations of [`life_generation`].
+pub fn life(board: ndarray::ArrayView2<'_, bool>, generations: usize) -> Array2<bool> {
+    let mut board = board.to_owned();
+    for _ in 0..generations {
+        board = life_generation(board.view());
+    }
+    board
 }
