@@ -28,6 +28,20 @@ pub(crate) fn cell_count(shape: &[usize]) -> Result<usize, CoreError> {
         })
 }
 
+/// `data` viewed as a lattice of shape `shape` (with its strides, if it carries them).
+///
+/// Only for buffers the engine allocated for exactly that shape and never resizes: a state
+/// and its shape are set together at construction, and every view of one goes through here.
+/// ndarray has no infallible constructor for a view of a slice, so this is the one place
+/// where that invariant is asserted rather than returned as an error.
+pub(crate) fn view_of<'a, T, D: ndarray::Dimension>(
+    shape: impl Into<ndarray::StrideShape<D>>,
+    data: &'a [T],
+) -> ndarray::ArrayView<'a, T, D> {
+    ndarray::ArrayView::from_shape(shape, data)
+        .unwrap_or_else(|e| unreachable!("a state buffer sized for its shape: {e}"))
+}
+
 /// The coordinates of flat C-order index `flat` in a lattice of shape `shape`.
 pub(crate) fn unravel(mut flat: usize, shape: &[usize]) -> Vec<usize> {
     let mut out = vec![0; shape.len()];

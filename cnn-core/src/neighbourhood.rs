@@ -43,6 +43,16 @@ impl Offsets {
         Ok(Offsets { ndim, flat })
     }
 
+    /// The 3 × 3 Moore neighbourhood of a 2-D lattice, centre included, in C order (the
+    /// same list as `Moore(1).offsets(2)`, which cannot fail for it): the neighbourhood of
+    /// Life-like automata.
+    pub fn moore_3x3() -> Self {
+        let flat = (-1..=1)
+            .flat_map(|r| (-1..=1).flat_map(move |c| [r, c]))
+            .collect();
+        Offsets { ndim: 2, flat }
+    }
+
     /// The number of axes of each offset.
     pub fn ndim(&self) -> usize {
         self.ndim

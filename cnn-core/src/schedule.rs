@@ -64,8 +64,7 @@ fn strided<'a, T, D: Dimension>(
     for (a, &st) in s.slice_mut().iter_mut().zip(strides) {
         *a = st;
     }
-    ArrayView::from_shape(dim.clone().strides(s), &data[offset..])
-        .unwrap_or_else(|_| unreachable!("the halo holds the whole lattice"))
+    crate::grid::view_of(dim.clone().strides(s), &data[offset..])
 }
 
 fn layered<'a, T, D: Dimension>(view: ArrayView<'a, T, D>) -> ArrayViewD<'a, T> {
@@ -104,8 +103,7 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Lattice<T, D, R> {
     }
 
     pub(crate) fn view(&self) -> ArrayView<'_, T, D> {
-        ArrayView::from_shape(self.dim.clone(), &self.state)
-            .unwrap_or_else(|_| unreachable!("shape fixed at construction"))
+        crate::grid::view_of(self.dim.clone(), &self.state)
     }
 
     /// Refills the halo from the state.
@@ -208,8 +206,7 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Synchronous<T, D, R> {
                 &cur.data,
                 cur.geom.row_base(0),
             ),
-            Storage::Separate { state, .. } => ArrayView::from_shape(self.dim.clone(), state)
-                .unwrap_or_else(|_| unreachable!("shape fixed at construction")),
+            Storage::Separate { state, .. } => crate::grid::view_of(self.dim.clone(), state),
         }
     }
 

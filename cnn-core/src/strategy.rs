@@ -35,23 +35,17 @@ fn taps(ndim: usize, r: usize) -> (Offsets, Vec<usize>) {
         Ok(o) => o,
         Err(e) => panic!("template strategy with {ndim} axes and radius {r}: {e}"),
     };
-    let mirror = offsets
-        .iter()
-        .map(|o| {
-            let m: Vec<isize> = o.iter().map(|v| -v).collect();
-            offsets
-                .iter()
-                .position(|p| p == m.as_slice())
-                .unwrap_or_else(|| unreachable!("Moore(r) is symmetric"))
-        })
-        .collect();
+    // The C-order list of a box symmetric about the origin, read backwards, is the same list
+    // negated: tap k's mirror is tap n − 1 − k.
+    let mirror = (0..offsets.len()).rev().collect();
     (offsets, mirror)
 }
 
-fn template_of(offsets: Offsets, weights: Vec<f64>) -> CloningTemplate<f64> {
+/// The template of `weights` on `offsets`, or `None` (a rejected case) if a weight range
+/// given to the strategy reaches a non-finite value.
+fn template_of(offsets: Offsets, weights: Vec<f64>) -> Option<CloningTemplate<f64>> {
     let ndim = offsets.ndim();
-    CloningTemplate::new(offsets, ndim, weights)
-        .unwrap_or_else(|_| unreachable!("finite weights, one per offset"))
+    CloningTemplate::new(offsets, ndim, weights).ok()
 }
 
 /// A cloning template on `Moore(r)` in `ndim` axes, `r` drawn from `radius`, every weight
@@ -64,7 +58,7 @@ pub fn template(
     radius.prop_flat_map(move |r| {
         let (offsets, _) = taps(ndim, r);
         proptest::collection::vec(weights.clone(), offsets.len())
-            .prop_map(move |w| template_of(offsets.clone(), w))
+            .prop_filter_map("finite weights", move |w| template_of(offsets.clone(), w))
     })
 }
 
@@ -82,7 +76,7 @@ pub fn symmetric_template(
             proptest::collection::vec(weights.clone(), offsets.len()),
             centre.clone(),
         )
-            .prop_map(move |(w, c)| {
+            .prop_filter_map("finite weights", move |(w, c)| {
                 let centre_tap = offsets.centre().unwrap_or(0);
                 let sym = (0..w.len())
                     .map(|k| match k {
@@ -109,7 +103,7 @@ pub fn sign_symmetric_template(
             proptest::collection::vec(magnitudes.clone(), n),
             proptest::collection::vec(any::<bool>(), n),
         )
-            .prop_map(move |(m, negative)| {
+            .prop_filter_map("finite weights", move |(m, negative)| {
                 let w = (0..n)
                     .map(|k| {
                         let sign = if negative[k.min(mirror[k])] {

@@ -18,6 +18,7 @@ fn constant_neighbourhoods_list_their_offsets_in_row_major_order() {
     assert_eq!(m.get(0), &[-1, -1]);
     assert_eq!(m.get(1), &[-1, 0]);
     assert_eq!(m.centre(), Some(4));
+    assert_eq!(Offsets::moore_3x3(), m);
     assert_eq!(Moore(2).offsets(3).unwrap().len(), 125);
     assert_eq!(DIAMOND2.offsets(2).unwrap().len(), 13);
     assert_eq!(VonNeumann(1).offsets(3).unwrap().len(), 7);
@@ -96,4 +97,33 @@ fn a_minimal_template_gets_the_defaults_and_works_by_reference() {
     let out = correlate::<SumProduct, _, _>(&&t, src.view(), Boundary::ZeroFlux, Execution::Serial)
         .unwrap();
     assert_eq!(out, arr2(&[[2.0, 2.0]]));
+}
+
+mod strategies {
+    use cnn_core::Template;
+    use cnn_core::strategy::{sign_symmetric_template, symmetric_template};
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The mirror of each tap is found by negating its offset, independently of the
+        /// strategy's own index arithmetic.
+        #[test]
+        fn symmetric_strategies_are_symmetric(
+            a in symmetric_template(3, 1..=2, -1.0..=1.0, 1.0..=2.0),
+            s in sign_symmetric_template(2, 1..=2, 0.0..=1.0),
+        ) {
+            for (t, sign_only) in [(&a, false), (&s, true)] {
+                let offsets = t.offsets();
+                for o in offsets.iter() {
+                    let m: Vec<isize> = o.iter().map(|v| -v).collect();
+                    let (w, wm) = (t.weight_at(o).unwrap(), t.weight_at(&m).unwrap());
+                    if sign_only {
+                        prop_assert_eq!(w.signum() * wm.signum() >= 0.0, true, "{:?}", o);
+                    } else {
+                        prop_assert_eq!(w, wm, "{:?}", o);
+                    }
+                }
+            }
+        }
+    }
 }

@@ -23,9 +23,9 @@ pub fn grid_map(
     cols: Range<usize>,
     density: f64,
 ) -> impl Strategy<Value = GridMap> {
-    cnn_core::strategy::free_mask(rows, cols, density).prop_map(|free| {
-        GridMap::new(free).unwrap_or_else(|_| unreachable!("a non-empty mask within the limit"))
-    })
+    // A non-empty mask within the size limit: the filter never rejects.
+    cnn_core::strategy::free_mask(rows, cols, density)
+        .prop_filter_map("a valid map", |free| GridMap::new(free).ok())
 }
 
 /// A map as [`grid_map`], with `count` distinct cells made free (for goals and robots), in
@@ -40,14 +40,15 @@ pub fn map_with_free_cells(
         let (r, c) = free.dim();
         let picks = proptest::sample::subsequence((0..r * c).collect::<Vec<_>>(), count.min(r * c))
             .prop_shuffle();
-        (Just(free), picks).prop_map(move |(mut free, picks): (Array2<bool>, Vec<usize>)| {
-            let cells: Vec<Coord> = picks.iter().map(|&i| (i / c, i % c)).collect();
-            for &cell in &cells {
-                free[cell] = true;
-            }
-            let map = GridMap::new(free)
-                .unwrap_or_else(|_| unreachable!("a non-empty mask within the limit"));
-            (map, cells)
-        })
+        (Just(free), picks).prop_filter_map(
+            "a valid map",
+            move |(mut free, picks): (Array2<bool>, Vec<usize>)| {
+                let cells: Vec<Coord> = picks.iter().map(|&i| (i / c, i % c)).collect();
+                for &cell in &cells {
+                    free[cell] = true;
+                }
+                Some((GridMap::new(free).ok()?, cells))
+            },
+        )
     })
 }

@@ -68,9 +68,7 @@ impl LifeLike {
     /// A rule from its birth and survival masks (bit n for n neighbours; bits above 8 are
     /// ignored).
     pub fn from_masks(birth: u16, survive: u16) -> Self {
-        let offsets = Moore(1)
-            .offsets(2)
-            .unwrap_or_else(|_| unreachable!("Moore(1) has 9 offsets in 2-D"));
+        let offsets = Offsets::moore_3x3();
         LifeLike {
             birth: birth & 0x1ff,
             survive: survive & 0x1ff,

@@ -27,15 +27,13 @@ pub fn life_like_without_b0() -> impl Strategy<Value = LifeLike> {
 /// A Generations rule: a Life-like rule with `C` states, `C` drawn from `states` (2 ≤ C ≤ 255).
 pub fn generations(states: std::ops::RangeInclusive<u8>) -> impl Strategy<Value = Generations> {
     let states = (*states.start()).max(2)..=(*states.end()).max(2);
-    (life_like(), states).prop_map(|(life, c)| {
-        Generations::parse(&format!("{}/C{c}", life.notation()))
-            .unwrap_or_else(|_| unreachable!("a valid rule and 2 <= C <= 255"))
+    // Every such rule parses: the filter never rejects.
+    (life_like(), states).prop_filter_map("a Generations rule", |(life, c)| {
+        Generations::parse(&format!("{}/C{c}", life.notation())).ok()
     })
 }
 
 /// Any of the 256 elementary (Wolfram) rules.
 pub fn elementary() -> impl Strategy<Value = Elementary> {
-    any::<u8>().prop_map(|n| {
-        Elementary::new(n).unwrap_or_else(|_| unreachable!("every u8 is an elementary rule"))
-    })
+    any::<u8>().prop_filter_map("an elementary rule", |n| Elementary::new(n).ok())
 }

@@ -199,8 +199,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
     fn all_layers<'a>(&self, x: &'a [T]) -> ndarray::ArrayViewD<'a, T> {
         let mut shape = vec![self.layers.len()];
         shape.extend_from_slice(self.dim.slice());
-        ndarray::ArrayViewD::from_shape(shape, x)
-            .unwrap_or_else(|_| unreachable!("the state holds every layer"))
+        crate::grid::view_of(shape, x)
     }
 
     fn layer_view<'a>(&self, x: &'a [T], layer: usize) -> Option<ArrayView<'a, T, D>> {
