@@ -81,6 +81,7 @@ fn correlate_from<S: Semiring<T>, T: Real, D: Dimension>(
                 base: geom.row_base(row),
                 first_cell: row * geom.cols,
                 len: geom.cols,
+                shape: &geom.shape,
             };
             kernel.accumulate_row::<S>(acc, &window);
             0.0

@@ -328,6 +328,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                     taps: &lat.taps,
                     centre: geom.padded_index(q),
                     cell: q,
+                    shape: &geom.shape,
                 };
                 let first = y0(rule.next(before[q], &window));
                 if first > keys[q] {

@@ -124,6 +124,7 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Lattice<T, D, R> {
             taps: &self.taps,
             centre: self.halo.geom.padded_index(cell),
             cell,
+            shape: &self.halo.geom.shape,
         }
     }
 
@@ -304,6 +305,7 @@ fn slab_step<T: Cell, R: LocalRule<T>>(
             base,
             first_cell: row * cols,
             len: cols,
+            shape: &g.shape,
         };
         let current = &cur.data[base..base + cols];
         let out = &mut slab[po..po + cols];
@@ -342,6 +344,7 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Stepper for Synchronous<T, D, R> {
                             base: geom.row_base(row),
                             first_cell: first,
                             len: cols,
+                            shape: &geom.shape,
                         };
                         let current = &state_ref[first..first + cols];
                         rule.next_row(current, &window, out);

@@ -9,6 +9,8 @@ pub struct Window<'a, T> {
     pub(crate) taps: &'a [isize],
     pub(crate) centre: usize,
     pub(crate) cell: usize,
+    /// The lattice's shape.
+    pub(crate) shape: &'a [usize],
 }
 
 impl<'a, T: Copy> Window<'a, T> {
@@ -40,10 +42,55 @@ impl<'a, T: Copy> Window<'a, T> {
             .map(|&t| self.halo[(self.centre as isize + t) as usize])
     }
 
-    /// The flat (C-order) lattice index of the cell, for space-variant data.
+    /// The lattice's shape.
+    #[inline]
+    pub fn shape(&self) -> &'a [usize] {
+        self.shape
+    }
+
+    /// The cell's coordinates.
+    pub fn index(&self) -> Vec<usize> {
+        crate::grid::unravel(self.cell, self.shape)
+    }
+
+    /// The flat (C-order) lattice index of the cell: its position in the lattice's
+    /// standard-layout buffer. To read a space-variant map by it, [`Window::read`] does the
+    /// indexing.
     #[inline]
     pub fn cell(&self) -> usize {
         self.cell
+    }
+
+    /// This cell's entry in `map`, a per-cell array of the lattice's shape (a rule's
+    /// space-variant weights, say), in any memory layout; `None` when `map`'s shape is not
+    /// the lattice's.
+    ///
+    /// ```
+    /// use cnn_core::{Boundary, Execution, FnRule, Moore, Stepper, Synchronous, Window};
+    /// use ndarray::{arr2, Array2};
+    ///
+    /// // Each cell adds its own rate, read from a map of the lattice's shape.
+    /// let rate = arr2(&[[1.0, 2.0], [3.0, 4.0]]);
+    /// let rule = FnRule::new(Moore(1), 2, |x: f64, w: &Window<'_, f64>| {
+    ///     x + w.read(&rate.view()).unwrap_or(0.0)
+    /// })?;
+    /// let mut sim = Synchronous::new(rule, Array2::zeros((2, 2)), Boundary::Fixed(0.0), Execution::Serial)?;
+    /// sim.step();
+    /// assert_eq!(sim.state(), rate.view());
+    /// # Ok::<(), cnn_core::CoreError>(())
+    /// ```
+    pub fn read<U: Copy, D: ndarray::Dimension>(
+        &self,
+        map: &ndarray::ArrayView<'_, U, D>,
+    ) -> Option<U> {
+        if map.shape() != self.shape {
+            return None;
+        }
+        if let Some(flat) = map.as_slice() {
+            return flat.get(self.cell).copied();
+        }
+        let index = crate::grid::unravel(self.cell, map.shape());
+        map.view().into_dyn().get(ndarray::IxDyn(&index)).copied()
     }
 }
 
@@ -57,6 +104,8 @@ pub struct RowWindow<'a, T> {
     pub(crate) base: usize,
     pub(crate) first_cell: usize,
     pub(crate) len: usize,
+    /// The lattice's shape.
+    pub(crate) shape: &'a [usize],
 }
 
 impl<'a, T: Copy> RowWindow<'a, T> {
@@ -102,6 +151,7 @@ impl<'a, T: Copy> RowWindow<'a, T> {
             taps: self.taps,
             centre: self.base + j,
             cell: self.first_cell + j,
+            shape: self.shape,
         }
     }
 }

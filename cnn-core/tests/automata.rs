@@ -115,3 +115,63 @@ fn rule_90_from_one_cell_has_two_to_the_popcount_live_cells() {
     assert_eq!(live, vec![width / 2 - 64, width / 2 + 64]);
     assert!(sim.state().slice(s![..width / 2 - 64]).iter().all(|&b| !b));
 }
+
+/// A space-variant rule reads its own map through `Window::read`, whatever the map's
+/// layout: each cell becomes its entry of the map, checked against the map by coordinates.
+#[test]
+fn a_rule_reads_its_space_variant_map_in_any_layout() {
+    let rows = 3;
+    let cols = 5;
+    let map = Array2::from_shape_fn((rows, cols), |(i, j)| (10 * i + j) as f64);
+    // The same values stored column-major: a transposed buffer, not standard layout.
+    let stored = Array2::from_shape_fn((cols, rows), |(j, i)| (10 * i + j) as f64);
+    let transposed = stored.t();
+    assert!(transposed.as_slice().is_none());
+    for view in [map.view(), transposed] {
+        let rule = FnRule::new(Moore(1), 2, |_: f64, w: &Window<'_, f64>| {
+            w.read(&view).unwrap_or(f64::NAN)
+        })
+        .unwrap();
+        let mut sim = Synchronous::new(
+            rule,
+            Array2::zeros((rows, cols)),
+            Boundary::Fixed(0.0),
+            Execution::Serial,
+        )
+        .unwrap();
+        sim.step();
+        for ((i, j), &v) in sim.state().indexed_iter() {
+            assert_eq!(v, (10 * i + j) as f64, "cell {:?}", (i, j));
+        }
+        // The window knows its cell's coordinates as well.
+        let rule = FnRule::new(Moore(1), 2, |_: f64, w: &Window<'_, f64>| {
+            let index = w.index();
+            (10 * index[0] + index[1]) as f64
+        })
+        .unwrap();
+        let mut by_index = Synchronous::new(
+            rule,
+            Array2::zeros((rows, cols)),
+            Boundary::Fixed(0.0),
+            Execution::Serial,
+        )
+        .unwrap();
+        by_index.step();
+        assert_eq!(by_index.state(), sim.state());
+    }
+    // A map of another shape is not read, not even where a cell's position would fit it.
+    let small = Array2::<f64>::zeros((2, 2));
+    let rule = FnRule::new(Moore(1), 2, |_: f64, w: &Window<'_, f64>| {
+        w.read(&small.view()).map_or(-1.0, |_| 1.0)
+    })
+    .unwrap();
+    let mut sim = Synchronous::new(
+        rule,
+        Array2::zeros((rows, cols)),
+        Boundary::Fixed(0.0),
+        Execution::Serial,
+    )
+    .unwrap();
+    sim.step();
+    assert!(sim.state().iter().all(|&v| v == -1.0), "{}", sim.state());
+}

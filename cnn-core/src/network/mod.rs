@@ -40,6 +40,7 @@ impl<T: Real> Link<T> {
             base: halo.geom.row_base(row),
             first_cell: first,
             len: acc.len(),
+            shape: &halo.geom.shape,
         };
         self.kernel.accumulate_row::<SumProduct>(acc, &window);
     }
