@@ -1,9 +1,10 @@
 //! Bad input gets a typed error that names the offending values, never a panic.
 
 use cnn_core::{
-    ActiveSet, Boundary, CloningTemplate, CoreError, Custom, DtCnnRule, Execution, Integrator,
-    MaxPlusRule, Moore, Neighbourhood, NetworkBuilder, Offsets, Output, RunError,
-    SpaceVariantTemplate, Stepper, StepperExt, Stop, Synchronous, VonNeumann,
+    ActiveSet, Boundary, CloningTemplate, CoreError, Custom, DtCnnRule, Execution, FnRule,
+    Integrator, MaxPlusRule, Moore, Neighbourhood, NetworkBuilder, Offsets, Output, RunError,
+    SpaceVariantTemplate, Stepper, StepperExt, Stop, SumProduct, Synchronous, VonNeumann, Window,
+    correlate,
 };
 use ndarray::{Array1, Array2, Array3, arr2};
 
@@ -356,4 +357,40 @@ fn huge_neighbourhoods_are_refused() {
         Err(CoreError::TooLarge { .. })
     ));
     assert_eq!(Moore(2).offsets(3).unwrap().len(), 125);
+}
+
+/// A template or rule with another number of axes than the lattice it meets is named, with
+/// both counts, wherever the two meet: a rule's schedule, a (max, +) rule's maps, a
+/// correlation, a network link.
+#[test]
+fn templates_meet_lattices_of_their_own_dimension_only() {
+    let three_d = CloningTemplate::new(Moore(1), 3, vec![0.1; 27]).unwrap();
+    let lattice = Array2::<f64>::zeros((4, 5));
+    let mismatch = |e: CoreError| matches!(e, CoreError::DimensionMismatch { .. });
+    assert!(mismatch(
+        MaxPlusRule::new(&three_d, lattice.raw_dim()).unwrap_err()
+    ));
+    assert!(mismatch(
+        DtCnnRule::new(&three_d, lattice.view(), Output::Saturation).unwrap_err()
+    ));
+    assert!(mismatch(
+        correlate::<SumProduct, _, _>(
+            &three_d,
+            lattice.view(),
+            Boundary::Fixed(0.0),
+            Execution::Serial
+        )
+        .unwrap_err()
+    ));
+    let mut builder = NetworkBuilder::new(lattice.raw_dim(), Execution::Serial).unwrap();
+    let layer = builder
+        .layer(lattice.clone(), Output::Saturation, Boundary::ZeroFlux)
+        .unwrap();
+    assert!(mismatch(
+        builder.feedback(layer, layer, &three_d).unwrap_err()
+    ));
+    let rule = FnRule::new(Moore(1), 3, |x: f64, _: &Window<'_, f64>| x).unwrap();
+    assert!(mismatch(
+        Synchronous::new(rule, lattice, Boundary::Fixed(0.0), Execution::Serial).unwrap_err()
+    ));
 }
