@@ -23,7 +23,9 @@ pub trait Cell: Copy + PartialEq + Debug + Send + Sync + 'static {
     }
 
     /// The largest [`Cell::distance`] between `a[i]` and `b[i]`, NaN if any distance is NaN.
-    /// Floats override it with a loop that vectorises.
+    /// Floats override it with a loop that vectorises, taking each difference in their own
+    /// precision (within one rounding of `distance`, and never infinite between finite
+    /// values).
     fn max_distance(a: &[Self], b: &[Self]) -> f64 {
         a.iter().zip(b).fold(0.0, |m, (&x, &y)| {
             crate::execution::max_residual(m, x.distance(y))
@@ -45,16 +47,19 @@ macro_rules! float_cell {
             #[inline(always)]
             fn max_distance(a: &[Self], b: &[Self]) -> f64 {
                 // Eight lanes, so that the loop vectorises; NaN is counted apart because a
-                // vector max drops it.
+                // vector max drops it. The differences are taken in the float's own
+                // precision (so within one rounding of `distance`); where two finite values
+                // are further apart than the type can say, the whole is taken again in f64,
+                // so that finite states never differ by an infinity.
                 const L: usize = 8;
                 let mut m = [0.0 as $t; L];
                 let mut nan = [0u32; L];
                 let (ca, cb) = (a.chunks_exact(L), b.chunks_exact(L));
                 let (ra, rb) = (ca.remainder(), cb.remainder());
+                let d = |x: $t, y: $t| if x == y { 0.0 } else { (x - y).abs() };
                 for (xa, xb) in ca.zip(cb) {
                     for l in 0..L {
-                        let (x, y) = (xa[l], xb[l]);
-                        let d = if x == y { 0.0 } else { (x - y).abs() };
+                        let d = d(xa[l], xb[l]);
                         m[l] = if d > m[l] { d } else { m[l] };
                         nan[l] |= u32::from(d != d);
                     }
@@ -62,11 +67,17 @@ macro_rules! float_cell {
                 let mut best = m.iter().fold(0.0 as $t, |acc, &v| if v > acc { v } else { acc });
                 let mut any_nan = nan.iter().any(|&n| n != 0);
                 for (&x, &y) in ra.iter().zip(rb) {
-                    let d = if x == y { 0.0 } else { (x - y).abs() };
+                    let d = d(x, y);
                     best = if d > best { d } else { best };
                     any_nan |= d != d;
                 }
-                if any_nan { f64::NAN } else { best as f64 }
+                if any_nan {
+                    f64::NAN
+                } else if best == <$t>::INFINITY {
+                    a.iter().zip(b).fold(0.0, |m: f64, (&x, &y)| m.max(x.distance(y)))
+                } else {
+                    best as f64
+                }
             }
         }
     )*};

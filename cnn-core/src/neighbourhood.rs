@@ -134,7 +134,9 @@ pub struct Moore(pub usize);
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub struct VonNeumann(pub usize);
 
-/// A neighbourhood given as a constant list of `D`-dimensional offsets.
+/// A neighbourhood given as a constant list of offsets of `N` coordinates each: the literal
+/// syntax for an offset list (`N` is checked against the lattice's number of axes where the
+/// two meet).
 ///
 /// ```
 /// use cnn_core::{Custom, Neighbourhood};
@@ -142,18 +144,18 @@ pub struct VonNeumann(pub usize);
 /// assert_eq!(EAST_WEST.offsets(2).unwrap().len(), 3);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct Custom<'a, const D: usize>(pub &'a [[isize; D]]);
+pub struct Custom<'a, const N: usize>(pub &'a [[isize; N]]);
 
-impl<const D: usize> Neighbourhood for Custom<'_, D> {
+impl<const N: usize> Neighbourhood for Custom<'_, N> {
     fn offsets(&self, ndim: usize) -> Result<Offsets, CoreError> {
-        if ndim != D {
+        if ndim != N {
             return Err(CoreError::DimensionMismatch {
                 what: "neighbourhood",
                 expected: ndim,
-                found: D,
+                found: N,
             });
         }
-        Offsets::new(D, self.0.iter())
+        Offsets::new(N, self.0.iter())
     }
 }
 

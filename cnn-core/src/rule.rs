@@ -40,6 +40,7 @@ pub trait LocalRule<T: Cell>: Sync {
     }
 
     /// [`LocalRule::source`] over a row: `out[i] = source(x[i])`.
+    #[inline(always)]
     fn source_row(&self, x: &[T], out: &mut [T]) {
         for (o, &v) in out.iter_mut().zip(x) {
             *o = self.source(v);
@@ -77,6 +78,7 @@ impl<T: Cell, R: LocalRule<T> + ?Sized> LocalRule<T> for &R {
     fn source(&self, x: T) -> T {
         (**self).source(x)
     }
+    #[inline(always)]
     fn source_row(&self, x: &[T], out: &mut [T]) {
         (**self).source_row(x, out)
     }
@@ -445,6 +447,7 @@ impl<T: Real> LocalRule<T> for MaxPlusRule<T> {
         self.output.apply(x)
     }
 
+    #[inline(always)]
     fn source_row(&self, x: &[T], out: &mut [T]) {
         self.output.apply_slice(x, out);
     }
@@ -548,6 +551,7 @@ impl<T: Real> LocalRule<T> for DtCnnRule<T> {
         self.output.apply(x)
     }
 
+    #[inline(always)]
     fn source_row(&self, x: &[T], out: &mut [T]) {
         self.output.apply_slice(x, out);
     }

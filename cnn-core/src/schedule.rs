@@ -36,7 +36,12 @@ fn start<T: Cell, D: Dimension, R: LocalRule<T>>(
     let state = crate::rule::per_cell("initial state", &shape, initial.view())?;
     let mut halo = Halo::new(&shape, &offsets.radius(), boundary, state[0])?;
     let taps = offsets.iter().map(|o| halo.geom.tap_offset(o)).collect();
-    halo.fill_from(&state, |x, out| rule.source_row(x, out), exec);
+    halo.fill_from(
+        &state,
+        #[inline(always)]
+        |x, out| rule.source_row(x, out),
+        exec,
+    );
     Ok((state, halo, taps))
 }
 
@@ -115,7 +120,12 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Lattice<T, D, R> {
             exec,
             ..
         } = self;
-        halo.fill_from(state, |x, out| rule.source_row(x, out), *exec);
+        halo.fill_from(
+            state,
+            #[inline(always)]
+            |x, out| rule.source_row(x, out),
+            *exec,
+        );
     }
 
     pub(crate) fn window(&self, cell: usize) -> Window<'_, T> {
@@ -352,7 +362,12 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Stepper for Synchronous<T, D, R> {
                     },
                 );
                 std::mem::swap(state, next);
-                halo.fill_from(state, |x, out| rule.source_row(x, out), exec);
+                halo.fill_from(
+                    state,
+                    #[inline(always)]
+                    |x, out| rule.source_row(x, out),
+                    exec,
+                );
                 r
             }
         };

@@ -4,23 +4,58 @@
 //! compiled a second time for AVX2 and chosen at run time. Rust does not contract or reorder
 //! floating-point operations, so the wide code must give the scalar code's results bit for
 //! bit. These tests run each path twice on one thread, once with the scalar override set, and
-//! compare every value and residual.
+//! compare every value and residual. They run serially: the override is per thread, and the
+//! parallel paths are tied to the serial ones by their own tests.
 
 use crate::execution::SCALAR;
 use crate::{
-    Boundary, CloningTemplate, DtCnnRule, Execution, GatedTemplate, Integrator, MaxPlusRule, Moore,
-    NetworkBuilder, Output, Stepper, SumProduct, Synchronous, correlate,
+    Boundary, Cell, CloningTemplate, DtCnnRule, Execution, GatedTemplate, Integrator, MaxPlusRule,
+    Moore, NetworkBuilder, Output, Stepper, SumProduct, Synchronous, correlate,
 };
 use ndarray::{Array2, ArrayViewD};
 use proptest::prelude::*;
 
+/// Clears the scalar override when dropped, so that a failing case cannot leave it set for
+/// the cases proptest runs next.
+struct ScalarOverride;
+
+impl ScalarOverride {
+    fn set() -> Self {
+        SCALAR.set(true);
+        ScalarOverride
+    }
+}
+
+impl Drop for ScalarOverride {
+    fn drop(&mut self) {
+        SCALAR.set(false);
+    }
+}
+
 /// Runs `f` with the vectorised kernels, then with the scalar ones, and returns both results.
 fn both<R>(f: impl Fn() -> R) -> (R, R) {
     let wide = f();
-    SCALAR.set(true);
-    let scalar = f();
-    SCALAR.set(false);
+    let scalar = {
+        let _scalar = ScalarOverride::set();
+        f()
+    };
     (wide, scalar)
+}
+
+/// On a CPU with AVX2 and FMA the wide copy is the one taken, so that the comparisons below
+/// compare two different compilations (elsewhere both halves are scalar, and say so here).
+#[test]
+fn the_wide_copy_is_taken_where_the_cpu_has_it() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let wide = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma");
+        let arch = pulp::Arch::new();
+        if wide {
+            assert!(matches!(arch, pulp::Arch::V3(_)), "{arch:?}");
+        } else {
+            eprintln!("no AVX2 here: the twin tests compare scalar code with itself");
+        }
+    }
 }
 
 /// Bitwise equality, NaN included.
@@ -31,13 +66,20 @@ fn same(a: ArrayViewD<'_, f32>, b: ArrayViewD<'_, f32>) -> bool {
             .all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
-/// `steps` steps of `stepper`: the states after each, as bits, and the residuals.
-fn trace<S: Stepper<Cell = f32>>(mut stepper: S, steps: usize) -> (Vec<Vec<u32>>, Vec<u64>) {
+/// `steps` steps of `stepper`: the states after each, as bits (an f32 widens to f64
+/// exactly), and the residuals.
+fn trace<S: Stepper>(mut stepper: S, steps: usize) -> (Vec<Vec<u64>>, Vec<u64>) {
     let mut states = Vec::new();
     let mut residuals = Vec::new();
     for _ in 0..steps {
         residuals.push(stepper.step().to_bits());
-        states.push(stepper.view().iter().map(|v| v.to_bits()).collect());
+        states.push(
+            stepper
+                .view()
+                .iter()
+                .map(|v| v.to_f64().to_bits())
+                .collect(),
+        );
     }
     (states, residuals)
 }
@@ -133,6 +175,51 @@ proptest! {
         let rule = MaxPlusRule::new(&gated, x.raw_dim()).unwrap().with_gain(gain.view()).unwrap();
         let (wide, scalar) = both(|| {
             trace(Synchronous::new(rule.clone(), x.clone(), boundary, Execution::Serial).unwrap(), 4)
+        });
+        prop_assert_eq!(wide, scalar);
+
+        // A cloning template takes the register-blocked kernel and its fused finish: gains
+        // mostly 1 (some 0 and 0.5), a floor and fixed cells.
+        let gain = x.mapv(|v| if v > 1.6 { 0.0 } else if v < -1.6 { 0.5 } else { 1.0 });
+        let floor = x.mapv(|v| v - 0.25);
+        let fixed = x.mapv(|v| v.abs() < 0.05);
+        let rule = MaxPlusRule::new(&a, x.raw_dim()).unwrap()
+            .with_gain(gain.view()).unwrap()
+            .with_floor(floor.view()).unwrap()
+            .with_fixed(fixed.view()).unwrap();
+        let (wide, scalar) = both(|| {
+            trace(Synchronous::new(rule.clone(), x.clone(), boundary, Execution::Serial).unwrap(), 4)
+        });
+        prop_assert_eq!(wide, scalar);
+    }
+
+    #[test]
+    fn f64_and_three_axis_lattices_match_their_scalar_twins(
+        (shape, values) in (1usize..5, 1usize..6, 1usize..40).prop_flat_map(|(p, r, c)| {
+            (Just((p, r, c)), prop::collection::vec(-2.0f64..2.0, p * r * c))
+        }),
+        weights in prop::collection::vec(-1.5f64..1.5, 27),
+    ) {
+        let x = ndarray::Array3::from_shape_vec(shape, values).unwrap();
+        let mut k = 0;
+        let a = CloningTemplate::from_fn(Moore(1), 3, |_| {
+            k += 1;
+            weights[k % weights.len()]
+        })
+        .unwrap();
+        // Several rows to a slab of the resident halo.
+        let rule = MaxPlusRule::new(&a, x.raw_dim()).unwrap();
+        let (wide, scalar) = both(|| {
+            trace(Synchronous::new(rule.clone(), x.clone(), Boundary::ZeroFlux, Execution::Serial).unwrap(), 3)
+        });
+        prop_assert_eq!(wide, scalar);
+        let (wide, scalar) = both(|| {
+            let mut b = NetworkBuilder::new(x.raw_dim(), Execution::Serial).unwrap();
+            let layer = b.layer(x.mapv(|v| 0.5 * v), Output::Saturation, Boundary::ZeroFlux).unwrap();
+            b.feedback(layer, layer, &a).unwrap();
+            b.control(layer, &a, x.view(), Boundary::ZeroFlux).unwrap();
+            b.bias(layer, 0.1).unwrap();
+            trace(b.build().unwrap().continuous(Integrator::Rk4, 0.05).unwrap(), 3)
         });
         prop_assert_eq!(wide, scalar);
     }

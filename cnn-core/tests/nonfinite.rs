@@ -474,3 +474,52 @@ mod max_plus {
         }
     }
 }
+
+mod max_distance {
+    use cnn_core::Cell;
+    use proptest::prelude::*;
+
+    /// Any f32, the extremes, the infinities and NaN included.
+    fn any_f32() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            4 => -10.0f32..10.0,
+            1 => Just(f32::MAX),
+            1 => Just(f32::MIN),
+            1 => Just(f32::INFINITY),
+            1 => Just(f32::NEG_INFINITY),
+            1 => Just(f32::NAN),
+            1 => any::<f32>(),
+        ]
+    }
+
+    proptest! {
+        /// The vectorised residual is the largest `Cell::distance` within one f32 rounding,
+        /// NaN sticky, infinite only where a value is, never between finite values.
+        #[test]
+        fn the_float_residual_is_the_largest_distance(
+            pairs in prop::collection::vec((any_f32(), any_f32()), 0..40),
+        ) {
+            let (a, b): (Vec<f32>, Vec<f32>) = pairs.into_iter().unzip();
+            let expected = a.iter().zip(&b).fold(0.0f64, |m, (&x, &y)| {
+                let d = x.distance(y);
+                if m.is_nan() || d.is_nan() { f64::NAN } else { m.max(d) }
+            });
+            let found = f32::max_distance(&a, &b);
+            if expected.is_nan() {
+                prop_assert!(found.is_nan(), "{found}");
+            } else if expected.is_infinite() {
+                prop_assert_eq!(found, expected);
+            } else {
+                // One rounding to f32 of the exact difference, or the exact f64 value.
+                let rounded = expected as f32 as f64;
+                prop_assert!(found == rounded || found == expected, "{found} against {expected}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_extremes_of_f32_are_a_finite_distance_apart() {
+        let d = f32::max_distance(&[f32::MAX; 9], &[f32::MIN; 9]);
+        assert!(d.is_finite() && d > 6e38, "{d}");
+    }
+}
