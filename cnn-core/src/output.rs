@@ -94,11 +94,14 @@ impl Output {
     /// The loop is specialised per variant so that it vectorises.
     #[inline(always)]
     pub fn apply_slice<T: Real>(self, x: &[T], out: &mut [T]) {
-        let each = |f: &dyn Fn(T) -> T, out: &mut [T]| {
+        // Generic, not `&dyn Fn`, so that the variant's function is inlined into the loop
+        // (Sign and Step then vectorise; Sigmoid and Tanh call libm per cell either way).
+        #[inline(always)]
+        fn each<T: Copy>(x: &[T], out: &mut [T], f: impl Fn(T) -> T) {
             for (o, &v) in out.iter_mut().zip(x) {
                 *o = f(v);
             }
-        };
+        }
         match self {
             Output::Identity => out.copy_from_slice(x),
             Output::Abs => {
@@ -118,7 +121,7 @@ impl Output {
                     };
                 }
             }
-            other => each(&|v| other.apply(v), out),
+            other => each(x, out, |v| other.apply(v)),
         }
     }
 }

@@ -143,6 +143,14 @@ impl<'a, T: Copy> RowWindow<'a, T> {
         self.first_cell
     }
 
+    /// The lattice's shape; the row's cells are the last axis at the coordinates of
+    /// `self.cell(0).index()`, and each cell's [`Window`] reads per-cell maps
+    /// ([`Window::read`]).
+    #[inline]
+    pub fn shape(&self) -> &'a [usize] {
+        self.shape
+    }
+
     /// The window of the row's cell `j`.
     #[inline]
     pub fn cell(&self, j: usize) -> Window<'a, T> {

@@ -175,3 +175,38 @@ fn a_rule_reads_its_space_variant_map_in_any_layout() {
     sim.step();
     assert!(sim.state().iter().all(|&v| v == -1.0), "{}", sim.state());
 }
+
+/// A row rule sees the lattice's shape and each row's coordinates: every cell becomes the
+/// number of its row, written a row at a time.
+#[test]
+fn a_row_rule_knows_where_its_row_is() {
+    struct RowNumber(cnn_core::Offsets);
+    impl LocalRule<f64> for RowNumber {
+        fn neighbourhood(&self) -> &cnn_core::Offsets {
+            &self.0
+        }
+        fn next(&self, _: f64, w: &Window<'_, f64>) -> f64 {
+            w.index()[0] as f64
+        }
+        fn next_row(&self, _: &[f64], row: &cnn_core::RowWindow<'_, f64>, out: &mut [f64]) {
+            assert_eq!(row.shape(), &[4, 6]);
+            assert_eq!(row.len(), 6);
+            let index = row.cell(0).index();
+            assert_eq!(index[1], 0);
+            out.fill(index[0] as f64);
+        }
+    }
+    let rule = RowNumber(cnn_core::Offsets::moore_3x3());
+    let mut sim = Synchronous::new(
+        rule,
+        Array2::zeros((4, 6)),
+        Boundary::Fixed(0.0),
+        Execution::Serial,
+    )
+    .unwrap();
+    sim.step();
+    assert_eq!(
+        sim.state(),
+        Array2::from_shape_fn((4, 6), |(i, _)| i as f64)
+    );
+}
