@@ -27,10 +27,17 @@ pub trait Cell: Copy + PartialEq + Debug + Send + Sync + 'static {
     /// precision (within one rounding of `distance`, and never infinite between finite
     /// values).
     fn max_distance(a: &[Self], b: &[Self]) -> f64 {
-        a.iter().zip(b).fold(0.0, |m, (&x, &y)| {
-            crate::execution::max_residual(m, x.distance(y))
-        })
+        largest_distance(a, b)
     }
+}
+
+/// The largest [`Cell::distance`] between `a[i]` and `b[i]`, cell by cell, NaN sticky: the
+/// default [`Cell::max_distance`], and the floats' exact fallback.
+#[inline]
+fn largest_distance<C: Cell>(a: &[C], b: &[C]) -> f64 {
+    a.iter().zip(b).fold(0.0, |m, (&x, &y)| {
+        crate::execution::max_residual(m, x.distance(y))
+    })
 }
 
 macro_rules! float_cell {
@@ -74,7 +81,7 @@ macro_rules! float_cell {
                 if any_nan {
                     f64::NAN
                 } else if best == <$t>::INFINITY {
-                    a.iter().zip(b).fold(0.0, |m: f64, (&x, &y)| m.max(x.distance(y)))
+                    largest_distance(a, b)
                 } else {
                     best as f64
                 }

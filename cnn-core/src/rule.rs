@@ -378,9 +378,7 @@ impl<T: Real> MaxPlusRule<T> {
             _ => y,
         }
     }
-}
 
-impl<T: Real> MaxPlusRule<T> {
     /// [`MaxPlusRule::finish`] over the block `out` of a row whose first cell is `first`,
     /// starting `start` cells in: one loop per step, so that every loop vectorises.
     #[inline(always)]

@@ -89,8 +89,10 @@ impl<'a, T: Copy> Window<'a, T> {
         if let Some(flat) = map.as_slice() {
             return flat.get(self.cell).copied();
         }
-        let index = crate::grid::unravel(self.cell, map.shape());
-        map.view().into_dyn().get(ndarray::IxDyn(&index)).copied()
+        map.view()
+            .into_dyn()
+            .get(ndarray::IxDyn(&self.index()))
+            .copied()
     }
 }
 

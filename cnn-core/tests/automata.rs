@@ -116,6 +116,19 @@ fn rule_90_from_one_cell_has_two_to_the_popcount_live_cells() {
     assert!(sim.state().slice(s![..width / 2 - 64]).iter().all(|&b| !b));
 }
 
+/// One serial step of `rule` from a zero lattice of `shape`, dead (0) beyond the edge.
+fn one_step(rule: impl LocalRule<f64>, shape: (usize, usize)) -> Array2<f64> {
+    let mut sim = Synchronous::new(
+        rule,
+        Array2::zeros(shape),
+        Boundary::Fixed(0.0),
+        Execution::Serial,
+    )
+    .unwrap();
+    sim.step();
+    sim.state().to_owned()
+}
+
 /// A space-variant rule reads its own map through `Window::read`, whatever the map's
 /// layout: each cell becomes its entry of the map, checked against the map by coordinates.
 #[test]
@@ -132,15 +145,8 @@ fn a_rule_reads_its_space_variant_map_in_any_layout() {
             w.read(&view).unwrap_or(f64::NAN)
         })
         .unwrap();
-        let mut sim = Synchronous::new(
-            rule,
-            Array2::zeros((rows, cols)),
-            Boundary::Fixed(0.0),
-            Execution::Serial,
-        )
-        .unwrap();
-        sim.step();
-        for ((i, j), &v) in sim.state().indexed_iter() {
+        let state = one_step(rule, (rows, cols));
+        for ((i, j), &v) in state.indexed_iter() {
             assert_eq!(v, (10 * i + j) as f64, "cell {:?}", (i, j));
         }
         // The window knows its cell's coordinates as well.
@@ -149,15 +155,7 @@ fn a_rule_reads_its_space_variant_map_in_any_layout() {
             (10 * index[0] + index[1]) as f64
         })
         .unwrap();
-        let mut by_index = Synchronous::new(
-            rule,
-            Array2::zeros((rows, cols)),
-            Boundary::Fixed(0.0),
-            Execution::Serial,
-        )
-        .unwrap();
-        by_index.step();
-        assert_eq!(by_index.state(), sim.state());
+        assert_eq!(one_step(rule, (rows, cols)), state);
     }
     // A map of another shape is not read, not even where a cell's position would fit it.
     let small = Array2::<f64>::zeros((2, 2));
@@ -165,15 +163,8 @@ fn a_rule_reads_its_space_variant_map_in_any_layout() {
         w.read(&small.view()).map_or(-1.0, |_| 1.0)
     })
     .unwrap();
-    let mut sim = Synchronous::new(
-        rule,
-        Array2::zeros((rows, cols)),
-        Boundary::Fixed(0.0),
-        Execution::Serial,
-    )
-    .unwrap();
-    sim.step();
-    assert!(sim.state().iter().all(|&v| v == -1.0), "{}", sim.state());
+    let state = one_step(rule, (rows, cols));
+    assert!(state.iter().all(|&v| v == -1.0), "{state}");
 }
 
 /// A row rule sees the lattice's shape and each row's coordinates: every cell becomes the
@@ -196,17 +187,6 @@ fn a_row_rule_knows_where_its_row_is() {
             out.fill(index[0] as f64);
         }
     }
-    let rule = RowNumber(cnn_core::Offsets::moore_3x3());
-    let mut sim = Synchronous::new(
-        rule,
-        Array2::zeros((4, 6)),
-        Boundary::Fixed(0.0),
-        Execution::Serial,
-    )
-    .unwrap();
-    sim.step();
-    assert_eq!(
-        sim.state(),
-        Array2::from_shape_fn((4, 6), |(i, _)| i as f64)
-    );
+    let state = one_step(RowNumber(cnn_core::Offsets::moore_3x3()), (4, 6));
+    assert_eq!(state, Array2::from_shape_fn((4, 6), |(i, _)| i as f64));
 }
