@@ -99,6 +99,42 @@ where
     }
 }
 
+/// [`for_each_row`] over two buffers of the same length at once: `f(row, a_row, b_row)`.
+pub(crate) fn for_each_row_pair<T, F>(
+    exec: Execution,
+    a: &mut [T],
+    b: &mut [T],
+    cols: usize,
+    f: F,
+) -> f64
+where
+    T: Send,
+    F: Fn(usize, &mut [T], &mut [T]) -> f64 + Sync + Send,
+{
+    let run = |(i, (a, b)): (usize, (&mut [T], &mut [T]))| {
+        vectorised(
+            #[inline(always)]
+            || f(i, a, b),
+        )
+    };
+    match exec {
+        #[cfg(feature = "rayon")]
+        Execution::Parallel => a
+            .par_chunks_mut(cols)
+            .zip(b.par_chunks_mut(cols))
+            .with_min_len(min_items(cols, 4))
+            .enumerate()
+            .map(run)
+            .reduce(|| 0.0, max_residual),
+        _ => a
+            .chunks_mut(cols)
+            .zip(b.chunks_mut(cols))
+            .enumerate()
+            .map(run)
+            .fold(0.0, max_residual),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::max_residual;

@@ -195,3 +195,135 @@ fn dopri5_settles_a_coupled_network_the_same_serially_and_in_parallel() {
     };
     assert_eq!(run(Execution::Serial), run(Execution::Parallel));
 }
+
+/// The right-hand side of a two-layer Chua–Yang network, written apart from the engine:
+/// `dx_k/dt = −x_k + Σ_m A_km ⊛ sat(x_m) + w_k` with outputs 0 beyond the edge, and 0 on the
+/// fixed cells of `fixed[k]`.
+fn coupled_rhs(
+    x: &[Array2<f64>; 2],
+    a: &[[Array2<f64>; 2]; 2],
+    w: &[Array2<f64>; 2],
+    fixed: &[Array2<bool>; 2],
+) -> [Array2<f64>; 2] {
+    let sat = |v: f64| v.clamp(-1.0, 1.0);
+    let y = [x[0].mapv(sat), x[1].mapv(sat)];
+    let (h, wd) = x[0].dim();
+    std::array::from_fn(|k| {
+        Array2::from_shape_fn((h, wd), |(i, j)| {
+            if fixed[k][(i, j)] {
+                return 0.0;
+            }
+            let mut s = w[k][(i, j)] - x[k][(i, j)];
+            for (m, ym) in y.iter().enumerate() {
+                for di in -1..=1isize {
+                    for dj in -1..=1isize {
+                        let v = cnn_testkit::at(
+                            ym.view(),
+                            i as isize + di,
+                            j as isize + dj,
+                            cnn_testkit::Edge::Fixed(0.0),
+                        );
+                        s += a[k][m][((di + 1) as usize, (dj + 1) as usize)] * v;
+                    }
+                }
+            }
+            s
+        })
+    })
+}
+
+/// Euler and RK4 steps of a coupled two-layer network with fixed cells, taken by the engine
+/// (whose passes fuse each stage's update into the evaluation), against the textbook steps
+/// over [`coupled_rhs`], serially and in parallel.
+#[test]
+fn coupled_steps_match_the_textbook_formulas() {
+    let (h, wd, dt) = (9, 11, 0.07);
+    let mut seed = 99u64;
+    let mut next = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    };
+    let x0: [Array2<f64>; 2] =
+        std::array::from_fn(|_| Array2::from_shape_fn((h, wd), |_| 1.5 * next()));
+    let a: [[Array2<f64>; 2]; 2] =
+        std::array::from_fn(|_| std::array::from_fn(|_| Array2::from_shape_fn((3, 3), |_| next())));
+    let w: [Array2<f64>; 2] = std::array::from_fn(|_| Array2::from_shape_fn((h, wd), |_| next()));
+    let fixed: [Array2<bool>; 2] = [
+        Array2::from_shape_fn((h, wd), |(i, j)| (i * 7 + j * 3) % 5 == 0),
+        Array2::from_elem((h, wd), false),
+    ];
+    let add = |x: &[Array2<f64>; 2], s: f64, k: &[Array2<f64>; 2]| -> [Array2<f64>; 2] {
+        std::array::from_fn(|l| &x[l] + &(&k[l] * s))
+    };
+    let f = |x: &[Array2<f64>; 2]| coupled_rhs(x, &a, &w, &fixed);
+    for integrator in [Integrator::Euler, Integrator::Rk4] {
+        let mut expected = x0.clone();
+        for _ in 0..6 {
+            expected = match integrator {
+                Integrator::Euler => add(&expected, dt, &f(&expected)),
+                _ => {
+                    let k1 = f(&expected);
+                    let k2 = f(&add(&expected, dt / 2.0, &k1));
+                    let k3 = f(&add(&expected, dt / 2.0, &k2));
+                    let k4 = f(&add(&expected, dt, &k3));
+                    std::array::from_fn(|l| {
+                        &expected[l]
+                            + &((&k1[l] + &(&k2[l] * 2.0) + &(&k3[l] * 2.0) + &k4[l]) * (dt / 6.0))
+                    })
+                }
+            };
+        }
+        for exec in [Execution::Serial, Execution::Parallel] {
+            let mut b = NetworkBuilder::new(ndarray::Ix2(h, wd), exec).unwrap();
+            let layers: Vec<usize> = x0
+                .iter()
+                .map(|x| {
+                    b.layer(x.clone(), Output::Saturation, Boundary::Fixed(0.0))
+                        .unwrap()
+                })
+                .collect();
+            for (k, &to) in layers.iter().enumerate() {
+                for (m, &from) in layers.iter().enumerate() {
+                    let t = CloningTemplate::from_dense(a[k][m].view()).unwrap();
+                    b.feedback(to, from, &t).unwrap();
+                }
+                b.bias_map(to, w[k].view()).unwrap();
+                b.fixed(to, fixed[k].view()).unwrap();
+            }
+            let mut sim = b.build().unwrap().continuous(integrator, dt).unwrap();
+            for _ in 0..6 {
+                let before = [
+                    sim.state(0).unwrap().to_owned(),
+                    sim.state(1).unwrap().to_owned(),
+                ];
+                let residual = sim.step();
+                // The step reports max |Δx| / dt: recomputed here from the states.
+                let moved = (0..2)
+                    .flat_map(|k| {
+                        let now = sim.state(k).unwrap().to_owned();
+                        (&now - &before[k]).into_iter().collect::<Vec<_>>()
+                    })
+                    .fold(0.0, |m: f64, d| m.max(d.abs()))
+                    / dt;
+                assert!(
+                    (residual - moved).abs() <= 1e-9 * moved,
+                    "{residual} against {moved}"
+                );
+            }
+            for (k, e) in expected.iter().enumerate() {
+                let got = sim.state(k).unwrap();
+                let worst = got
+                    .iter()
+                    .zip(e)
+                    .map(|(g, e)| (g - e).abs())
+                    .fold(0.0, f64::max);
+                assert!(
+                    worst < 1e-12,
+                    "{integrator:?} {exec:?} layer {k}: off by {worst}"
+                );
+            }
+        }
+    }
+}

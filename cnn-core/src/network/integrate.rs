@@ -1,6 +1,6 @@
 //! Stepping a network: the integrators of continuous time, and discrete time.
 
-use super::{Mode, Network};
+use super::{Mode, Network, State};
 use crate::cell::{Real, real};
 use crate::error::CoreError;
 use crate::execution::{Execution, for_each_row, max_residual};
@@ -263,53 +263,58 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
     }
 }
 
-/// `x_new = x + dt·Σ c_i k_i` row by row; returns `max |x_new − x| / dt`.
-fn advance<T: Real>(
-    exec: Execution,
-    x: &mut [T],
-    cols: usize,
-    dt: T,
-    new: impl Fn(usize, T) -> T + Sync + Send,
-) -> f64 {
-    let inv_dt = 1.0 / dt.to_f64();
-    for_each_row(
-        exec,
-        x,
-        cols,
-        #[inline(always)]
-        |row, xr| {
-            // In chunks: the update, then the chunk's largest change, each a loop that
-            // vectorises (a fold that carries the residual cell by cell does not).
-            const CHUNK: usize = 64;
-            let mut old = [T::zero(); CHUNK];
-            let mut largest = 0.0;
-            for (c, chunk) in xr.chunks_mut(CHUNK).enumerate() {
-                let first = row * cols + c * CHUNK;
-                let old = &mut old[..chunk.len()];
-                old.copy_from_slice(chunk);
-                for (j, xv) in chunk.iter_mut().enumerate() {
-                    *xv = new(first + j, *xv);
-                }
-                largest = max_residual(largest, T::max_distance(old, chunk));
-            }
-            largest * inv_dt
-        },
-    )
+/// A stage's update `tr = x + h·k` of the row whose first position is `first`, for
+/// [`Network::evaluate_then`].
+fn stage_row<T: Real>(x: &[T], h: T) -> impl Fn(usize, &[T], &mut [T]) -> f64 + Sync + Send + '_ {
+    #[inline(always)]
+    move |first, k, tr| {
+        for ((t, &xv), &kv) in tr.iter_mut().zip(&x[first..]).zip(k) {
+            *t = xv + h * kv;
+        }
+        0.0
+    }
+}
+
+/// `xr[j] = new(first + j, xr[j])` over one row; returns the row's largest change
+/// `max |x_new − x|`, in chunks: the update, then the chunk's largest change, each a loop
+/// that vectorises (a fold that carries the residual cell by cell does not).
+#[inline(always)]
+fn update_row<T: Real>(xr: &mut [T], first: usize, new: impl Fn(usize, T) -> T) -> f64 {
+    const CHUNK: usize = 64;
+    let mut old = [T::zero(); CHUNK];
+    let mut largest = 0.0;
+    for (c, chunk) in xr.chunks_mut(CHUNK).enumerate() {
+        let first = first + c * CHUNK;
+        let old = &mut old[..chunk.len()];
+        old.copy_from_slice(chunk);
+        for (j, xv) in chunk.iter_mut().enumerate() {
+            *xv = new(first + j, *xv);
+        }
+        largest = max_residual(largest, T::max_distance(old, chunk));
+    }
+    largest
 }
 
 impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
     type Cell = T;
 
     fn step(&mut self) -> f64 {
-        let (dt, exec) = (self.dt, self.net.exec);
+        let dt = self.dt;
         let cols = *self.net.shape().last().unwrap_or(&1);
+        let inv_dt = 1.0 / dt.to_f64();
         let residual = match self.integrator {
             Integrator::Euler => {
                 let t = self.time();
-                self.net
-                    .evaluate(&self.x, &mut self.k[0], Mode::Continuous, t);
-                let k1 = &self.k[0];
-                advance(exec, &mut self.x, cols, dt, |i, xv| xv + dt * k1[i])
+                // x ← x + dt·k in the pass that evaluates k, each row after its k.
+                let largest = self.net.evaluate_then(
+                    State::Side,
+                    &mut self.k[0],
+                    &mut self.x,
+                    t,
+                    #[inline(always)]
+                    |first, k, xr| update_row(xr, first, |i, xv| xv + dt * k[i - first]),
+                );
+                largest * inv_dt
             }
             Integrator::Rk4 => {
                 let t = self.time();
@@ -322,19 +327,27 @@ impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
                 let (k2, rest) = rest.split_at_mut(1);
                 let (k3, k4) = rest.split_at_mut(1);
                 let (k1, k2, k3, k4) = (&mut k1[0], &mut k2[0], &mut k3[0], &mut k4[0]);
-                let x = &self.x;
-                let tmp = &mut self.tmp;
-                self.net.evaluate(x, k1, Mode::Continuous, t);
-                stage(exec, tmp, x, k1, half, cols);
-                self.net.evaluate(tmp, k2, Mode::Continuous, t_half);
-                stage(exec, tmp, x, k2, half, cols);
-                self.net.evaluate(tmp, k3, Mode::Continuous, t_half);
-                stage(exec, tmp, x, k3, dt, cols);
-                self.net.evaluate(tmp, k4, Mode::Continuous, t_end);
-                let (k1, k2, k3, k4) = (&*k1, &*k2, &*k3, &*k4);
-                advance(exec, &mut self.x, cols, dt, |i, xv| {
-                    xv + dt / six * (k1[i] + two * k2[i] + two * k3[i] + k4[i])
-                })
+                let (x, tmp, net) = (&mut self.x, &mut self.tmp, &mut self.net);
+                // Each stage's state `x + h·k` is written in the pass that evaluates k, and
+                // the final update in the pass of k4: five passes over the rows, not nine.
+                net.evaluate_then(State::Apart(x), k1, tmp, t, stage_row(x, half));
+                net.evaluate_then(State::Side, k2, tmp, t_half, stage_row(x, half));
+                net.evaluate_then(State::Side, k3, tmp, t_half, stage_row(x, dt));
+                let (k1, k2, k3) = (&*k1, &*k2, &*k3);
+                let largest = net.evaluate_then(
+                    State::Apart(tmp),
+                    k4,
+                    x,
+                    t_end,
+                    #[inline(always)]
+                    |first, k4, xr| {
+                        update_row(xr, first, |i, xv| {
+                            let j = i - first;
+                            xv + dt / six * (k1[i] + two * k2[i] + two * k3[i] + k4[j])
+                        })
+                    },
+                );
+                largest * inv_dt
             }
             Integrator::Dopri5 => {
                 let residual = self.dopri_step(cols);
@@ -486,23 +499,6 @@ fn combine<T: Real>(exec: Execution, tmp: &mut [T], x: &[T], k: &[Vec<T>], c: &[
                     acc = acc + cj * kj[i];
                 }
                 *t = x[i] + acc;
-            }
-            0.0
-        },
-    );
-}
-
-/// `tmp = x + h·k`.
-fn stage<T: Real>(exec: Execution, tmp: &mut [T], x: &[T], k: &[T], h: T, cols: usize) {
-    for_each_row(
-        exec,
-        tmp,
-        cols,
-        #[inline(always)]
-        |row, t| {
-            let first = row * cols;
-            for ((t, &xv), &kv) in t.iter_mut().zip(&x[first..]).zip(&k[first..]) {
-                *t = xv + h * kv;
             }
             0.0
         },

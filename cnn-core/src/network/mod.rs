@@ -12,7 +12,7 @@ pub use integrate::{Continuous, Discrete, Integrator};
 use crate::boundary::{Boundaries, Boundary};
 use crate::cell::Real;
 use crate::error::CoreError;
-use crate::execution::{Execution, for_each_row};
+use crate::execution::{Execution, for_each_row, for_each_row_pair, max_residual};
 use crate::grid::Halo;
 use crate::kernel::Kernel;
 use crate::output::Output;
@@ -60,6 +60,15 @@ pub(crate) struct Layer<T> {
     pub(crate) initial: Vec<T>,
 }
 
+/// Where [`Network::evaluate_then`] reads the state it evaluates.
+#[derive(Debug, Clone, Copy)]
+enum State<'a, T> {
+    /// A buffer of its own.
+    Apart(&'a [T]),
+    /// The pass's side buffer.
+    Side,
+}
+
 /// Whether an evaluation returns `dx/dt` or the next discrete state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Mode {
@@ -99,6 +108,74 @@ impl<T: Real, D: Dimension> Network<T, D> {
     /// `out = dx/dt` (continuous) or `x(t+1)` (discrete) for the state `x` at time `time`
     /// (which only delayed links read), all layers.
     fn evaluate(&mut self, x: &[T], out: &mut [T], mode: Mode, time: f64) {
+        self.fill(x, time);
+        let (n, exec) = (self.n, self.exec);
+        let net = &*self;
+        for k in 0..net.layers.len() {
+            let xk = &x[k * n..(k + 1) * n];
+            let cols = net.halos[k].geom.cols;
+            for_each_row(
+                exec,
+                &mut out[k * n..(k + 1) * n],
+                cols,
+                #[inline(always)]
+                |row, acc| {
+                    let first = row * cols;
+                    net.row(k, row, &xk[first..first + cols], acc, mode);
+                    0.0
+                },
+            );
+        }
+    }
+
+    /// `out = dx/dt` at the state `state` and time `time`, and in the same pass over each row
+    /// `then(first, dx/dt, side)`, where `first` is the row's first position in `out` and
+    /// `side` the same row of `side`; returns the largest value `then` returns. With
+    /// [`State::Side`] the state is `side` itself, each row read before `then` writes it:
+    /// an integrator's stage update or its final one, fused into the evaluation so that the
+    /// rows are not read again in a pass of their own.
+    fn evaluate_then(
+        &mut self,
+        state: State<'_, T>,
+        out: &mut [T],
+        side: &mut [T],
+        time: f64,
+        then: impl Fn(usize, &[T], &mut [T]) -> f64 + Sync + Send,
+    ) -> f64 {
+        match state {
+            State::Apart(x) => self.fill(x, time),
+            State::Side => self.fill(side, time),
+        }
+        let (n, exec) = (self.n, self.exec);
+        let net = &*self;
+        let mut residual = 0.0;
+        for k in 0..net.layers.len() {
+            let cols = net.halos[k].geom.cols;
+            let r = for_each_row_pair(
+                exec,
+                &mut out[k * n..(k + 1) * n],
+                &mut side[k * n..(k + 1) * n],
+                cols,
+                #[inline(always)]
+                |row, acc, side_row| {
+                    let first = row * cols;
+                    match state {
+                        State::Apart(x) => {
+                            let at = k * n + first;
+                            net.row(k, row, &x[at..at + cols], acc, Mode::Continuous);
+                        }
+                        State::Side => net.row(k, row, side_row, acc, Mode::Continuous),
+                    }
+                    then(k * n + first, acc, side_row)
+                },
+            );
+            residual = max_residual(residual, r);
+        }
+        residual
+    }
+
+    /// Fills the halos that a row pass reads from the state `x` at time `time`.
+    fn fill(&mut self, x: &[T], time: f64) {
         let (n, exec) = (self.n, self.exec);
         for (m, halo) in self.halos.iter_mut().enumerate() {
             let output = self.layers[m].output;
@@ -121,53 +198,46 @@ impl<T: Real, D: Dimension> Network<T, D> {
         for line in &mut self.delays {
             line.fill(time, exec);
         }
+    }
+
+    /// Row `row` of layer `k` into `acc`: `dx/dt` (continuous) or the next state
+    /// (discrete), `xr` being the row's state. The halos must have been filled.
+    #[inline(always)]
+    fn row(&self, k: usize, row: usize, xr: &[T], acc: &mut [T], mode: Mode) {
+        let layer = &self.layers[k];
         let sources = Sources {
             outputs: &self.halos,
             states: &self.state_halos,
             inputs: &self.inputs,
         };
-        let delays = &self.delays;
-        for (k, layer) in self.layers.iter().enumerate() {
-            let xk = &x[k * n..(k + 1) * n];
-            let cols = self.halos[k].geom.cols;
-            for_each_row(
-                exec,
-                &mut out[k * n..(k + 1) * n],
-                cols,
-                #[inline(always)]
-                |row, acc| {
-                    let first = row * cols;
-                    acc.copy_from_slice(&layer.bias[first..first + cols]);
-                    for link in &layer.links {
-                        let halo = &sources.outputs[link.from];
-                        link.accumulate(halo, row, first, acc);
-                    }
-                    for interaction in &layer.interactions {
-                        interaction.accumulate(&sources, row, acc);
-                    }
-                    for line in delays.iter().filter(|l| l.to == k) {
-                        line.link.accumulate(&line.halo, row, first, acc);
-                    }
-                    let xr = &xk[first..first + cols];
-                    if mode == Mode::Continuous {
-                        for (a, &xv) in acc.iter_mut().zip(xr) {
-                            *a = *a - xv;
-                        }
-                    }
-                    if let Some(fixed) = &layer.fixed {
-                        for ((a, &xv), &f) in acc.iter_mut().zip(xr).zip(&fixed[first..]) {
-                            if f {
-                                *a = if mode == Mode::Continuous {
-                                    T::zero()
-                                } else {
-                                    xv
-                                };
-                            }
-                        }
-                    }
-                    0.0
-                },
-            );
+        let cols = acc.len();
+        let first = row * cols;
+        acc.copy_from_slice(&layer.bias[first..first + cols]);
+        for link in &layer.links {
+            let halo = &sources.outputs[link.from];
+            link.accumulate(halo, row, first, acc);
+        }
+        for interaction in &layer.interactions {
+            interaction.accumulate(&sources, row, acc);
+        }
+        for line in self.delays.iter().filter(|l| l.to == k) {
+            line.link.accumulate(&line.halo, row, first, acc);
+        }
+        if mode == Mode::Continuous {
+            for (a, &xv) in acc.iter_mut().zip(xr) {
+                *a = *a - xv;
+            }
+        }
+        if let Some(fixed) = &layer.fixed {
+            for ((a, &xv), &f) in acc.iter_mut().zip(xr).zip(&fixed[first..]) {
+                if f {
+                    *a = if mode == Mode::Continuous {
+                        T::zero()
+                    } else {
+                        xv
+                    };
+                }
+            }
         }
     }
 
