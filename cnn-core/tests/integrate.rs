@@ -232,67 +232,122 @@ fn coupled_rhs(
     })
 }
 
+/// A coupled two-layer problem: random initial states, 3 × 3 templates within and between
+/// the layers, bias maps, and fixed cells on layer 0.
+struct Coupled {
+    x0: [Array2<f64>; 2],
+    a: [[Array2<f64>; 2]; 2],
+    w: [Array2<f64>; 2],
+    fixed: [Array2<bool>; 2],
+}
+
+type Pair = [Array2<f64>; 2];
+
+impl Coupled {
+    fn new(h: usize, wd: usize) -> Self {
+        let mut seed = 99u64;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        Coupled {
+            x0: std::array::from_fn(|_| Array2::from_shape_fn((h, wd), |_| 1.5 * next())),
+            a: std::array::from_fn(|_| {
+                std::array::from_fn(|_| Array2::from_shape_fn((3, 3), |_| next()))
+            }),
+            w: std::array::from_fn(|_| Array2::from_shape_fn((h, wd), |_| next())),
+            fixed: [
+                Array2::from_shape_fn((h, wd), |(i, j)| (i * 7 + j * 3) % 5 == 0),
+                Array2::from_elem((h, wd), false),
+            ],
+        }
+    }
+
+    fn rhs(&self, x: &Pair) -> Pair {
+        coupled_rhs(x, &self.a, &self.w, &self.fixed)
+    }
+
+    /// `x + Σ_j c_j·k_j`.
+    fn add(x: &Pair, terms: &[(f64, &Pair)]) -> Pair {
+        std::array::from_fn(|l| {
+            let mut acc: Array2<f64> = Array2::zeros(x[l].raw_dim());
+            for (c, k) in terms {
+                acc = acc + &k[l] * *c;
+            }
+            &x[l] + &acc
+        })
+    }
+
+    fn simulator(
+        &self,
+        integrator: Integrator,
+        dt: f64,
+        exec: Execution,
+    ) -> cnn_core::Continuous<f64, ndarray::Ix2> {
+        let (h, wd) = self.x0[0].dim();
+        let mut b = NetworkBuilder::new(ndarray::Ix2(h, wd), exec).unwrap();
+        let layers: Vec<usize> = self
+            .x0
+            .iter()
+            .map(|x| {
+                b.layer(x.clone(), Output::Saturation, Boundary::Fixed(0.0))
+                    .unwrap()
+            })
+            .collect();
+        for (k, &to) in layers.iter().enumerate() {
+            for (m, &from) in layers.iter().enumerate() {
+                let t = CloningTemplate::from_dense(self.a[k][m].view()).unwrap();
+                b.feedback(to, from, &t).unwrap();
+            }
+            b.bias_map(to, self.w[k].view()).unwrap();
+            b.fixed(to, self.fixed[k].view()).unwrap();
+        }
+        b.build().unwrap().continuous(integrator, dt).unwrap()
+    }
+}
+
+/// The largest difference between the simulator's layers and `expected`.
+fn off_by(sim: &cnn_core::Continuous<f64, ndarray::Ix2>, expected: &Pair) -> f64 {
+    (0..2)
+        .flat_map(|k| {
+            let got = sim.state(k).unwrap();
+            got.iter()
+                .zip(&expected[k])
+                .map(|(g, e)| (g - e).abs())
+                .collect::<Vec<_>>()
+        })
+        .fold(0.0, f64::max)
+}
+
 /// Euler and RK4 steps of a coupled two-layer network with fixed cells, taken by the engine
 /// (whose passes fuse each stage's update into the evaluation), against the textbook steps
 /// over [`coupled_rhs`], serially and in parallel.
 #[test]
 fn coupled_steps_match_the_textbook_formulas() {
     let (h, wd, dt) = (9, 11, 0.07);
-    let mut seed = 99u64;
-    let mut next = move || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    };
-    let x0: [Array2<f64>; 2] =
-        std::array::from_fn(|_| Array2::from_shape_fn((h, wd), |_| 1.5 * next()));
-    let a: [[Array2<f64>; 2]; 2] =
-        std::array::from_fn(|_| std::array::from_fn(|_| Array2::from_shape_fn((3, 3), |_| next())));
-    let w: [Array2<f64>; 2] = std::array::from_fn(|_| Array2::from_shape_fn((h, wd), |_| next()));
-    let fixed: [Array2<bool>; 2] = [
-        Array2::from_shape_fn((h, wd), |(i, j)| (i * 7 + j * 3) % 5 == 0),
-        Array2::from_elem((h, wd), false),
-    ];
-    let add = |x: &[Array2<f64>; 2], s: f64, k: &[Array2<f64>; 2]| -> [Array2<f64>; 2] {
-        std::array::from_fn(|l| &x[l] + &(&k[l] * s))
-    };
-    let f = |x: &[Array2<f64>; 2]| coupled_rhs(x, &a, &w, &fixed);
+    let p = Coupled::new(h, wd);
     for integrator in [Integrator::Euler, Integrator::Rk4] {
-        let mut expected = x0.clone();
+        let mut expected = p.x0.clone();
         for _ in 0..6 {
             expected = match integrator {
-                Integrator::Euler => add(&expected, dt, &f(&expected)),
+                Integrator::Euler => Coupled::add(&expected, &[(dt, &p.rhs(&expected))]),
                 _ => {
-                    let k1 = f(&expected);
-                    let k2 = f(&add(&expected, dt / 2.0, &k1));
-                    let k3 = f(&add(&expected, dt / 2.0, &k2));
-                    let k4 = f(&add(&expected, dt, &k3));
-                    std::array::from_fn(|l| {
-                        &expected[l]
-                            + &((&k1[l] + &(&k2[l] * 2.0) + &(&k3[l] * 2.0) + &k4[l]) * (dt / 6.0))
-                    })
+                    let k1 = p.rhs(&expected);
+                    let k2 = p.rhs(&Coupled::add(&expected, &[(dt / 2.0, &k1)]));
+                    let k3 = p.rhs(&Coupled::add(&expected, &[(dt / 2.0, &k2)]));
+                    let k4 = p.rhs(&Coupled::add(&expected, &[(dt, &k3)]));
+                    let s = dt / 6.0;
+                    Coupled::add(
+                        &expected,
+                        &[(s, &k1), (2.0 * s, &k2), (2.0 * s, &k3), (s, &k4)],
+                    )
                 }
             };
         }
         for exec in [Execution::Serial, Execution::Parallel] {
-            let mut b = NetworkBuilder::new(ndarray::Ix2(h, wd), exec).unwrap();
-            let layers: Vec<usize> = x0
-                .iter()
-                .map(|x| {
-                    b.layer(x.clone(), Output::Saturation, Boundary::Fixed(0.0))
-                        .unwrap()
-                })
-                .collect();
-            for (k, &to) in layers.iter().enumerate() {
-                for (m, &from) in layers.iter().enumerate() {
-                    let t = CloningTemplate::from_dense(a[k][m].view()).unwrap();
-                    b.feedback(to, from, &t).unwrap();
-                }
-                b.bias_map(to, w[k].view()).unwrap();
-                b.fixed(to, fixed[k].view()).unwrap();
-            }
-            let mut sim = b.build().unwrap().continuous(integrator, dt).unwrap();
+            let mut sim = p.simulator(integrator, dt, exec);
             for _ in 0..6 {
                 let before = [
                     sim.state(0).unwrap().to_owned(),
@@ -312,18 +367,68 @@ fn coupled_steps_match_the_textbook_formulas() {
                     "{residual} against {moved}"
                 );
             }
-            for (k, e) in expected.iter().enumerate() {
-                let got = sim.state(k).unwrap();
-                let worst = got
-                    .iter()
-                    .zip(e)
-                    .map(|(g, e)| (g - e).abs())
-                    .fold(0.0, f64::max);
-                assert!(
-                    worst < 1e-12,
-                    "{integrator:?} {exec:?} layer {k}: off by {worst}"
-                );
-            }
+            let worst = off_by(&sim, &expected);
+            assert!(worst < 1e-12, "{integrator:?} {exec:?}: off by {worst}");
         }
+    }
+}
+
+/// One Dormand–Prince step of the coupled network (a tolerance loose enough that the first
+/// attempt is accepted) against the fifth-order solution of the published tableau (Dormand
+/// and Prince 1980), and the residual it reports against max |dx/dt| at the new state.
+#[test]
+fn a_coupled_dopri5_step_matches_the_tableau() {
+    let (h, wd, dt) = (9, 11, 0.05);
+    let p = Coupled::new(h, wd);
+    let a: [&[f64]; 6] = [
+        &[1.0 / 5.0],
+        &[3.0 / 40.0, 9.0 / 40.0],
+        &[44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0],
+        &[
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+        ],
+        &[
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+        ],
+        &[
+            35.0 / 384.0,
+            0.0,
+            500.0 / 1113.0,
+            125.0 / 192.0,
+            -2187.0 / 6784.0,
+            11.0 / 84.0,
+        ],
+    ];
+    let mut k = vec![p.rhs(&p.x0)];
+    let mut stage = p.x0.clone();
+    for row in a {
+        let terms: Vec<(f64, &Pair)> = row.iter().zip(&k).map(|(&c, k)| (dt * c, k)).collect();
+        stage = Coupled::add(&p.x0, &terms);
+        k.push(p.rhs(&stage));
+    }
+    let slope = k[6]
+        .iter()
+        .flat_map(|l| l.iter().map(|v| v.abs()))
+        .fold(0.0, f64::max);
+    for exec in [Execution::Serial, Execution::Parallel] {
+        let mut sim = p
+            .simulator(Integrator::Dopri5, dt, exec)
+            .with_tolerance(1e-2)
+            .unwrap();
+        let residual = sim.step();
+        assert_eq!(sim.time(), dt, "the first attempt was not accepted");
+        let worst = off_by(&sim, &stage);
+        assert!(worst < 1e-12, "{exec:?}: off by {worst}");
+        assert!(
+            (residual - slope).abs() <= 1e-12 * slope.max(1.0),
+            "{residual} against {slope}"
+        );
     }
 }

@@ -49,12 +49,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
             max_step: dt.max(1.0),
             failed: false,
             fsal: false,
-            coefficients: Vec::with_capacity(DP_A.len()),
-            next: if integrator == Integrator::Dopri5 {
-                vec![T::zero(); len]
-            } else {
-                Vec::new()
-            },
+            coefficients: Vec::with_capacity(DP_A.iter().map(|row| row.len()).sum()),
         })
     }
 
@@ -162,10 +157,8 @@ pub struct Continuous<T, D> {
     failed: bool,
     /// Whether `k[0]` holds the derivative at `x` (first-same-as-last).
     fsal: bool,
-    /// The stage coefficients `h·a_ij` of the Dormand–Prince stage being formed.
+    /// The Dormand–Prince coefficients `h·a_ij` of the step being attempted, row after row.
     coefficients: Vec<T>,
-    /// The candidate state of an adaptive step.
-    next: Vec<T>,
 }
 
 impl<T: Real, D: Dimension> Continuous<T, D> {
@@ -396,52 +389,82 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
         for _attempt in 0..64 {
             let h = self.dt_f64;
             let ht: T = real(h);
-            // Stages 2–7: tmp = x + h Σ a_ij k_j, then k_i = F(tmp); stage 7's input is the
-            // fifth-order solution.
-            for (i, row) in DP_A.iter().enumerate() {
-                self.coefficients.clear();
+            // Row i of the tableau, times h, at `coefficients[i(i+1)/2..][..i+1]`.
+            self.coefficients.clear();
+            for row in DP_A {
                 self.coefficients
                     .extend(row.iter().map(|&a| ht * real::<T>(a)));
-                let (done, rest) = self.k.split_at_mut(i + 1);
-                combine(exec, &mut self.tmp, &self.x, done, &self.coefficients, cols);
-                let t = self.time + DP_C[i] * h;
-                self.net
-                    .evaluate(&self.tmp, &mut rest[0], Mode::Continuous, t);
             }
-            // The error of the embedded fourth-order solution, scaled per cell.
+            let coefficients = &self.coefficients[..];
+            let row_of = |i: usize| &coefficients[i * (i + 1) / 2..][..i + 1];
+            let (x, tmp, k, net) = (&self.x, &mut self.tmp, &mut self.k, &mut self.net);
+            // Stages 2–7: k_{i+1} = F(tmp), where tmp = x + h Σ_{j ≤ i} a_ij k_j is written,
+            // for the next stage, in the pass that evaluates the stage before (the first
+            // in a pass of its own); stage 7's input is the fifth-order solution, and the
+            // pass that evaluates it also takes the error of the embedded fourth-order
+            // solution, scaled per cell.
+            combine(exec, tmp, x, &k[..1], row_of(0), cols);
             let tol = self.tolerance;
             let b5 = DP_A[5];
-            let (x, tmp, k) = (&self.x, &self.tmp, &self.k);
-            let error = for_each_row(
-                exec,
-                &mut self.next,
-                cols,
-                #[inline(always)]
-                |row, out| {
-                    let first = row * cols;
-                    let mut worst = 0.0f64;
-                    for (j, o) in out.iter_mut().enumerate() {
-                        let c = first + j;
-                        let mut e = T::zero();
-                        for (s, &b4) in DP_B4.iter().enumerate() {
-                            let b = b5.get(s).copied().unwrap_or(0.0);
-                            e = e + real::<T>(b - b4) * k[s][c];
-                        }
-                        let size =
-                            crate::Cell::to_f64(x[c].abs()).max(crate::Cell::to_f64(tmp[c].abs()));
-                        let scale = tol * (1.0 + size);
-                        let r = crate::Cell::to_f64((e * ht).abs()) / scale;
-                        worst = max_residual(worst, r);
-                        *o = tmp[c];
-                    }
-                    worst
-                },
-            );
+            let mut error = 0.0;
+            for i in 0..6 {
+                let t = self.time + DP_C[i] * h;
+                let (done, rest) = k.split_at_mut(i + 1);
+                let done = &*done;
+                if i < 5 {
+                    let c = row_of(i + 1);
+                    net.evaluate_then(
+                        State::Side,
+                        &mut rest[0],
+                        tmp,
+                        t,
+                        #[inline(always)]
+                        |first, fresh, tr| {
+                            for (j, t) in tr.iter_mut().enumerate() {
+                                let cell = first + j;
+                                let mut acc = T::zero();
+                                for (kj, &cj) in done.iter().zip(c) {
+                                    acc = acc + cj * kj[cell];
+                                }
+                                acc = acc + c[i + 1] * fresh[j];
+                                *t = x[cell] + acc;
+                            }
+                            0.0
+                        },
+                    );
+                } else {
+                    error = net.evaluate_then(
+                        State::Side,
+                        &mut rest[0],
+                        tmp,
+                        t,
+                        #[inline(always)]
+                        |first, fresh, tr| {
+                            let mut worst = 0.0f64;
+                            for (j, &candidate) in tr.iter().enumerate() {
+                                let cell = first + j;
+                                let mut e = T::zero();
+                                for (s, &b4) in DP_B4.iter().enumerate() {
+                                    let b = b5.get(s).copied().unwrap_or(0.0);
+                                    let ks = done.get(s).map_or(fresh[j], |ks| ks[cell]);
+                                    e = e + real::<T>(b - b4) * ks;
+                                }
+                                let size = crate::Cell::to_f64(x[cell].abs())
+                                    .max(crate::Cell::to_f64(candidate.abs()));
+                                let scale = tol * (1.0 + size);
+                                let r = crate::Cell::to_f64((e * ht).abs()) / scale;
+                                worst = max_residual(worst, r);
+                            }
+                            worst
+                        },
+                    );
+                }
+            }
             // An infinite estimate of a finite candidate only means a tolerance too small to
             // measure against: reject the step. A non-finite candidate is divergence.
             let error = if error.is_finite() || error.is_nan() {
                 error
-            } else if self.next.iter().all(|v| crate::Cell::is_finite(*v)) {
+            } else if self.tmp.iter().all(|v| crate::Cell::is_finite(*v)) {
                 f64::MAX
             } else {
                 error
@@ -456,7 +479,7 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
                 (0.9 * error.powf(-0.2)).clamp(0.2, 5.0)
             };
             if error <= 1.0 {
-                std::mem::swap(&mut self.x, &mut self.next);
+                std::mem::swap(&mut self.x, &mut self.tmp);
                 self.k.swap(0, 6);
                 self.time += h;
                 self.steps += 1;
