@@ -268,21 +268,19 @@ fn stage_row<T: Real>(x: &[T], h: T) -> impl Fn(usize, &[T], &mut [T]) -> f64 + 
     }
 }
 
-/// `xr[j] = new(first + j, xr[j])` over one row; returns the row's largest change
-/// `max |x_new − x|`, in chunks: the update, then the chunk's largest change, each a loop
-/// that vectorises (a fold that carries the residual cell by cell does not).
+/// `update(offset, chunk)` over one row in chunks, where `chunk` is `xr[offset..]` and is to
+/// be updated in place; returns the row's largest change `max |x_new − x|`. Chunk by chunk:
+/// the update, then the chunk's largest change, each a loop that vectorises (a fold that
+/// carries the residual cell by cell does not).
 #[inline(always)]
-fn update_row<T: Real>(xr: &mut [T], first: usize, new: impl Fn(usize, T) -> T) -> f64 {
+fn update_row<T: Real>(xr: &mut [T], mut update: impl FnMut(usize, &mut [T])) -> f64 {
     const CHUNK: usize = 64;
     let mut old = [T::zero(); CHUNK];
     let mut largest = 0.0;
     for (c, chunk) in xr.chunks_mut(CHUNK).enumerate() {
-        let first = first + c * CHUNK;
         let old = &mut old[..chunk.len()];
         old.copy_from_slice(chunk);
-        for (j, xv) in chunk.iter_mut().enumerate() {
-            *xv = new(first + j, *xv);
-        }
+        update(c * CHUNK, chunk);
         largest = max_residual(largest, T::max_distance(old, chunk));
     }
     largest
@@ -305,7 +303,13 @@ impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
                     &mut self.x,
                     t,
                     #[inline(always)]
-                    |first, k, xr| update_row(xr, first, |i, xv| xv + dt * k[i - first]),
+                    |_, k, xr| {
+                        update_row(xr, |o, chunk| {
+                            for (x, &k) in chunk.iter_mut().zip(&k[o..]) {
+                                *x = *x + dt * k;
+                            }
+                        })
+                    },
                 );
                 largest * inv_dt
             }
@@ -316,6 +320,9 @@ impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
                 let half = dt / (T::one() + T::one());
                 let six = real::<T>(6.0);
                 let two = T::one() + T::one();
+                // `dt / 6` once: the same number every cell computed before (a division per
+                // cell, reloading `dt` each time, kept the update from vectorising).
+                let sixth = dt / six;
                 let (k1, rest) = self.k.split_at_mut(1);
                 let (k2, rest) = rest.split_at_mut(1);
                 let (k3, k4) = rest.split_at_mut(1);
@@ -334,9 +341,21 @@ impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
                     t_end,
                     #[inline(always)]
                     |first, k4, xr| {
-                        update_row(xr, first, |i, xv| {
-                            let j = i - first;
-                            xv + dt / six * (k1[i] + two * k2[i] + two * k3[i] + k4[j])
+                        let n = xr.len();
+                        let rows = (&k1[first..first + n], &k2[first..first + n]);
+                        let (k1, k2, k3) = (rows.0, rows.1, &k3[first..first + n]);
+                        update_row(xr, |o, chunk| {
+                            let m = chunk.len();
+                            let ks = (&k1[o..o + m], &k2[o..o + m], &k3[o..o + m]);
+                            for ((((x, &a), &b), &c), &d) in chunk
+                                .iter_mut()
+                                .zip(ks.0)
+                                .zip(ks.1)
+                                .zip(ks.2)
+                                .zip(&k4[o..o + m])
+                            {
+                                *x = *x + sixth * (a + two * b + two * c + d);
+                            }
                         })
                     },
                 );
@@ -405,7 +424,10 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
             // solution, scaled per cell.
             combine(exec, tmp, x, &k[..1], row_of(0), cols);
             let tol = self.tolerance;
-            let b5 = DP_A[5];
+            // The error weights b5_s − b4_s of the seven stages (b5_7 = 0).
+            let weights: [T; 7] = std::array::from_fn(|s| {
+                real::<T>(DP_A[5].get(s).copied().unwrap_or(0.0) - DP_B4[s])
+            });
             let mut error = 0.0;
             for i in 0..6 {
                 let t = self.time + DP_C[i] * h;
@@ -420,15 +442,7 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
                         t,
                         #[inline(always)]
                         |first, fresh, tr| {
-                            for (j, t) in tr.iter_mut().enumerate() {
-                                let cell = first + j;
-                                let mut acc = T::zero();
-                                for (kj, &cj) in done.iter().zip(c) {
-                                    acc = acc + cj * kj[cell];
-                                }
-                                acc = acc + c[i + 1] * fresh[j];
-                                *t = x[cell] + acc;
-                            }
+                            stage_input(tr, first, x, done, c, Some((fresh, c[i + 1])));
                             0.0
                         },
                     );
@@ -441,19 +455,28 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
                         #[inline(always)]
                         |first, fresh, tr| {
                             let mut worst = 0.0f64;
-                            for (j, &candidate) in tr.iter().enumerate() {
-                                let cell = first + j;
-                                let mut e = T::zero();
-                                for (s, &b4) in DP_B4.iter().enumerate() {
-                                    let b = b5.get(s).copied().unwrap_or(0.0);
-                                    let ks = done.get(s).map_or(fresh[j], |ks| ks[cell]);
-                                    e = e + real::<T>(b - b4) * ks;
+                            let mut e = [T::zero(); DP_CHUNK];
+                            for (n, chunk) in tr.chunks(DP_CHUNK).enumerate() {
+                                let (o, m) = (n * DP_CHUNK, chunk.len());
+                                let (at, e) = (first + o, &mut e[..m]);
+                                e.fill(T::zero());
+                                for (ks, &w) in done.iter().zip(&weights) {
+                                    for (e, &v) in e.iter_mut().zip(&ks[at..at + m]) {
+                                        *e = *e + w * v;
+                                    }
                                 }
-                                let size = crate::Cell::to_f64(x[cell].abs())
-                                    .max(crate::Cell::to_f64(candidate.abs()));
-                                let scale = tol * (1.0 + size);
-                                let r = crate::Cell::to_f64((e * ht).abs()) / scale;
-                                worst = max_residual(worst, r);
+                                for (e, &v) in e.iter_mut().zip(&fresh[o..o + m]) {
+                                    *e = *e + weights[6] * v;
+                                }
+                                for ((&e, &xv), &candidate) in
+                                    e.iter().zip(&x[at..at + m]).zip(chunk)
+                                {
+                                    let size = crate::Cell::to_f64(xv.abs())
+                                        .max(crate::Cell::to_f64(candidate.abs()));
+                                    let scale = tol * (1.0 + size);
+                                    let r = crate::Cell::to_f64((e * ht).abs()) / scale;
+                                    worst = max_residual(worst, r);
+                                }
                             }
                             worst
                         },
@@ -514,18 +537,47 @@ fn combine<T: Real>(exec: Execution, tmp: &mut [T], x: &[T], k: &[Vec<T>], c: &[
         cols,
         #[inline(always)]
         |row, t| {
-            let first = row * cols;
-            for (j, t) in t.iter_mut().enumerate() {
-                let i = first + j;
-                let mut acc = T::zero();
-                for (kj, &cj) in k.iter().zip(c) {
-                    acc = acc + cj * kj[i];
-                }
-                *t = x[i] + acc;
-            }
+            stage_input(t, row * cols, x, k, c, None);
             0.0
         },
     );
+}
+
+/// Cells per chunk of the Dormand–Prince row loops.
+const DP_CHUNK: usize = 64;
+
+/// `tr = x + Σ_j c_j k_j (+ c_f·fresh)` over the row whose first position is `first`, the
+/// terms added in order, `fresh` (this row of the stage just evaluated, with its
+/// coefficient) last. Chunk by chunk, each term a loop over the chunk, so that the loops
+/// vectorise; every cell's sum is the same as term by term.
+#[inline(always)]
+fn stage_input<T: Real>(
+    tr: &mut [T],
+    first: usize,
+    x: &[T],
+    k: &[Vec<T>],
+    c: &[T],
+    fresh: Option<(&[T], T)>,
+) {
+    let mut acc = [T::zero(); DP_CHUNK];
+    for (n, chunk) in tr.chunks_mut(DP_CHUNK).enumerate() {
+        let (o, m) = (n * DP_CHUNK, chunk.len());
+        let (at, acc) = (first + o, &mut acc[..m]);
+        acc.fill(T::zero());
+        for (kj, &cj) in k.iter().zip(c) {
+            for (a, &v) in acc.iter_mut().zip(&kj[at..at + m]) {
+                *a = *a + cj * v;
+            }
+        }
+        if let Some((row, cf)) = fresh {
+            for (a, &v) in acc.iter_mut().zip(&row[o..o + m]) {
+                *a = *a + cf * v;
+            }
+        }
+        for ((t, &xv), &a) in chunk.iter_mut().zip(&x[at..at + m]).zip(&*acc) {
+            *t = xv + a;
+        }
+    }
 }
 
 /// A network stepped in discrete time (a DT-CNN, single- or multi-layer).
