@@ -172,6 +172,24 @@ impl<T: Cell> Kernel<T> {
         self.blocked::<S>(acc, win, None, |_, _| {});
     }
 
+    /// `acc[j] = from[j] ⊕ (⊕_k w_k ⊗ tap_k[j])`: [`Kernel::accumulate_row`] starting from
+    /// `from` (as long as `acc`) instead of from `acc`'s own values, with the same arithmetic;
+    /// the register-blocked loop reads `from` directly instead of a copy of it.
+    #[inline(always)]
+    pub fn accumulate_row_from<S: Semiring<T>>(
+        &self,
+        acc: &mut [T],
+        from: &[T],
+        win: &RowWindow<'_, T>,
+    ) {
+        if self.can_block() {
+            self.blocked_from::<S>(acc, win, None, Some(from), |_, _| {});
+        } else {
+            acc.copy_from_slice(from);
+            self.accumulate_row::<S>(acc, win);
+        }
+    }
+
     /// Whether [`Kernel::blocked`] applies.
     pub fn can_block(&self) -> bool {
         self.scalar && self.weights.len() <= MAX_BLOCKED_TAPS
@@ -188,6 +206,20 @@ impl<T: Cell> Kernel<T> {
         out: &mut [T],
         win: &RowWindow<'_, T>,
         init: Option<T>,
+        finish: impl FnMut(usize, &mut [T]),
+    ) {
+        self.blocked_from::<S>(out, win, init, None, finish);
+    }
+
+    /// [`Kernel::blocked`], where a chunk without `init` starts from the same chunk of
+    /// `from` (as long as `out`) when there is one, and from `out` itself otherwise.
+    #[inline(always)]
+    fn blocked_from<S: Semiring<T>>(
+        &self,
+        out: &mut [T],
+        win: &RowWindow<'_, T>,
+        init: Option<T>,
+        from: Option<&[T]>,
         mut finish: impl FnMut(usize, &mut [T]),
     ) {
         let n = self.weights.len().min(MAX_BLOCKED_TAPS);
@@ -204,7 +236,10 @@ impl<T: Cell> Kernel<T> {
         for chunk in &mut chunks {
             let mut a: [T; BLOCK] = [filler; BLOCK];
             if init.is_none() {
-                a.copy_from_slice(chunk);
+                match from {
+                    Some(from) => a.copy_from_slice(&from[start..start + BLOCK]),
+                    None => a.copy_from_slice(chunk),
+                }
             }
             for &(src, w) in taps {
                 let Some(s) = src.get(start..start + BLOCK) else {
@@ -221,7 +256,7 @@ impl<T: Cell> Kernel<T> {
         let rest = chunks.into_remainder();
         for (j, a) in rest.iter_mut().enumerate() {
             let j = start + j;
-            let from = init.unwrap_or(*a);
+            let from = init.unwrap_or(from.map_or(*a, |f| f[j]));
             *a = taps
                 .iter()
                 .fold(from, |a, &(src, w)| S::add(a, S::mul(w, src[j])));

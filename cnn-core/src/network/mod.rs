@@ -34,15 +34,34 @@ impl<T: Real> Link<T> {
     /// `acc += A ⊛ halo` over lattice row `row`, whose first cell is `first`.
     #[inline(always)]
     fn accumulate(&self, halo: &Halo<T>, row: usize, first: usize, acc: &mut [T]) {
-        let window = RowWindow {
+        let window = self.window(halo, row, first, acc.len());
+        self.kernel.accumulate_row::<SumProduct>(acc, &window);
+    }
+
+    /// `acc = from + A ⊛ halo` over lattice row `row`: [`Link::accumulate`] from `from`.
+    #[inline(always)]
+    fn accumulate_from(&self, halo: &Halo<T>, row: usize, first: usize, from: &[T], acc: &mut [T]) {
+        let window = self.window(halo, row, first, acc.len());
+        self.kernel
+            .accumulate_row_from::<SumProduct>(acc, from, &window);
+    }
+
+    #[inline(always)]
+    fn window<'a>(
+        &'a self,
+        halo: &'a Halo<T>,
+        row: usize,
+        first: usize,
+        len: usize,
+    ) -> RowWindow<'a, T> {
+        RowWindow {
             halo: &halo.data,
             taps: &self.taps,
             base: halo.geom.row_base(row),
             first_cell: first,
-            len: acc.len(),
+            len,
             shape: &halo.geom.shape,
-        };
-        self.kernel.accumulate_row::<SumProduct>(acc, &window);
+        }
     }
 }
 #[derive(Debug, Clone)]
@@ -212,8 +231,14 @@ impl<T: Real, D: Dimension> Network<T, D> {
         };
         let cols = acc.len();
         let first = row * cols;
-        acc.copy_from_slice(&layer.bias[first..first + cols]);
-        for link in &layer.links {
+        // The bias, then every link: the first link reads the bias as its starting value.
+        let bias = &layer.bias[first..first + cols];
+        let mut links = layer.links.iter();
+        match links.next() {
+            Some(link) => link.accumulate_from(&sources.outputs[link.from], row, first, bias, acc),
+            None => acc.copy_from_slice(bias),
+        }
+        for link in links {
             let halo = &sources.outputs[link.from];
             link.accumulate(halo, row, first, acc);
         }
