@@ -256,10 +256,10 @@ impl<T: Cell> Kernel<T> {
         let rest = chunks.into_remainder();
         for (j, a) in rest.iter_mut().enumerate() {
             let j = start + j;
-            let from = init.unwrap_or(from.map_or(*a, |f| f[j]));
+            let start_value = init.unwrap_or(from.map_or(*a, |f| f[j]));
             *a = taps
                 .iter()
-                .fold(from, |a, &(src, w)| S::add(a, S::mul(w, src[j])));
+                .fold(start_value, |a, &(src, w)| S::add(a, S::mul(w, src[j])));
         }
         if !rest.is_empty() {
             finish(start, rest);

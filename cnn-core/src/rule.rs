@@ -534,8 +534,9 @@ impl<T: Real> LocalRule<T> for DtCnnRule<T> {
     #[inline(always)]
     fn next_row(&self, current: &[T], window: &RowWindow<'_, T>, out: &mut [T]) {
         let first = window.first_cell;
-        out.copy_from_slice(&self.bias[first..first + out.len()]);
-        self.kernel.accumulate_row::<SumProduct>(out, window);
+        let bias = &self.bias[first..first + out.len()];
+        self.kernel
+            .accumulate_row_from::<SumProduct>(out, bias, window);
         if let Some(f) = &self.fixed {
             for ((o, &c), &fixed) in out.iter_mut().zip(current).zip(&f[first..]) {
                 if fixed {
