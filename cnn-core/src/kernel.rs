@@ -44,6 +44,17 @@ const MAX_BLOCKED_TAPS: usize = 27;
 /// measured slower on 2048-wide rows (2026-12-15) and not kept.
 const BLOCK: usize = 32;
 
+/// What each cell of [`Kernel::blocked_from`] starts from before the taps are added.
+#[derive(Clone, Copy)]
+enum Start<'a, T> {
+    /// One value for every cell.
+    Value(T),
+    /// The output's own value.
+    Out,
+    /// The same cell of this row (as long as the output).
+    Row(&'a [T]),
+}
+
 impl<T: Cell> Kernel<T> {
     /// Compiles `template` for a lattice of shape `shape` under semiring `S`.
     ///
@@ -183,7 +194,7 @@ impl<T: Cell> Kernel<T> {
         win: &RowWindow<'_, T>,
     ) {
         if self.can_block() {
-            self.blocked_from::<S>(acc, win, None, Some(from), |_, _| {});
+            self.blocked_from::<S>(acc, win, Start::Row(from), |_, _| {});
         } else {
             acc.copy_from_slice(from);
             self.accumulate_row::<S>(acc, win);
@@ -208,22 +219,24 @@ impl<T: Cell> Kernel<T> {
         init: Option<T>,
         finish: impl FnMut(usize, &mut [T]),
     ) {
-        self.blocked_from::<S>(out, win, init, None, finish);
+        let from = init.map_or(Start::Out, Start::Value);
+        self.blocked_from::<S>(out, win, from, finish);
     }
 
-    /// [`Kernel::blocked`], where a chunk without `init` starts from the same chunk of
-    /// `from` (as long as `out`) when there is one, and from `out` itself otherwise.
+    /// [`Kernel::blocked`], each cell starting from `from`.
     #[inline(always)]
     fn blocked_from<S: Semiring<T>>(
         &self,
         out: &mut [T],
         win: &RowWindow<'_, T>,
-        init: Option<T>,
-        from: Option<&[T]>,
+        from: Start<'_, T>,
         mut finish: impl FnMut(usize, &mut [T]),
     ) {
         let n = self.weights.len().min(MAX_BLOCKED_TAPS);
-        let filler = init.unwrap_or(S::zero());
+        let filler = match from {
+            Start::Value(v) => v,
+            _ => S::zero(),
+        };
         let mut taps: [(&[T], T); MAX_BLOCKED_TAPS] = [(&[], filler); MAX_BLOCKED_TAPS];
         for (slot, (k, weight)) in taps.iter_mut().zip(self.weights.iter().enumerate()) {
             if let TapWeight::Scalar(w) = weight {
@@ -235,11 +248,10 @@ impl<T: Cell> Kernel<T> {
         let mut start = 0;
         for chunk in &mut chunks {
             let mut a: [T; BLOCK] = [filler; BLOCK];
-            if init.is_none() {
-                match from {
-                    Some(from) => a.copy_from_slice(&from[start..start + BLOCK]),
-                    None => a.copy_from_slice(chunk),
-                }
+            match from {
+                Start::Value(_) => {}
+                Start::Out => a.copy_from_slice(chunk),
+                Start::Row(row) => a.copy_from_slice(&row[start..start + BLOCK]),
             }
             for &(src, w) in taps {
                 let Some(s) = src.get(start..start + BLOCK) else {
@@ -256,7 +268,11 @@ impl<T: Cell> Kernel<T> {
         let rest = chunks.into_remainder();
         for (j, a) in rest.iter_mut().enumerate() {
             let j = start + j;
-            let start_value = init.unwrap_or(from.map_or(*a, |f| f[j]));
+            let start_value = match from {
+                Start::Value(v) => v,
+                Start::Out => *a,
+                Start::Row(row) => row[j],
+            };
             *a = taps
                 .iter()
                 .fold(start_value, |a, &(src, w)| S::add(a, S::mul(w, src[j])));

@@ -380,6 +380,8 @@ fn coupled_steps_match_the_textbook_formulas() {
 fn a_coupled_dopri5_step_matches_the_tableau() {
     let (h, wd, dt) = (9, 11, 0.05);
     let p = Coupled::new(h, wd);
+    // The tableau written out again on purpose, not taken from the engine: a wrong constant
+    // there then fails here.
     let a: [&[f64]; 6] = [
         &[1.0 / 5.0],
         &[3.0 / 40.0, 9.0 / 40.0],

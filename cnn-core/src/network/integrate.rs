@@ -341,12 +341,9 @@ impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
                     t_end,
                     #[inline(always)]
                     |first, k4, xr| {
-                        let n = xr.len();
-                        let rows = (&k1[first..first + n], &k2[first..first + n]);
-                        let (k1, k2, k3) = (rows.0, rows.1, &k3[first..first + n]);
                         update_row(xr, |o, chunk| {
-                            let m = chunk.len();
-                            let ks = (&k1[o..o + m], &k2[o..o + m], &k3[o..o + m]);
+                            let (at, m) = (first + o, chunk.len());
+                            let ks = (&k1[at..at + m], &k2[at..at + m], &k3[at..at + m]);
                             for ((((x, &a), &b), &c), &d) in chunk
                                 .iter_mut()
                                 .zip(ks.0)
