@@ -288,6 +288,59 @@ impl Geometry {
         }
     }
 
+    /// Refills the ghost cells of one padded axis-0 slab (`pstride[0]` cells) whose interior
+    /// holds values, along every axis but the first: the side ghosts of its interior rows,
+    /// then its ghost rows, copied whole from the row they mirror. A one-dimensional
+    /// lattice's slabs are single cells, with nothing to fill.
+    pub fn fill_slab_ghosts<T: Copy>(&self, boundary: &Boundary<T>, slab: &mut [T]) {
+        let d = self.shape.len();
+        if d == 1 {
+            return;
+        }
+        let plast = self.padded[d - 1];
+        let (n_last, r_last) = (self.shape[d - 1], self.radius[d - 1]);
+        let prows = slab.len() / plast;
+        let fixed = match boundary {
+            Boundary::Fixed(v) => Some(*v),
+            _ => None,
+        };
+        // The interior row of the slab that padded row `p` copies (itself for an interior
+        // row), or `None` where it reads the fixed value.
+        let source_row = |p: usize| -> Option<usize> {
+            let mut rest = p;
+            let mut src = 0;
+            for a in (1..d - 1).rev() {
+                let c = rest % self.padded[a];
+                rest /= self.padded[a];
+                let q = boundary.resolve(c as isize - self.radius[a] as isize, self.shape[a])?;
+                src += (q + self.radius[a]) * self.pstride[a];
+            }
+            Some(src / plast)
+        };
+        if r_last > 0 {
+            for p in (0..prows).filter(|&p| source_row(p) == Some(p)) {
+                let row = p * plast;
+                for c in (0..r_last).chain(n_last + r_last..plast) {
+                    slab[row + c] = match boundary.resolve(c as isize - r_last as isize, n_last) {
+                        Some(q) => slab[row + r_last + q],
+                        None => fixed.unwrap_or(slab[row + c]),
+                    };
+                }
+            }
+        }
+        for p in 0..prows {
+            match source_row(p) {
+                Some(s) if s == p => {}
+                Some(s) => slab.copy_within(s * plast..(s + 1) * plast, p * plast),
+                None => {
+                    if let Some(v) = fixed {
+                        slab[p * plast..(p + 1) * plast].fill(v);
+                    }
+                }
+            }
+        }
+    }
+
     /// The padded coordinates on axis `a` that hold (copies of) lattice coordinate `q`.
     fn mirrors<T>(&self, a: usize, q: usize, boundary: &Boundary<T>) -> Mirrors {
         let (n, r) = (self.shape[a], self.radius[a]);
@@ -397,58 +450,23 @@ impl<T: crate::Cell> Halo<T> {
         self.fill_ghosts();
     }
 
-    /// Refills every ghost cell from the interior, according to the boundary.
+    /// Refills every ghost cell from the interior, according to the boundary: within each
+    /// interior axis-0 slab first, then the ghost slabs, each copied whole from the slab it
+    /// mirrors (or set to the fixed value).
     pub fn fill_ghosts(&mut self) {
-        let g = &self.geom;
-        let d = g.shape.len();
-        let plast = g.padded[d - 1];
-        let (n_last, r_last) = (g.shape[d - 1], g.radius[d - 1]);
-        let prows: usize = g.padded[..d - 1].iter().product();
-        let fixed = match self.boundary {
-            Boundary::Fixed(v) => Some(v),
-            _ => None,
-        };
-        // Classify each padded row: interior, a copy of an interior row, or all fixed.
-        let source_row = |p: usize| -> Option<usize> {
-            let mut rest = p;
-            let mut src = 0;
-            for a in (0..d - 1).rev() {
-                let c = rest % g.padded[a];
-                rest /= g.padded[a];
-                let q = self
-                    .boundary
-                    .resolve(c as isize - g.radius[a] as isize, g.shape[a])?;
-                src += (q + g.radius[a]) * g.pstride[a];
-            }
-            Some(src / plast)
-        };
-        // Pass 1: the side ghosts of interior rows.
-        if r_last > 0 {
-            for p in 0..prows {
-                if source_row(p) != Some(p) {
-                    continue;
-                }
-                let row = p * plast;
-                for c in (0..r_last).chain(n_last + r_last..plast) {
-                    let v = match self.boundary.resolve(c as isize - r_last as isize, n_last) {
-                        Some(q) => self.data[row + r_last + q],
-                        None => fixed.unwrap_or(self.data[row + c]),
-                    };
-                    self.data[row + c] = v;
-                }
-            }
+        let Halo {
+            geom: g,
+            data,
+            boundary,
+        } = self;
+        let slab = g.pstride[0];
+        let (n0, r0) = (g.shape[0], g.radius[0]);
+        for chunk in data[r0 * slab..(n0 + r0) * slab].chunks_mut(slab) {
+            g.fill_slab_ghosts(boundary, chunk);
         }
-        // Pass 2: ghost rows, copied whole from the interior row they mirror.
-        for p in 0..prows {
-            match source_row(p) {
-                Some(s) if s == p => {}
-                Some(s) => self.data.copy_within(s * plast..(s + 1) * plast, p * plast),
-                None => {
-                    if let Some(v) = fixed {
-                        self.data[p * plast..(p + 1) * plast].fill(v);
-                    }
-                }
-            }
+        for p in (0..r0).chain(n0 + r0..g.padded[0]) {
+            let source = boundary.resolve(p as isize - r0 as isize, n0);
+            fill_ghost_slab(data, slab, p, source.map(|q| q + r0), boundary);
         }
     }
 
@@ -533,6 +551,23 @@ impl<T: crate::Cell> Halo<T> {
             }
             visit_product(&scratch.ranges, &g.lstride, 0, 0, &mut |q| f(q, k));
         }
+    }
+}
+
+/// Fills padded axis-0 slab `dst` of `data` (slabs of `len` cells) with a copy of slab `src`,
+/// or, where the boundary gives it no source, with the fixed value.
+pub(crate) fn fill_ghost_slab<T: Copy>(
+    data: &mut [T],
+    len: usize,
+    dst: usize,
+    src: Option<usize>,
+    boundary: &Boundary<T>,
+) {
+    match (src, boundary) {
+        (Some(s), _) => data.copy_within(s * len..(s + 1) * len, dst * len),
+        (None, Boundary::Fixed(v)) => data[dst * len..(dst + 1) * len].fill(*v),
+        // Only a fixed boundary reads no cell.
+        (None, _) => {}
     }
 }
 

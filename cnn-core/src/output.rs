@@ -112,13 +112,12 @@ impl Output {
             Output::Saturation => {
                 let one = T::one();
                 for (o, &v) in out.iter_mut().zip(x) {
-                    *o = if v > one {
-                        one
-                    } else if v < -one {
-                        -one
-                    } else {
-                        v
-                    };
+                    // `apply`'s clamp as two independent selects, each of which is one
+                    // vector min or max whose NaN operand is the one it returns, so that
+                    // NaN passes through as before (the nested form took compares and
+                    // blends, the largest share of a banded RK4 step).
+                    let low = if one < v { one } else { v };
+                    *o = if -one > low { -one } else { low };
                 }
             }
             other => each(x, out, |v| other.apply(v)),

@@ -142,6 +142,11 @@ proptest! {
             let (wide, scalar) = both(|| trace(net().continuous(integrator, 0.05).unwrap(), 4));
             prop_assert_eq!(wide, scalar, "{:?}", integrator);
         }
+        // RK4 runs banded here; its stage-by-stage twin as well.
+        let (wide, scalar) = both(|| {
+            trace(net().continuous(Integrator::Rk4, 0.05).unwrap().unbanded(), 4)
+        });
+        prop_assert_eq!(wide, scalar);
         let (wide, scalar) = both(|| trace(net().discrete(), 4));
         prop_assert_eq!(wide, scalar);
     }

@@ -1,5 +1,6 @@
 //! Stepping a network: the integrators of continuous time, and discrete time.
 
+use super::banded::Bands;
 use super::{Mode, Network, State};
 use crate::cell::{Real, real};
 use crate::error::CoreError;
@@ -26,8 +27,15 @@ impl<T: Real, D: Dimension> Network<T, D> {
             .flat_map(|l| l.initial.iter().copied())
             .collect();
         let len = x.len();
+        // RK4 runs blocked across its stages where it can (`banded`), without whole-lattice
+        // slopes.
+        let bands = match integrator {
+            Integrator::Rk4 => Bands::plan(&self, None),
+            _ => None,
+        };
         let stages = match integrator {
             Integrator::Euler => 1,
+            Integrator::Rk4 if bands.is_some() => 0,
             Integrator::Rk4 => 4,
             Integrator::Dopri5 => 7,
         };
@@ -35,11 +43,12 @@ impl<T: Real, D: Dimension> Network<T, D> {
             net: self,
             x,
             k: (0..stages).map(|_| vec![T::zero(); len]).collect(),
-            tmp: if stages > 1 {
-                vec![T::zero(); len]
-            } else {
+            tmp: if integrator == Integrator::Euler {
                 Vec::new()
+            } else {
+                vec![T::zero(); len]
             },
+            bands,
             integrator,
             dt: real(dt),
             dt_f64: dt,
@@ -144,6 +153,8 @@ pub struct Continuous<T, D> {
     x: Vec<T>,
     k: Vec<Vec<T>>,
     tmp: Vec<T>,
+    /// The banded RK4 step, where it runs (then `k` is empty and `tmp` takes the new state).
+    bands: Option<Bands<T>>,
     integrator: Integrator,
     dt: T,
     dt_f64: f64,
@@ -256,6 +267,29 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
     }
 }
 
+#[cfg(test)]
+impl<T: Real, D: Dimension> Continuous<T, D> {
+    /// The same simulator with the stage-by-stage RK4 step (the banded step's twin).
+    pub(crate) fn unbanded(mut self) -> Self {
+        if self.bands.take().is_some() {
+            self.k = (0..4).map(|_| vec![T::zero(); self.x.len()]).collect();
+        }
+        self
+    }
+
+    /// The same simulator with the banded RK4 step cut into bands of `band` slabs, or
+    /// `None` where the banded step does not run.
+    pub(crate) fn banded(mut self, band: usize) -> Option<Self> {
+        self.bands = Some(Bands::plan(&self.net, Some(band))?);
+        Some(self)
+    }
+
+    /// Whether the RK4 step runs banded.
+    pub(crate) fn is_banded(&self) -> bool {
+        self.bands.is_some()
+    }
+}
+
 /// A stage's update `tr = x + h·k` of the row whose first position is `first`, for
 /// [`Network::evaluate_then`].
 fn stage_row<T: Real>(x: &[T], h: T) -> impl Fn(usize, &[T], &mut [T]) -> f64 + Sync + Send + '_ {
@@ -273,7 +307,7 @@ fn stage_row<T: Real>(x: &[T], h: T) -> impl Fn(usize, &[T], &mut [T]) -> f64 + 
 /// the update, then the chunk's largest change, each a loop that vectorises (a fold that
 /// carries the residual cell by cell does not).
 #[inline(always)]
-fn update_row<T: Real>(xr: &mut [T], mut update: impl FnMut(usize, &mut [T])) -> f64 {
+pub(super) fn update_row<T: Real>(xr: &mut [T], mut update: impl FnMut(usize, &mut [T])) -> f64 {
     const CHUNK: usize = 64;
     let mut old = [T::zero(); CHUNK];
     let mut largest = 0.0;
@@ -313,51 +347,14 @@ impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
                 );
                 largest * inv_dt
             }
-            Integrator::Rk4 => {
-                let t = self.time();
-                let t_half = t + 0.5 * self.dt_f64;
-                let t_end = t + self.dt_f64;
-                let half = dt / (T::one() + T::one());
-                let six = real::<T>(6.0);
-                let two = T::one() + T::one();
-                // `dt / 6` once: the same number every cell computed before (a division per
-                // cell, reloading `dt` each time, kept the update from vectorising).
-                let sixth = dt / six;
-                let (k1, rest) = self.k.split_at_mut(1);
-                let (k2, rest) = rest.split_at_mut(1);
-                let (k3, k4) = rest.split_at_mut(1);
-                let (k1, k2, k3, k4) = (&mut k1[0], &mut k2[0], &mut k3[0], &mut k4[0]);
-                let (x, tmp, net) = (&mut self.x, &mut self.tmp, &mut self.net);
-                // Each stage's state `x + h·k` is written in the pass that evaluates k, and
-                // the final update in the pass of k4: five passes over the rows, not nine.
-                net.evaluate_then(State::Apart(x), k1, tmp, t, stage_row(x, half));
-                net.evaluate_then(State::Side, k2, tmp, t_half, stage_row(x, half));
-                net.evaluate_then(State::Side, k3, tmp, t_half, stage_row(x, dt));
-                let (k1, k2, k3) = (&*k1, &*k2, &*k3);
-                let largest = net.evaluate_then(
-                    State::Apart(tmp),
-                    k4,
-                    x,
-                    t_end,
-                    #[inline(always)]
-                    |first, k4, xr| {
-                        update_row(xr, |o, chunk| {
-                            let (at, m) = (first + o, chunk.len());
-                            let ks = (&k1[at..at + m], &k2[at..at + m], &k3[at..at + m]);
-                            for ((((x, &a), &b), &c), &d) in chunk
-                                .iter_mut()
-                                .zip(ks.0)
-                                .zip(ks.1)
-                                .zip(ks.2)
-                                .zip(&k4[o..o + m])
-                            {
-                                *x = *x + sixth * (a + two * b + two * c + d);
-                            }
-                        })
-                    },
-                );
-                largest * inv_dt
-            }
+            Integrator::Rk4 => match &mut self.bands {
+                Some(bands) => {
+                    let largest = bands.step(&self.net, &self.x, &mut self.tmp, dt);
+                    std::mem::swap(&mut self.x, &mut self.tmp);
+                    largest * inv_dt
+                }
+                None => self.rk4_stages() * inv_dt,
+            },
             Integrator::Dopri5 => {
                 let residual = self.dopri_step(cols);
                 if !self.failed {
@@ -391,6 +388,54 @@ impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
 }
 
 impl<T: Real, D: Dimension> Continuous<T, D> {
+    /// The RK4 step stage by stage over the whole lattice (where the banded step does not
+    /// run); returns the largest change of a cell.
+    fn rk4_stages(&mut self) -> f64 {
+        let dt = self.dt;
+        let t = self.time();
+        let t_half = t + 0.5 * self.dt_f64;
+        let t_end = t + self.dt_f64;
+        let half = dt / (T::one() + T::one());
+        let six = real::<T>(6.0);
+        let two = T::one() + T::one();
+        // `dt / 6` once: the same number every cell computed before (a division per
+        // cell, reloading `dt` each time, kept the update from vectorising).
+        let sixth = dt / six;
+        let (k1, rest) = self.k.split_at_mut(1);
+        let (k2, rest) = rest.split_at_mut(1);
+        let (k3, k4) = rest.split_at_mut(1);
+        let (k1, k2, k3, k4) = (&mut k1[0], &mut k2[0], &mut k3[0], &mut k4[0]);
+        let (x, tmp, net) = (&mut self.x, &mut self.tmp, &mut self.net);
+        // Each stage's state `x + h·k` is written in the pass that evaluates k, and
+        // the final update in the pass of k4: five passes over the rows, not nine.
+        net.evaluate_then(State::Apart(x), k1, tmp, t, stage_row(x, half));
+        net.evaluate_then(State::Side, k2, tmp, t_half, stage_row(x, half));
+        net.evaluate_then(State::Side, k3, tmp, t_half, stage_row(x, dt));
+        let (k1, k2, k3) = (&*k1, &*k2, &*k3);
+        net.evaluate_then(
+            State::Apart(tmp),
+            k4,
+            x,
+            t_end,
+            #[inline(always)]
+            |first, k4, xr| {
+                update_row(xr, |o, chunk| {
+                    let (at, m) = (first + o, chunk.len());
+                    let ks = (&k1[at..at + m], &k2[at..at + m], &k3[at..at + m]);
+                    for ((((x, &a), &b), &c), &d) in chunk
+                        .iter_mut()
+                        .zip(ks.0)
+                        .zip(ks.1)
+                        .zip(ks.2)
+                        .zip(&k4[o..o + m])
+                    {
+                        *x = *x + sixth * (a + two * b + two * c + d);
+                    }
+                })
+            },
+        )
+    }
+
     /// One accepted Dormand–Prince step (retrying with smaller steps as the error estimate
     /// demands); returns `max |dx/dt|` at the accepted state, NaN if the state diverged or no
     /// step down to the smallest allowed met the tolerance (then `failed` is set).

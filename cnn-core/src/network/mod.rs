@@ -2,6 +2,7 @@
 //! and its evaluation here, the builder in `builder`, nonlinear and delayed terms laid out on
 //! the halos in `terms`, the integrators in `integrate`.
 
+mod banded;
 mod builder;
 mod integrate;
 mod terms;
@@ -31,39 +32,59 @@ pub(crate) struct Link<T> {
 }
 
 impl<T: Real> Link<T> {
-    /// `acc += A ⊛ halo` over lattice row `row`, whose first cell is `first`.
+    /// `acc += A ⊛ halo` over the row that `rows` locates, whose first lattice cell is
+    /// `first`.
     #[inline(always)]
-    fn accumulate(&self, halo: &Halo<T>, row: usize, first: usize, acc: &mut [T]) {
-        let window = self.window(halo, row, first, acc.len());
+    fn accumulate(&self, rows: Rows<'_, T>, first: usize, acc: &mut [T]) {
+        let window = self.window(rows, first, acc.len());
         self.kernel.accumulate_row::<SumProduct>(acc, &window);
     }
 
-    /// `acc = from + A ⊛ halo` over lattice row `row`: [`Link::accumulate`] from `from`.
+    /// `acc = from + A ⊛ halo` over the row that `rows` locates, whose first lattice cell is
+    /// `first`: [`Link::accumulate`] starting from `from`.
     #[inline(always)]
-    fn accumulate_from(&self, halo: &Halo<T>, row: usize, first: usize, from: &[T], acc: &mut [T]) {
-        let window = self.window(halo, row, first, acc.len());
+    fn accumulate_from(&self, rows: Rows<'_, T>, first: usize, from: &[T], acc: &mut [T]) {
+        let window = self.window(rows, first, acc.len());
         self.kernel
             .accumulate_row_from::<SumProduct>(acc, from, &window);
     }
 
     #[inline(always)]
-    fn window<'a>(
-        &'a self,
-        halo: &'a Halo<T>,
-        row: usize,
-        first: usize,
-        len: usize,
-    ) -> RowWindow<'a, T> {
+    fn window<'a>(&'a self, rows: Rows<'a, T>, first: usize, len: usize) -> RowWindow<'a, T> {
         RowWindow {
-            halo: &halo.data,
+            halo: rows.data,
             taps: &self.taps,
-            base: halo.geom.row_base(row),
+            base: rows.base,
             first_cell: first,
             len,
+            shape: rows.shape,
+        }
+    }
+}
+
+/// Where a row pass reads one lattice row of a layer's outputs: a buffer laid out as that
+/// layer's halo (the whole halo, or a band of its axis-0 slabs), and the padded index of the
+/// row's first cell in it.
+#[derive(Clone, Copy)]
+struct Rows<'a, T> {
+    data: &'a [T],
+    base: usize,
+    /// The lattice's shape.
+    shape: &'a [usize],
+}
+
+impl<'a, T> Rows<'a, T> {
+    /// Lattice row `row` of the whole halo.
+    #[inline(always)]
+    fn of(halo: &'a Halo<T>, row: usize) -> Self {
+        Rows {
+            data: &halo.data,
+            base: halo.geom.row_base(row),
             shape: &halo.geom.shape,
         }
     }
 }
+
 #[derive(Debug, Clone)]
 pub(crate) struct Layer<T> {
     pub(crate) links: Vec<Link<T>>,
@@ -223,30 +244,48 @@ impl<T: Real, D: Dimension> Network<T, D> {
     /// (discrete), `xr` being the row's state. The halos must have been filled.
     #[inline(always)]
     fn row(&self, k: usize, row: usize, xr: &[T], acc: &mut [T], mode: Mode) {
+        let halos = &self.halos;
+        self.row_in(k, row, xr, acc, mode, |m| Rows::of(&halos[m], row));
+    }
+
+    /// [`Network::row`] reading each layer `m`'s outputs where `outputs(m)` locates the row:
+    /// the network's halos, or a band of them. Nonlinear and delayed terms read the
+    /// network's own halos (the banded step never runs a network that has them).
+    #[inline(always)]
+    fn row_in<'a>(
+        &'a self,
+        k: usize,
+        row: usize,
+        xr: &[T],
+        acc: &mut [T],
+        mode: Mode,
+        outputs: impl Fn(usize) -> Rows<'a, T>,
+    ) {
         let layer = &self.layers[k];
-        let sources = Sources {
-            outputs: &self.halos,
-            states: &self.state_halos,
-            inputs: &self.inputs,
-        };
         let cols = acc.len();
         let first = row * cols;
         // The bias, then every link: the first link reads the bias as its starting value.
         let bias = &layer.bias[first..first + cols];
         let mut links = layer.links.iter();
         match links.next() {
-            Some(link) => link.accumulate_from(&sources.outputs[link.from], row, first, bias, acc),
+            Some(link) => link.accumulate_from(outputs(link.from), first, bias, acc),
             None => acc.copy_from_slice(bias),
         }
         for link in links {
-            let halo = &sources.outputs[link.from];
-            link.accumulate(halo, row, first, acc);
+            link.accumulate(outputs(link.from), first, acc);
         }
-        for interaction in &layer.interactions {
-            interaction.accumulate(&sources, row, acc);
+        if !layer.interactions.is_empty() {
+            let sources = Sources {
+                outputs: &self.halos,
+                states: &self.state_halos,
+                inputs: &self.inputs,
+            };
+            for interaction in &layer.interactions {
+                interaction.accumulate(&sources, row, acc);
+            }
         }
         for line in self.delays.iter().filter(|l| l.to == k) {
-            line.link.accumulate(&line.halo, row, first, acc);
+            line.link.accumulate(Rows::of(&line.halo, row), first, acc);
         }
         if mode == Mode::Continuous {
             for (a, &xv) in acc.iter_mut().zip(xr) {
