@@ -73,6 +73,19 @@ fn rk4_edge(c: &mut Criterion) {
     group.throughput(Throughput::Elements((n * n) as u64));
     let mut stepper = network().continuous(Integrator::Rk4, 0.1).unwrap();
     group.bench_function("cnn_rk4_step", |b| b.iter(|| stepper.step()));
+    // The same step on one thread: what a second worker adds.
+    let mut serial = edge()
+        .network(
+            image.view(),
+            Array2::zeros((n, n)),
+            boundaries,
+            Output::Saturation,
+            Execution::Serial,
+        )
+        .unwrap()
+        .continuous(Integrator::Rk4, 0.1)
+        .unwrap();
+    group.bench_function("cnn_rk4_step_serial", |b| b.iter(|| serial.step()));
     group.sample_size(20);
     group.bench_function("cnn_settle", |b| {
         b.iter_batched(

@@ -78,6 +78,16 @@ struct Scratch<T> {
     row: Vec<T>,
 }
 
+/// A zeroed buffer of `len` cells with 128 bytes of spare capacity, so that the next
+/// allocation, which may be another worker's, starts on another cache line: the workers'
+/// buffers are allocated one after the other, and two threads writing one line would
+/// pass it back and forth.
+fn padded<T: Real>(len: usize) -> Vec<T> {
+    let mut v = Vec::with_capacity(len + 128 / std::mem::size_of::<T>());
+    v.resize(len, T::zero());
+    v
+}
+
 impl<T: Real> Bands<T> {
     /// The banded step of `net`, or `None` where it does not apply or would not pay.
     /// `band` forces the slabs per band (the tests cut small lattices into many bands).
@@ -131,7 +141,7 @@ impl<T: Real> Bands<T> {
         let band = n0.div_ceil(bands.min(n0));
         let bands = n0.div_ceil(band);
         let per_worker = bands.div_ceil(count);
-        let scratch = Scratch {
+        let scratch = || Scratch {
             halos: net
                 .halos
                 .iter()
@@ -139,17 +149,18 @@ impl<T: Real> Bands<T> {
                 .map(|(h, &r)| {
                     let g = &h.geom;
                     let slabs = band + 8 * reach + 2 * g.radius[0];
-                    vec![T::zero(); if r { slabs * g.pstride[0] } else { 0 }]
+                    padded(if r { slabs * g.pstride[0] } else { 0 })
                 })
                 .collect(),
             states: (0..layers_n)
-                .map(|_| vec![T::zero(); (band + 6 * reach) * lslab])
+                .map(|_| padded((band + 6 * reach) * lslab))
                 .collect(),
             slopes: (0..layers_n)
-                .map(|_| std::array::from_fn(|_| vec![T::zero(); band * lslab]))
+                .map(|_| std::array::from_fn(|_| padded(band * lslab)))
                 .collect(),
-            row: vec![T::zero(); shape[shape.len() - 1]],
+            row: padded(shape[shape.len() - 1]),
         };
+        let workers = (0..bands.div_ceil(per_worker)).map(|_| scratch()).collect();
         Some(Bands {
             plan: Plan {
                 band,
@@ -158,7 +169,7 @@ impl<T: Real> Bands<T> {
                 read,
                 per_worker,
             },
-            workers: vec![scratch; bands.div_ceil(per_worker)],
+            workers,
         })
     }
 
