@@ -110,17 +110,21 @@ impl Output {
                 }
             }
             Output::Saturation => {
-                let one = T::one();
                 for (o, &v) in out.iter_mut().zip(x) {
-                    // `apply`'s clamp as two independent selects, each of which is one
-                    // vector min or max whose NaN operand is the one it returns, so that
-                    // NaN passes through as before (the nested form took compares and
-                    // blends, the largest share of a banded RK4 step).
-                    let low = if one < v { one } else { v };
-                    *o = if -one > low { -one } else { low };
+                    *o = saturate(v);
                 }
             }
             other => each(x, out, |v| other.apply(v)),
         }
     }
+}
+
+/// [`Output::Saturation`]: `apply`'s clamp as two independent selects, each of which is one
+/// vector min or max whose NaN operand is the one it returns, so that NaN passes through
+/// (the nested form took compares and blends, the largest share of a banded RK4 step).
+#[inline(always)]
+pub(crate) fn saturate<T: Real>(v: T) -> T {
+    let one = T::one();
+    let low = if one < v { one } else { v };
+    if -one > low { -one } else { low }
 }

@@ -13,19 +13,25 @@
 //! bits (the tests below compare them), and bands are independent, so workers take them in
 //! parallel.
 //!
+//! Where every template reads only the cell itself (centre-only A, as in EDGE), the cells
+//! are uncoupled: a band is then a run of cells, computed stage by stage in L1 with no halo,
+//! and a one-layer network with at most one such weight takes all four stages of a cell in
+//! registers, in one loop over a worker's cells ([`Fused`]).
+//!
 //! It runs networks whose every term is a linear template on outputs (with any bias and
-//! fixed cells), on lattices of two or more axes whose layers are either all periodic or
-//! none; nonlinear and delayed terms, and bands too thin to pay for the slabs computed
-//! twice, take the stage-by-stage step.
+//! fixed cells): uncoupled on any lattice, coupled on lattices of two or more axes whose
+//! layers are either all periodic or none. Nonlinear and delayed terms, and bands too thin
+//! to pay for the slabs computed twice, take the stage-by-stage step.
 
 use super::integrate::update_row;
-use super::{Mode, Network, Rows};
+use super::{Mode, Network, Rows, settle};
 use crate::boundary::Boundary;
 use crate::cell::Real;
 #[cfg(feature = "rayon")]
 use crate::execution::Execution;
 use crate::execution::{max_residual, vectorised, workers};
 use crate::grid::fill_ghost_slab;
+use crate::semiring::{Semiring, SumProduct};
 use ndarray::Dimension;
 #[cfg(feature = "rayon")]
 use rayon::prelude::*;
@@ -39,6 +45,10 @@ const BAND_BYTES: usize = 1 << 20;
 /// be half as deep where a deeper one would not fit [`BAND_BYTES`]; without reach, a band is
 /// one slab, so that each stage's rows stay in L1.
 const DEPTH: usize = 24;
+
+/// Cells per run of a network whose cells are uncoupled: a run's outputs, stage states and
+/// slopes (six arrays of it per layer) stay in L1.
+const POINT_CHUNK: usize = 256;
 
 /// How a network's RK4 step is cut into bands.
 #[derive(Debug, Clone)]
@@ -54,6 +64,25 @@ struct Plan {
     read: Vec<bool>,
     /// Bands per worker.
     per_worker: usize,
+    /// Whether every link reads only the cell itself: the cells are then uncoupled, a
+    /// band is a run of cells rather than of slabs, and no halo is needed.
+    pointwise: bool,
+}
+
+impl Plan {
+    /// Lattice cells per unit of a band: a slab, or one cell when the cells are uncoupled.
+    fn unit<T: Real, D: Dimension>(&self, net: &Network<T, D>) -> usize {
+        if self.pointwise {
+            1
+        } else {
+            net.n / net.shape()[0]
+        }
+    }
+
+    /// Units in a layer.
+    fn extent<T: Real, D: Dimension>(&self, net: &Network<T, D>) -> usize {
+        net.n / self.unit(net)
+    }
 }
 
 /// The banded RK4 step of one network: its plan, and one scratch per worker.
@@ -78,6 +107,118 @@ struct Scratch<T> {
     row: Vec<T>,
 }
 
+/// A one-layer network of uncoupled cells whose feedback is at most one weight on the
+/// cell's own output (centre-only A, as in EDGE): all four stages of a cell in registers,
+/// one loop over a worker's cells, with the arithmetic of the general step term by term.
+#[derive(Clone, Copy)]
+struct Fused<T> {
+    output: crate::Output,
+    /// The feedback weight, if there is a link.
+    w: Option<T>,
+}
+
+impl<T: Real> Fused<T> {
+    /// The fused step of `net`, if it has that form.
+    fn of<D: Dimension>(net: &Network<T, D>) -> Option<Self> {
+        let [layer] = net.layers.as_slice() else {
+            return None;
+        };
+        let w = match layer.links.as_slice() {
+            [] => None,
+            [link] => match link.kernel.weights.as_slice() {
+                [crate::kernel::TapWeight::Scalar(w)] => Some(*w),
+                _ => return None,
+            },
+            _ => return None,
+        };
+        Some(Fused {
+            output: layer.output,
+            w,
+        })
+    }
+
+    /// The cells `c0..c1` of `x` into `share` (from its start); returns their largest
+    /// change.
+    #[inline(always)]
+    fn run<D: Dimension>(
+        self,
+        net: &Network<T, D>,
+        x: &[T],
+        share: &mut [&mut [T]],
+        (c0, c1): (usize, usize),
+        dt: T,
+    ) -> f64 {
+        let layer = &net.layers[0];
+        let cells = Cells {
+            x: &x[c0..c1],
+            bias: &layer.bias[c0..c1],
+            fixed: layer.fixed.as_deref().map(|f| &f[c0..c1]),
+            w: self.w,
+            dt,
+        };
+        let out = &mut share[0][..c1 - c0];
+        match self.output {
+            crate::Output::Saturation => cells.run(out, crate::output::saturate),
+            crate::Output::Identity => cells.run(out, |v| v),
+            crate::Output::Abs => cells.run(out, |v: T| v.abs()),
+            other => cells.run(out, |v| other.apply(v)),
+        }
+    }
+}
+
+/// The cells a [`Fused`] step takes.
+struct Cells<'a, T> {
+    x: &'a [T],
+    bias: &'a [T],
+    fixed: Option<&'a [bool]>,
+    w: Option<T>,
+    dt: T,
+}
+
+impl<T: Real> Cells<'_, T> {
+    /// The new states into `out`, the outputs through `f`; returns the largest change.
+    #[inline(always)]
+    fn run(&self, out: &mut [T], f: impl Fn(T) -> T) -> f64 {
+        // Each case its own loop, so that none tests per cell what holds for all.
+        match (self.w, self.fixed) {
+            (Some(w), None) => self.cells(out, std::iter::repeat(&false), |b, s| {
+                SumProduct::add(b, SumProduct::mul(w, f(s)))
+            }),
+            (Some(w), Some(fixed)) => self.cells(out, fixed.iter(), |b, s| {
+                SumProduct::add(b, SumProduct::mul(w, f(s)))
+            }),
+            (None, None) => self.cells(out, std::iter::repeat(&false), |b, _| b),
+            (None, Some(fixed)) => self.cells(out, fixed.iter(), |b, _| b),
+        }
+    }
+
+    /// [`Cells::run`] with `sum(b, s)`, the bias and the link's term at the state `s`, and
+    /// `held`, whether each cell is fixed.
+    #[inline(always)]
+    fn cells<'h>(
+        &self,
+        out: &mut [T],
+        held: impl Iterator<Item = &'h bool>,
+        sum: impl Fn(T, T) -> T,
+    ) -> f64 {
+        let two = T::one() + T::one();
+        let (dt, half) = (self.dt, self.dt / two);
+        let sixth = dt / crate::cell::real::<T>(6.0);
+        let zero = T::zero();
+        let cells = out.iter_mut().zip(self.x).zip(self.bias).zip(held);
+        for (((y, &x), &b), &held) in cells {
+            // dx/dt at the stage state `s`: the sum minus the state, 0 where the cell is held.
+            let slope = |s: T| if held { zero } else { sum(b, s) - s };
+            let k1 = slope(x);
+            let k2 = slope(x + half * k1);
+            let k3 = slope(x + half * k2);
+            let k4 = slope(x + dt * k3);
+            *y = x + sixth * (k1 + two * k2 + two * k3 + k4);
+        }
+        T::max_distance(self.x, out)
+    }
+}
+
 /// A zeroed buffer of `len` cells with 128 bytes of spare capacity, so that the next
 /// allocation, which may be another worker's, starts on another cache line: the workers'
 /// buffers are allocated one after the other, and two threads writing one line would
@@ -94,10 +235,13 @@ impl<T: Real> Bands<T> {
     pub(super) fn plan<D: Dimension>(net: &Network<T, D>, band: Option<usize>) -> Option<Self> {
         let shape = net.shape();
         let layers = &net.layers;
-        if shape.len() < 2
-            || !net.delays.is_empty()
-            || layers.iter().any(|l| !l.interactions.is_empty())
-        {
+        if !net.delays.is_empty() || layers.iter().any(|l| !l.interactions.is_empty()) {
+            return None;
+        }
+        if layers.iter().all(|l| l.links.iter().all(|k| k.pointwise())) {
+            return Some(Self::pointwise(net, band));
+        }
+        if shape.len() < 2 {
             return None;
         }
         let periodic = matches!(layers[0].boundary, Boundary::Periodic);
@@ -168,9 +312,51 @@ impl<T: Real> Bands<T> {
                 periodic,
                 read,
                 per_worker,
+                pointwise: false,
             },
             workers,
         })
+    }
+
+    /// The plan of a network whose cells are uncoupled: runs of [`POINT_CHUNK`] cells (or
+    /// `chunk`), each taken through its four stages in L1, with no halo.
+    fn pointwise<D: Dimension>(net: &Network<T, D>, chunk: Option<usize>) -> Self {
+        let n = net.n;
+        let band = chunk.unwrap_or(POINT_CHUNK).clamp(1, n);
+        let count = workers(net.exec, n).min(n);
+        let bands = n.div_ceil(band);
+        let per_worker = bands.div_ceil(count);
+        let layers = net.layers.len();
+        let read: Vec<bool> = (0..layers)
+            .map(|m| {
+                net.layers
+                    .iter()
+                    .any(|l| l.links.iter().any(|k| k.from == m))
+            })
+            .collect();
+        let scratch = || Scratch {
+            halos: read
+                .iter()
+                .map(|&r| padded(if r { band } else { 0 }))
+                .collect(),
+            states: (0..layers).map(|_| padded(band)).collect(),
+            slopes: (0..layers)
+                .map(|_| std::array::from_fn(|_| padded(band)))
+                .collect(),
+            row: padded(band),
+        };
+        let workers = (0..bands.div_ceil(per_worker)).map(|_| scratch()).collect();
+        Bands {
+            plan: Plan {
+                band,
+                reach: 0,
+                periodic: false,
+                read,
+                per_worker,
+                pointwise: true,
+            },
+            workers,
+        }
     }
 
     /// One RK4 step of `net` from `x` (all layers) into `next`, of step `dt`; returns the
@@ -184,8 +370,7 @@ impl<T: Real> Bands<T> {
     ) -> f64 {
         let plan = &self.plan;
         let n = net.n;
-        let lslab = n / net.shape()[0];
-        let span = plan.per_worker * plan.band * lslab;
+        let span = plan.per_worker * plan.band * plan.unit(net);
         // Each worker's share of every layer of `next`.
         let mut shares: Vec<Vec<&mut [T]>> = self.workers.iter().map(|_| Vec::new()).collect();
         for layer in next.chunks_mut(n) {
@@ -231,18 +416,113 @@ impl<T: Real> Scratch<T> {
         w: usize,
         dt: T,
     ) -> f64 {
-        let n0 = net.shape()[0];
-        let lslab = net.n / n0;
+        let (extent, unit) = (plan.extent(net), plan.unit(net));
         let first = w * plan.per_worker;
+        if let Some(fused) = plan.pointwise.then(|| Fused::of(net)).flatten() {
+            // The whole share in one loop, with no scratch.
+            let (c0, c1) = (
+                first * plan.band,
+                ((first + plan.per_worker) * plan.band).min(extent),
+            );
+            return fused.run(net, x, share, (c0, c1), dt);
+        }
         let mut largest = 0.0;
         for b in first..first + plan.per_worker {
-            let (b0, b1) = (b * plan.band, ((b + 1) * plan.band).min(n0));
-            if b0 >= n0 {
+            let (b0, b1) = (b * plan.band, ((b + 1) * plan.band).min(extent));
+            if b0 >= extent {
                 break;
             }
-            let at = (b - first) * plan.band * lslab;
-            let r = self.band(net, plan, x, share, at, (b0, b1), dt);
+            let at = (b - first) * plan.band * unit;
+            let r = if plan.pointwise {
+                self.cells(net, plan, x, share, at, (b0, b1), dt)
+            } else {
+                self.band(net, plan, x, share, at, (b0, b1), dt)
+            };
             largest = max_residual(largest, r);
+        }
+        largest
+    }
+
+    /// All four stages of the uncoupled cells `c0..c1` of each layer, their new states
+    /// written at `at` in each layer's share; returns their largest change. Stage by stage,
+    /// layer by layer, each term a loop over the run, with the same arithmetic as the row
+    /// kernels: the outputs, then the bias and each link's `w·y` in order, then `dx/dt`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn cells<D: Dimension>(
+        &mut self,
+        net: &Network<T, D>,
+        plan: &Plan,
+        x: &[T],
+        share: &mut [&mut [T]],
+        at: usize,
+        (c0, c1): (usize, usize),
+        dt: T,
+    ) -> f64 {
+        let (n, len) = (net.n, c1 - c0);
+        let two = T::one() + T::one();
+        let half = dt / two;
+        let sixth = dt / crate::cell::real::<T>(6.0);
+        let Scratch {
+            halos: outputs,
+            states,
+            slopes,
+            row,
+        } = self;
+        let mut largest = 0.0;
+        for stage in 0..4 {
+            for (m, layer) in net.layers.iter().enumerate() {
+                if plan.read[m] {
+                    let state = if stage == 0 {
+                        &x[m * n + c0..m * n + c1]
+                    } else {
+                        &states[m][..len]
+                    };
+                    layer.output.apply_slice(state, &mut outputs[m][..len]);
+                }
+            }
+            for (k, layer) in net.layers.iter().enumerate() {
+                let xr = &x[k * n + c0..k * n + c1];
+                // dx/dt of layer k at the stage state.
+                let slope = |state: &[T], acc: &mut [T]| {
+                    let bias = &layer.bias[c0..c1];
+                    match layer.links.split_first() {
+                        Some((link, rest)) => {
+                            link.pointwise_into(&outputs[link.from][..len], c0, Some(bias), acc);
+                            for link in rest {
+                                link.pointwise_into(&outputs[link.from][..len], c0, None, acc);
+                            }
+                        }
+                        None => acc.copy_from_slice(bias),
+                    }
+                    let fixed = layer.fixed.as_deref().map(|f| &f[c0..c1]);
+                    settle(acc, state, fixed, Mode::Continuous);
+                };
+                if stage < 3 {
+                    let acc = &mut slopes[k][stage][..len];
+                    slope(if stage == 0 { xr } else { &states[k][..len] }, acc);
+                    let h = if stage == 2 { dt } else { half };
+                    for ((t, &xv), &kv) in states[k][..len].iter_mut().zip(xr).zip(&*acc) {
+                        *t = xv + h * kv;
+                    }
+                    continue;
+                }
+                let k4 = &mut row[..len];
+                slope(&states[k][..len], k4);
+                let out = &mut share[k][at..at + len];
+                let [k1, k2, k3] = &slopes[k];
+                for (((((y, &xv), &a), &b), &c), &d) in out
+                    .iter_mut()
+                    .zip(xr)
+                    .zip(&k1[..len])
+                    .zip(&k2[..len])
+                    .zip(&k3[..len])
+                    .zip(&*k4)
+                {
+                    *y = xv + sixth * (a + two * b + two * c + d);
+                }
+                largest = max_residual(largest, T::max_distance(xr, out));
+            }
         }
         largest
     }
@@ -439,6 +719,18 @@ mod tests {
         seed: u64,
         exec: Execution,
     ) -> Option<crate::Network<f32, IxDyn>> {
+        network_within(shape, layers, periodic, 2, seed, exec)
+    }
+
+    /// [`network`] with templates of radius at most `radius` (0: uncoupled cells).
+    fn network_within(
+        shape: &[usize],
+        layers: usize,
+        periodic: bool,
+        radius: u64,
+        seed: u64,
+        exec: Execution,
+    ) -> Option<crate::Network<f32, IxDyn>> {
         let mut rng = Rng(seed);
         let dim = IxDyn(shape);
         let ndim = shape.len();
@@ -464,7 +756,7 @@ mod tests {
                 if rng.below(3) == 0 {
                     continue;
                 }
-                let r = rng.below(3) as usize;
+                let r = rng.below(radius + 1) as usize;
                 let kind = rng.below(3);
                 let mut w = |_: &[isize]| rng.uniform(-1.0, 1.0);
                 match kind {
@@ -530,10 +822,19 @@ mod tests {
             network(&shape, 2, false, 1, Execution::Parallel).unwrap()
         ));
         assert!(rk4(network(&shape, 3, true, 2, Execution::Serial).unwrap()));
-        // A line, a delayed link, a nonlinear interaction, a torus beside a plane.
-        assert!(!rk4(
-            network(&[200], 1, false, 3, Execution::Serial).unwrap()
-        ));
+        // A line of coupled cells, a delayed link, a nonlinear interaction, a torus beside
+        // a plane; uncoupled cells on a line take runs of cells.
+        let line = |r: usize| {
+            let dim = IxDyn(&[200]);
+            let mut b = NetworkBuilder::new(dim.clone(), Execution::Serial).unwrap();
+            b.layer(Array::zeros(dim), Output::Saturation, Boundary::Periodic)
+                .unwrap();
+            let a = CloningTemplate::from_fn(Moore(r), 1, |_| 0.1).unwrap();
+            b.feedback(0, 0, &a).unwrap();
+            b.build().unwrap()
+        };
+        assert!(!rk4(line(1)));
+        assert!(rk4(line(0)));
         let lattice = |shape: &[usize], extra: &dyn Fn(&mut NetworkBuilder<f32, IxDyn>)| {
             let dim = IxDyn(shape);
             let mut b = NetworkBuilder::new(dim.clone(), Execution::Serial).unwrap();
@@ -583,11 +884,14 @@ mod tests {
             shape in shape(),
             layers in 1usize..4,
             periodic in any::<bool>(),
+            uncoupled in any::<bool>(),
             seed in any::<u64>(),
             band in 1usize..7,
             dt in 0.02f64..0.4,
         ) {
-            let net = |exec| network(&shape, layers, periodic, seed, exec);
+            // Uncoupled cells (every template of radius 0) take runs of cells, not bands.
+            let radius = if uncoupled { 0 } else { 2 };
+            let net = |exec| network_within(&shape, layers, periodic, radius, seed, exec);
             let Some(serial) = net(Execution::Serial) else {
                 return Ok(());
             };

@@ -15,9 +15,9 @@ use crate::cell::Real;
 use crate::error::CoreError;
 use crate::execution::{Execution, for_each_row, for_each_row_pair, max_residual};
 use crate::grid::Halo;
-use crate::kernel::Kernel;
+use crate::kernel::{Kernel, TapWeight};
 use crate::output::Output;
-use crate::semiring::SumProduct;
+use crate::semiring::{Semiring, SumProduct};
 use crate::template::CloningTemplate;
 use crate::window::RowWindow;
 use ndarray::{Array, ArrayView, Dimension};
@@ -47,6 +47,45 @@ impl<T: Real> Link<T> {
         let window = self.window(rows, first, acc.len());
         self.kernel
             .accumulate_row_from::<SumProduct>(acc, from, &window);
+    }
+
+    /// Whether the link reads only the cell itself: one tap, at the centre, with one weight
+    /// or a weight per cell.
+    fn pointwise(&self) -> bool {
+        matches!(
+            self.kernel.weights.as_slice(),
+            [TapWeight::Scalar(_) | TapWeight::Map(_)]
+        ) && self
+            .kernel
+            .offsets
+            .iter()
+            .all(|o| o.iter().all(|&d| d == 0))
+    }
+
+    /// `acc = from + w·y` (`acc += w·y` without `from`) over the cells from lattice cell
+    /// `first` on, for a [`Link::pointwise`] link, `y` being the outputs it reads at those
+    /// cells: the arithmetic of [`Kernel::accumulate_row_from`] for its one tap.
+    #[inline(always)]
+    fn pointwise_into(&self, y: &[T], first: usize, from: Option<&[T]>, acc: &mut [T]) {
+        if let Some(from) = from {
+            acc.copy_from_slice(from);
+        }
+        match &self.kernel.weights[0] {
+            TapWeight::Scalar(w) => {
+                let w = *w;
+                for (a, &y) in acc.iter_mut().zip(y) {
+                    *a = SumProduct::add(*a, SumProduct::mul(w, y));
+                }
+            }
+            TapWeight::Map(map) => {
+                let map = &map[first..first + acc.len()];
+                for ((a, &y), &w) in acc.iter_mut().zip(y).zip(map) {
+                    *a = SumProduct::add(*a, SumProduct::mul(w, y));
+                }
+            }
+            // `pointwise` admits no other weight.
+            TapWeight::Gated { .. } => {}
+        }
     }
 
     #[inline(always)]
@@ -287,22 +326,8 @@ impl<T: Real, D: Dimension> Network<T, D> {
         for line in self.delays.iter().filter(|l| l.to == k) {
             line.link.accumulate(Rows::of(&line.halo, row), first, acc);
         }
-        if mode == Mode::Continuous {
-            for (a, &xv) in acc.iter_mut().zip(xr) {
-                *a = *a - xv;
-            }
-        }
-        if let Some(fixed) = &layer.fixed {
-            for ((a, &xv), &f) in acc.iter_mut().zip(xr).zip(&fixed[first..]) {
-                if f {
-                    *a = if mode == Mode::Continuous {
-                        T::zero()
-                    } else {
-                        xv
-                    };
-                }
-            }
-        }
+        let fixed = layer.fixed.as_deref().map(|f| &f[first..first + cols]);
+        settle(acc, xr, fixed, mode);
     }
 
     /// Records the outputs at `time` for the delayed links (after every step, and at the
@@ -342,6 +367,29 @@ impl<T: Real, D: Dimension> Network<T, D> {
         ArrayView::from_shape(self.dim.clone(), slice).ok()
     }
 }
+/// The end of a row's sums `a` over cells whose states are `xr`: `dx/dt = sum − x`
+/// (continuous) or the next state `sum` (discrete), a fixed cell's `dx/dt` 0 and its next
+/// state its own.
+#[inline(always)]
+fn settle<T: Real>(a: &mut [T], xr: &[T], fixed: Option<&[bool]>, mode: Mode) {
+    if mode == Mode::Continuous {
+        for (a, &xv) in a.iter_mut().zip(xr) {
+            *a = *a - xv;
+        }
+    }
+    if let Some(fixed) = fixed {
+        for ((a, &xv), &f) in a.iter_mut().zip(xr).zip(fixed) {
+            if f {
+                *a = if mode == Mode::Continuous {
+                    T::zero()
+                } else {
+                    xv
+                };
+            }
+        }
+    }
+}
+
 /// A single-layer Chua–Yang template: feedback A, control B and bias z.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChuaYang<T> {
