@@ -1,6 +1,8 @@
 //! The machine's memory bandwidth, the yardstick of the bandwidth-bound kernels: a STREAM-style
 //! triad `a = b + s·c` over f32 arrays the size of the lattices the other benches step
-//! (512², as rk4_edge_512, and 2048², as step_maxplus_2048), serial and on 2 threads.
+//! (512², as rk4_edge_512, and 2048², as step_maxplus_2048), serial and on 2 threads. And
+//! the yardstick of the short parallel steps: what handing two tasks to rayon's pool from
+//! the calling thread costs beside running them one after the other.
 //!
 //! `cargo bench --bench memory`
 //!
@@ -56,5 +58,35 @@ fn bandwidth(criterion: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bandwidth);
+/// `rounds` steps of a linear congruential generator from `seed`: a fixed amount of
+/// arithmetic that the compiler cannot fold.
+fn spin(seed: u64, rounds: u64) -> u64 {
+    let mut x = seed;
+    for _ in 0..rounds {
+        x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+    }
+    x
+}
+
+fn dispatch(criterion: &mut Criterion) {
+    let mut group = criterion.benchmark_group("rayon_dispatch");
+    // No work, and about half of one RK4 step of rk4_edge_512 per task on this machine.
+    for rounds in [0u64, 800_000] {
+        let serial = || spin(1, rounds).wrapping_add(spin(2, rounds));
+        let parallel = || {
+            (1..=2u64)
+                .into_par_iter()
+                .map(|s| spin(s, std::hint::black_box(rounds)))
+                .reduce(|| 0, u64::wrapping_add)
+        };
+        assert_eq!(serial(), parallel());
+        group.bench_function(format!("two_tasks_{rounds}/serial"), |b| {
+            b.iter(|| spin(1, std::hint::black_box(rounds)).wrapping_add(spin(2, rounds)))
+        });
+        group.bench_function(format!("two_tasks_{rounds}/parallel"), |b| b.iter(parallel));
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bandwidth, dispatch);
 criterion_main!(benches);
