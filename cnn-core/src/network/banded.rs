@@ -1,7 +1,7 @@
 //! The classical RK4 step blocked across its four stages (temporal blocking).
 //!
 //! Stage by stage over the whole lattice, a step streams its states, slopes and halos
-//! through memory 34 times (BENCHMARKS.md counts them). Here the lattice is cut into bands
+//! through memory: 34 lattice-sized arrays for one layer. Here the lattice is cut into bands
 //! of axis-0 slabs (rows, for a 2-D lattice), and all four stages of one band are computed
 //! in scratch buffers that stay in cache. Stage `s` reads its stage state `R` slabs beyond
 //! the slabs it evaluates, `R` being the largest axis-0 radius of a template, so the band

@@ -86,6 +86,12 @@ pub enum Integrator {
     /// Forward Euler: first order, one evaluation per step.
     Euler,
     /// The classical fourth-order Runge–Kutta method: four evaluations per step.
+    ///
+    /// Where a network's every term is linear (no nonlinear interaction, no delayed link),
+    /// a step takes all four stages of a band of rows at a time, in cache, rather than four
+    /// passes over the lattice, and allocates no whole-lattice slopes: where every feedback
+    /// template is centre-only, runs of cells; for one such layer, each cell in registers.
+    /// The states are the same bit for bit as stage by stage.
     #[default]
     Rk4,
     /// Adaptive Dormand–Prince 5(4) (J. R. Dormand and P. J. Prince, 1980): fifth order, six
