@@ -30,6 +30,7 @@ pub(crate) fn max_residual(a: f64, b: f64) -> f64 {
 
 /// The fewest cells a parallel task takes: below this, waking threads costs more than the
 /// work (a 24 × 24 image stepped in parallel spent most of its time in the scheduler).
+#[cfg(feature = "rayon")]
 const MIN_TASK_CELLS: usize = 4096;
 
 /// How many items of `cells_per_item` cells a parallel task takes at least: enough for
@@ -41,12 +42,14 @@ pub(crate) fn min_items(cells_per_item: usize, floor: usize) -> usize {
 
 /// How many workers a pass over `cells` cells splits into: one serially (or without the
 /// `rayon` feature), else one per thread, each with at least [`MIN_TASK_CELLS`] cells.
+#[cfg_attr(not(feature = "rayon"), allow(unused_variables))]
 pub(crate) fn workers(exec: Execution, cells: usize) -> usize {
-    let most = cells.div_ceil(MIN_TASK_CELLS).max(1);
     match exec {
         #[cfg(feature = "rayon")]
-        Execution::Parallel => rayon::current_num_threads().min(most),
-        _ => most.min(1),
+        Execution::Parallel => rayon::current_num_threads()
+            .min(cells.div_ceil(MIN_TASK_CELLS))
+            .max(1),
+        _ => 1,
     }
 }
 
