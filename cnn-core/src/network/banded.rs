@@ -23,7 +23,7 @@
 //! layers are either all periodic or none. Nonlinear and delayed terms, and bands too thin
 //! to pay for the slabs computed twice, take the stage-by-stage step.
 
-use super::integrate::update_row;
+use super::integrate::{Rk4, update_row};
 use super::{Mode, Network, Rows, settle};
 use crate::boundary::Boundary;
 use crate::cell::Real;
@@ -201,22 +201,41 @@ impl<T: Real> Cells<'_, T> {
         held: impl Iterator<Item = &'h bool>,
         sum: impl Fn(T, T) -> T,
     ) -> f64 {
-        let two = T::one() + T::one();
-        let (dt, half) = (self.dt, self.dt / two);
-        let sixth = dt / crate::cell::real::<T>(6.0);
+        let rk4 = Rk4::new(self.dt);
+        let (h1, h2, h3) = (rk4.step(0), rk4.step(1), rk4.step(2));
         let zero = T::zero();
         let cells = out.iter_mut().zip(self.x).zip(self.bias).zip(held);
         for (((y, &x), &b), &held) in cells {
             // dx/dt at the stage state `s`: the sum minus the state, 0 where the cell is held.
             let slope = |s: T| if held { zero } else { sum(b, s) - s };
             let k1 = slope(x);
-            let k2 = slope(x + half * k1);
-            let k3 = slope(x + half * k2);
-            let k4 = slope(x + dt * k3);
-            *y = x + sixth * (k1 + two * k2 + two * k3 + k4);
+            let k2 = slope(x + h1 * k1);
+            let k3 = slope(x + h2 * k2);
+            let k4 = slope(x + h3 * k3);
+            *y = rk4.combine(x, k1, k2, k3, k4);
         }
         T::max_distance(self.x, out)
     }
+}
+
+/// The new states of one row or run into `out`, which holds x, from its four slopes;
+/// returns its largest change (the stage-by-stage step's final update, chunk by chunk).
+#[inline(always)]
+fn combine_row<T: Real>(rk4: Rk4<T>, out: &mut [T], ks: [&[T]; 4]) -> f64 {
+    let [k1, k2, k3, k4] = ks;
+    update_row(out, |o, chunk| {
+        let c = o..o + chunk.len();
+        let ks = [&k1[c.clone()], &k2[c.clone()], &k3[c.clone()], &k4[c]];
+        rk4.combine_into(chunk, ks);
+    })
+}
+
+/// Whether some link reads each layer's outputs.
+fn read_layers<T: Real, D: Dimension>(net: &Network<T, D>) -> Vec<bool> {
+    let layers = &net.layers;
+    (0..layers.len())
+        .map(|m| layers.iter().any(|l| l.links.iter().any(|k| k.from == m)))
+        .collect()
 }
 
 /// A zeroed buffer of `len` cells with 128 bytes of spare capacity, so that the next
@@ -251,9 +270,7 @@ impl<T: Real> Bands<T> {
         {
             return None;
         }
-        let read: Vec<bool> = (0..layers.len())
-            .map(|m| layers.iter().any(|l| l.links.iter().any(|k| k.from == m)))
-            .collect();
+        let read = read_layers(net);
         let geoms = || {
             net.halos
                 .iter()
@@ -327,13 +344,7 @@ impl<T: Real> Bands<T> {
         let bands = n.div_ceil(band);
         let per_worker = bands.div_ceil(count);
         let layers = net.layers.len();
-        let read: Vec<bool> = (0..layers)
-            .map(|m| {
-                net.layers
-                    .iter()
-                    .any(|l| l.links.iter().any(|k| k.from == m))
-            })
-            .collect();
+        let read = read_layers(net);
         let scratch = || Scratch {
             halos: read
                 .iter()
@@ -459,10 +470,8 @@ impl<T: Real> Scratch<T> {
         (c0, c1): (usize, usize),
         dt: T,
     ) -> f64 {
-        let (n, len) = (net.n, c1 - c0);
-        let two = T::one() + T::one();
-        let half = dt / two;
-        let sixth = dt / crate::cell::real::<T>(6.0);
+        let (n, len, shape) = (net.n, c1 - c0, net.shape());
+        let rk4 = Rk4::new(dt);
         let Scratch {
             halos: outputs,
             states,
@@ -488,9 +497,10 @@ impl<T: Real> Scratch<T> {
                     let bias = &layer.bias[c0..c1];
                     match layer.links.split_first() {
                         Some((link, rest)) => {
-                            link.pointwise_into(&outputs[link.from][..len], c0, Some(bias), acc);
+                            let y = |m: usize| &outputs[m][..len];
+                            link.pointwise_into(y(link.from), shape, c0, Some(bias), acc);
                             for link in rest {
-                                link.pointwise_into(&outputs[link.from][..len], c0, None, acc);
+                                link.pointwise_into(y(link.from), shape, c0, None, acc);
                             }
                         }
                         None => acc.copy_from_slice(bias),
@@ -501,27 +511,15 @@ impl<T: Real> Scratch<T> {
                 if stage < 3 {
                     let acc = &mut slopes[k][stage][..len];
                     slope(if stage == 0 { xr } else { &states[k][..len] }, acc);
-                    let h = if stage == 2 { dt } else { half };
-                    for ((t, &xv), &kv) in states[k][..len].iter_mut().zip(xr).zip(&*acc) {
-                        *t = xv + h * kv;
-                    }
+                    Rk4::stage_input(&mut states[k][..len], xr, acc, rk4.step(stage));
                     continue;
                 }
                 let k4 = &mut row[..len];
                 slope(&states[k][..len], k4);
                 let out = &mut share[k][at..at + len];
+                out.copy_from_slice(xr);
                 let [k1, k2, k3] = &slopes[k];
-                for (((((y, &xv), &a), &b), &c), &d) in out
-                    .iter_mut()
-                    .zip(xr)
-                    .zip(&k1[..len])
-                    .zip(&k2[..len])
-                    .zip(&k3[..len])
-                    .zip(&*k4)
-                {
-                    *y = xv + sixth * (a + two * b + two * c + d);
-                }
-                largest = max_residual(largest, T::max_distance(xr, out));
+                largest = max_residual(largest, combine_row(rk4, out, [k1, k2, k3, k4]));
             }
         }
         largest
@@ -561,9 +559,7 @@ impl<T: Real> Scratch<T> {
             }
         };
         let slab_of = |q: isize| q.rem_euclid(n0) as usize;
-        let two = T::one() + T::one();
-        let half = dt / two;
-        let sixth = dt / crate::cell::real::<T>(6.0);
+        let rk4 = Rk4::new(dt);
         let Scratch {
             halos,
             states,
@@ -643,11 +639,8 @@ impl<T: Real> Scratch<T> {
                                 &states[k][state_at..state_at + cols]
                             };
                             net.row_in(k, lattice_row, state, acc, Mode::Continuous, outputs);
-                            let h = if stage == 2 { dt } else { half };
                             let tr = &mut states[k][state_at..state_at + cols];
-                            for ((t, &xv), &kv) in tr.iter_mut().zip(xr).zip(&*acc) {
-                                *t = xv + h * kv;
-                            }
+                            Rk4::stage_input(tr, xr, acc, rk4.step(stage as usize));
                             continue;
                         }
                         let state = &states[k][state_at..state_at + cols];
@@ -656,20 +649,9 @@ impl<T: Real> Scratch<T> {
                         let out = &mut share[k][at + kept..at + kept + cols];
                         out.copy_from_slice(xr);
                         let [k1, k2, k3] = &slopes[k];
-                        let ks = (&k1[kept..], &k2[kept..], &k3[kept..]);
-                        let change = update_row(out, |o, chunk| {
-                            let m = chunk.len();
-                            for ((((x, &a), &b), &c), &d) in chunk
-                                .iter_mut()
-                                .zip(&ks.0[o..o + m])
-                                .zip(&ks.1[o..o + m])
-                                .zip(&ks.2[o..o + m])
-                                .zip(&k4[o..o + m])
-                            {
-                                *x = *x + sixth * (a + two * b + two * c + d);
-                            }
-                        });
-                        largest = max_residual(largest, change);
+                        let cells = kept..kept + cols;
+                        let ks = [&k1[cells.clone()], &k2[cells.clone()], &k3[cells], k4];
+                        largest = max_residual(largest, combine_row(rk4, out, ks));
                     }
                 }
             }

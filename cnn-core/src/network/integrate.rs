@@ -296,14 +296,66 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
     }
 }
 
+/// The step sizes and weights of one classical RK4 step, formed once a step. Every RK4
+/// path (stage by stage here, and the banded, run-of-cells and fused ones of `banded`)
+/// takes its arithmetic from here, which is what keeps them equal bit for bit.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Rk4<T> {
+    dt: T,
+    half: T,
+    /// `dt / 6` once: the same number every cell computed before (a division per cell,
+    /// reloading `dt` each time, kept the update from vectorising).
+    sixth: T,
+    two: T,
+}
+
+impl<T: Real> Rk4<T> {
+    pub(super) fn new(dt: T) -> Self {
+        let two = T::one() + T::one();
+        Rk4 {
+            dt,
+            half: dt / two,
+            sixth: dt / real::<T>(6.0),
+            two,
+        }
+    }
+
+    /// The step from x to the input of the stage after `stage` (0, 1, 2 for k1, k2, k3):
+    /// dt/2, dt/2, dt.
+    #[inline(always)]
+    pub(super) fn step(self, stage: usize) -> T {
+        if stage == 2 { self.dt } else { self.half }
+    }
+
+    /// A stage's input `tr = x + h·k`.
+    #[inline(always)]
+    pub(super) fn stage_input(tr: &mut [T], x: &[T], k: &[T], h: T) {
+        for ((t, &xv), &kv) in tr.iter_mut().zip(x).zip(k) {
+            *t = xv + h * kv;
+        }
+    }
+
+    /// The new state of one cell, `x + dt/6·(k1 + 2k2 + 2k3 + k4)`.
+    #[inline(always)]
+    pub(super) fn combine(self, x: T, k1: T, k2: T, k3: T, k4: T) -> T {
+        x + self.sixth * (k1 + self.two * k2 + self.two * k3 + k4)
+    }
+
+    /// [`Rk4::combine`] over `chunk`, which holds x and takes the new states.
+    #[inline(always)]
+    pub(super) fn combine_into(self, chunk: &mut [T], [k1, k2, k3, k4]: [&[T]; 4]) {
+        for ((((x, &a), &b), &c), &d) in chunk.iter_mut().zip(k1).zip(k2).zip(k3).zip(k4) {
+            *x = self.combine(*x, a, b, c, d);
+        }
+    }
+}
+
 /// A stage's update `tr = x + h·k` of the row whose first position is `first`, for
 /// [`Network::evaluate_then`].
 fn stage_row<T: Real>(x: &[T], h: T) -> impl Fn(usize, &[T], &mut [T]) -> f64 + Sync + Send + '_ {
     #[inline(always)]
     move |first, k, tr| {
-        for ((t, &xv), &kv) in tr.iter_mut().zip(&x[first..]).zip(k) {
-            *t = xv + h * kv;
-        }
+        Rk4::stage_input(tr, &x[first..], k, h);
         0.0
     }
 }
@@ -397,16 +449,10 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
     /// The RK4 step stage by stage over the whole lattice (where the banded step does not
     /// run); returns the largest change of a cell.
     fn rk4_stages(&mut self) -> f64 {
-        let dt = self.dt;
         let t = self.time();
         let t_half = t + 0.5 * self.dt_f64;
         let t_end = t + self.dt_f64;
-        let half = dt / (T::one() + T::one());
-        let six = real::<T>(6.0);
-        let two = T::one() + T::one();
-        // `dt / 6` once: the same number every cell computed before (a division per
-        // cell, reloading `dt` each time, kept the update from vectorising).
-        let sixth = dt / six;
+        let rk4 = Rk4::new(self.dt);
         let (k1, rest) = self.k.split_at_mut(1);
         let (k2, rest) = rest.split_at_mut(1);
         let (k3, k4) = rest.split_at_mut(1);
@@ -414,9 +460,9 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
         let (x, tmp, net) = (&mut self.x, &mut self.tmp, &mut self.net);
         // Each stage's state `x + h·k` is written in the pass that evaluates k, and
         // the final update in the pass of k4: five passes over the rows, not nine.
-        net.evaluate_then(State::Apart(x), k1, tmp, t, stage_row(x, half));
-        net.evaluate_then(State::Side, k2, tmp, t_half, stage_row(x, half));
-        net.evaluate_then(State::Side, k3, tmp, t_half, stage_row(x, dt));
+        net.evaluate_then(State::Apart(x), k1, tmp, t, stage_row(x, rk4.step(0)));
+        net.evaluate_then(State::Side, k2, tmp, t_half, stage_row(x, rk4.step(1)));
+        net.evaluate_then(State::Side, k3, tmp, t_half, stage_row(x, rk4.step(2)));
         let (k1, k2, k3) = (&*k1, &*k2, &*k3);
         net.evaluate_then(
             State::Apart(tmp),
@@ -426,17 +472,10 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
             #[inline(always)]
             |first, k4, xr| {
                 update_row(xr, |o, chunk| {
-                    let (at, m) = (first + o, chunk.len());
-                    let ks = (&k1[at..at + m], &k2[at..at + m], &k3[at..at + m]);
-                    for ((((x, &a), &b), &c), &d) in chunk
-                        .iter_mut()
-                        .zip(ks.0)
-                        .zip(ks.1)
-                        .zip(ks.2)
-                        .zip(&k4[o..o + m])
-                    {
-                        *x = *x + sixth * (a + two * b + two * c + d);
-                    }
+                    let cells = first + o..first + o + chunk.len();
+                    let k4 = &k4[o..o + chunk.len()];
+                    let ks = [&k1[cells.clone()], &k2[cells.clone()], &k3[cells], k4];
+                    rk4.combine_into(chunk, ks);
                 })
             },
         )

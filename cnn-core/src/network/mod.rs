@@ -17,7 +17,7 @@ use crate::execution::{Execution, for_each_row, for_each_row_pair, max_residual}
 use crate::grid::Halo;
 use crate::kernel::{Kernel, TapWeight};
 use crate::output::Output;
-use crate::semiring::{Semiring, SumProduct};
+use crate::semiring::SumProduct;
 use crate::template::CloningTemplate;
 use crate::window::RowWindow;
 use ndarray::{Array, ArrayView, Dimension};
@@ -64,27 +64,24 @@ impl<T: Real> Link<T> {
 
     /// `acc = from + w·y` (`acc += w·y` without `from`) over the cells from lattice cell
     /// `first` on, for a [`Link::pointwise`] link, `y` being the outputs it reads at those
-    /// cells: the arithmetic of [`Kernel::accumulate_row_from`] for its one tap.
+    /// cells: the row kernel itself, reading its one tap (offset 0) from `y`.
     #[inline(always)]
-    fn pointwise_into(&self, y: &[T], first: usize, from: Option<&[T]>, acc: &mut [T]) {
-        if let Some(from) = from {
-            acc.copy_from_slice(from);
-        }
-        match &self.kernel.weights[0] {
-            TapWeight::Scalar(w) => {
-                let w = *w;
-                for (a, &y) in acc.iter_mut().zip(y) {
-                    *a = SumProduct::add(*a, SumProduct::mul(w, y));
-                }
-            }
-            TapWeight::Map(map) => {
-                let map = &map[first..first + acc.len()];
-                for ((a, &y), &w) in acc.iter_mut().zip(y).zip(map) {
-                    *a = SumProduct::add(*a, SumProduct::mul(w, y));
-                }
-            }
-            // `pointwise` admits no other weight.
-            TapWeight::Gated { .. } => {}
+    fn pointwise_into(
+        &self,
+        y: &[T],
+        shape: &[usize],
+        first: usize,
+        from: Option<&[T]>,
+        acc: &mut [T],
+    ) {
+        let rows = Rows {
+            data: y,
+            base: 0,
+            shape,
+        };
+        match from {
+            Some(from) => self.accumulate_from(rows, first, from, acc),
+            None => self.accumulate(rows, first, acc),
         }
     }
 
