@@ -45,15 +45,9 @@ fn main() -> ExitCode {
 
 fn run(n: usize) -> Result<(), Box<dyn std::error::Error>> {
     let started = Instant::now();
-    let mut seed: u64 = 0x2026_1213;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        seed
-    };
+    let mut rng = cnn_testkit::Rng::new(0x2026_1213);
     let goal = (n / 2, n / 2);
-    let mut free = Array2::from_shape_fn((n, n), |_| next() % 100 >= 20);
+    let mut free = Array2::from_shape_fn((n, n), |_| rng.below(100) >= 20);
     free[goal] = true;
     let base = CloningTemplate::from_fn(Moore(1), 2, |o| {
         -((o[0] * o[0] + o[1] * o[1]) as f32).sqrt()

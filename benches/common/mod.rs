@@ -7,25 +7,13 @@ use ndarray::{Array2, Ix2};
 use std::cmp::Ordering;
 use std::ops::Add;
 
-/// A seeded xorshift64 generator, so that every run benches the same map.
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Rng(seed.max(1))
-    }
-    pub fn next(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
-    }
-}
+/// The test kit's seeded generator: the same seed, the same map in every sitting.
+pub use cnn_testkit::Rng;
 
 /// A `rows × cols` map with `percent`% random obstacles, the centre kept free.
 pub fn random_map(rows: usize, cols: usize, percent: u64, seed: u64) -> Array2<bool> {
     let mut rng = Rng::new(seed);
-    let mut free = Array2::from_shape_fn((rows, cols), |_| rng.next() % 100 >= percent);
+    let mut free = Array2::from_shape_fn((rows, cols), |_| rng.next_u64() % 100 >= percent);
     free[(rows / 2, cols / 2)] = true;
     free
 }

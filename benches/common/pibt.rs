@@ -24,7 +24,7 @@ struct Peer<'a> {
     next: Vec<usize>,
     occ_now: Vec<usize>,
     occ_next: Vec<usize>,
-    rng: u64,
+    rng: cnn_testkit::Rng,
 }
 
 impl Peer<'_> {
@@ -48,20 +48,13 @@ impl Peer<'_> {
         out
     }
 
-    fn random(&mut self) -> u64 {
-        self.rng ^= self.rng << 13;
-        self.rng ^= self.rng >> 7;
-        self.rng ^= self.rng << 17;
-        self.rng
-    }
-
     fn pibt(&mut self, i: usize, parent: Option<usize>) -> bool {
         let v = self.now[i];
         let mut c = self.neighbours(v);
         c.push(v);
         // Shuffle, then sort by distance: ties are broken at random.
         for k in (1..c.len()).rev() {
-            let r = (self.random() % (k as u64 + 1)) as usize;
+            let r = (self.rng.below(k as u64 + 1)) as usize;
             c.swap(k, r);
         }
         c.sort_by_key(|&u| self.dist[i][u]);
@@ -139,7 +132,7 @@ pub fn plain_pibt(
         next: vec![NONE; n],
         occ_now: vec![NONE; free.len()],
         occ_next: vec![NONE; free.len()],
-        rng: seed.max(1),
+        rng: cnn_testkit::Rng::new(seed),
     };
     let mut priority: Vec<f64> = (0..n).map(|i| i as f64 / n as f64).collect();
     let cell = |v: usize| (v / cols, v % cols);

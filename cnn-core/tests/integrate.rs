@@ -245,13 +245,8 @@ type Pair = [Array2<f64>; 2];
 
 impl Coupled {
     fn new(h: usize, wd: usize) -> Self {
-        let mut seed = 99u64;
-        let mut next = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-        };
+        let mut rng = cnn_testkit::Rng::new(99);
+        let mut next = move || rng.uniform(-1.0, 1.0);
         Coupled {
             x0: std::array::from_fn(|_| Array2::from_shape_fn((h, wd), |_| 1.5 * next())),
             a: std::array::from_fn(|_| {

@@ -8,7 +8,7 @@ use cnn_core::{
     Argument, Boundary, CloningTemplate, CoreError, Execution, Integrator, Interaction,
     Interpolation, NetworkBuilder, Operand, Output, Piecewise, Stepper, StepperExt, Stop,
 };
-use cnn_testkit::{Edge, at};
+use cnn_testkit::{Edge, Rng, at};
 use ndarray::{Array2, Ix2};
 use proptest::prelude::*;
 
@@ -145,13 +145,10 @@ proptest! {
 fn the_median_template_settles_between_the_middle_order_statistics() {
     let (h, w) = (12, 15);
     // Distinct grey levels, a few of them impulses.
-    let mut state = 12345u64;
+    let mut rng = Rng::new(12345);
     let u = Array2::from_shape_fn((h, w), |_| {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        let v = ((state >> 11) as f64 / (1u64 << 53) as f64) * 1.6 - 0.8;
-        if state % 7 == 0 { 0.999 } else { v }
+        let v = rng.uniform(-0.8, 0.8);
+        if rng.below(7) == 0 { 0.999 } else { v }
     });
     let d = Piecewise::new(Interpolation::Step, &[(0.0, 0.5), (2.5, -0.5)]).unwrap();
     let (mut b, l) = one_layer(

@@ -10,6 +10,7 @@ mod formation;
 mod layer;
 mod map;
 pub mod mapf;
+mod random;
 mod sim;
 #[cfg(feature = "proptest")]
 pub mod strategy;

@@ -84,18 +84,12 @@ pub fn random_starts(
             what: "free cells qualify",
         });
     }
-    let mut state = seed;
-    let mut next = move || {
-        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    };
     for k in 0..n {
-        // Multiply-shift: an unbiased-enough index in k..len without division.
+        // The (k + 1)-th SplitMix64 output; multiply-shift makes it an unbiased-enough index
+        // in k..len without division.
         let span = (cells.len() - k) as u128;
-        let pick = k + ((u128::from(next()) * span) >> 64) as usize;
+        let draw = crate::random::mix(seed, k as u64 + 1);
+        let pick = k + ((u128::from(draw) * span) >> 64) as usize;
         cells.swap(k, pick);
     }
     cells.truncate(n);

@@ -14,7 +14,7 @@
 use cnn_core::{Boundaries, Boundary, Execution, Integrator, Output, Stepper};
 use cnn_templates::tem::{Block, Entry};
 use cnn_templates::{Initial, Program, Recipe, RunOptions, TemFile};
-use cnn_testkit::Edge;
+use cnn_testkit::{Edge, Rng};
 use ndarray::{Array2, ArrayView2};
 use proptest::prelude::*;
 use std::path::Path;
@@ -37,21 +37,9 @@ fn program(name: &str) -> Program {
         .unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
-/// A small pseudo-random generator, so that the images need no crate.
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn binary(&mut self, rows: usize, cols: usize, p: f64) -> Array2<f64> {
-        Array2::from_shape_fn((rows, cols), |_| if self.next() < p { 1.0 } else { -1.0 })
-    }
+/// A random ±1 image: each pixel black (+1) with probability `p`.
+fn binary(rng: &mut Rng, rows: usize, cols: usize, p: f64) -> Array2<f64> {
+    Array2::from_shape_fn((rows, cols), |_| if rng.unit() < p { 1.0 } else { -1.0 })
 }
 
 /// The value at `(r, c)` under a boundary, as a template reads it (the test kit's reading).
@@ -89,9 +77,9 @@ fn every_file_of_the_library_runs() {
         .collect();
     names.sort();
     assert_eq!(names.len(), 165);
-    let mut rng = Lcg(7);
-    let input = Array2::from_shape_fn((10, 11), |_| rng.next() * 2.0 - 1.0);
-    let second = rng.binary(10, 11, 0.4);
+    let mut rng = Rng::new(7);
+    let input = Array2::from_shape_fn((10, 11), |_| rng.unit() * 2.0 - 1.0);
+    let second = binary(&mut rng, 10, 11, 0.4);
     let options = RunOptions::default()
         .with_max_steps(200)
         .with_execution(Execution::Serial);
@@ -132,10 +120,10 @@ fn every_file_of_the_library_runs() {
 /// function's breakpoint shifts it by).
 #[test]
 fn median_files_settle_between_the_middle_order_statistics() {
-    let mut rng = Lcg(11);
+    let mut rng = Rng::new(11);
     let (h, w) = (14, 16);
     let clean = Array2::from_shape_fn((h, w), |(r, c)| ((r + 2 * c) as f64 / 40.0) - 0.6);
-    let noisy = clean.mapv(|v| match rng.next() {
+    let noisy = clean.mapv(|v| match rng.unit() {
         p if p < 0.06 => 1.0,
         p if p < 0.12 => -1.0,
         _ => v,
@@ -186,8 +174,8 @@ fn median_files_settle_between_the_middle_order_statistics() {
 
 #[test]
 fn globmax_fills_the_image_with_the_global_maximum() {
-    let mut rng = Lcg(3);
-    let image = Array2::from_shape_fn((9, 12), |_| rng.next() * 1.6 - 0.8);
+    let mut rng = Rng::new(3);
+    let image = Array2::from_shape_fn((9, 12), |_| rng.unit() * 1.6 - 0.8);
     let max = image.iter().copied().fold(f64::MIN, f64::max);
     let out = program("GLOBMAX.tem")
         .run(
@@ -205,8 +193,8 @@ fn globmax_fills_the_image_with_the_global_maximum() {
 /// 0, the file's fixed boundary).
 #[test]
 fn maxloc_marks_the_strict_local_maxima() {
-    let mut rng = Lcg(5);
-    let image = Array2::from_shape_fn((11, 13), |_| (rng.next() * 8.0).floor() / 4.0 - 1.0);
+    let mut rng = Rng::new(5);
+    let image = Array2::from_shape_fn((11, 13), |_| (rng.unit() * 8.0).floor() / 4.0 - 1.0);
     let p = program("MAXLOC.tem");
     let out = p.run(image.view(), None, &RunOptions::default()).unwrap();
     for ((r, c), &u) in image.indexed_iter() {
@@ -227,9 +215,9 @@ fn maxloc_marks_the_strict_local_maxima() {
 /// in the next generation where layer 1 is black and layer 2 white.
 #[test]
 fn life_1_gives_the_next_generation_in_two_layers() {
-    let mut rng = Lcg(17);
+    let mut rng = Rng::new(17);
     for _ in 0..4 {
-        let board = rng.binary(9, 10, 0.35);
+        let board = binary(&mut rng, 9, 10, 0.35);
         let p = program("LIFE_1.tem");
         let out = p.run(board.view(), None, &RunOptions::default()).unwrap();
         let next = out.layers[0].mapv(|y| y > 0.0) & out.layers[1].mapv(|y| y <= 0.0);
@@ -240,8 +228,8 @@ fn life_1_gives_the_next_generation_in_two_layers() {
 /// LIFE_1L: one generation every two discrete steps, the functions reading graded outputs.
 #[test]
 fn life_1l_plays_life_every_second_step() {
-    let mut rng = Lcg(19);
-    let board = rng.binary(12, 13, 0.35);
+    let mut rng = Rng::new(19);
+    let board = binary(&mut rng, 12, 13, 0.35);
     let p = program("LIFE_1L.tem");
     assert!(p.is_discrete());
     for generations in 1..=6 {
@@ -264,8 +252,8 @@ fn life_1l_plays_life_every_second_step() {
 /// LIFE_DT through `TemFile::program`: layer 3 holds generation k after 2k steps.
 #[test]
 fn life_dt_plays_life_in_its_third_layer() {
-    let mut rng = Lcg(23);
-    let board = rng.binary(11, 9, 0.35);
+    let mut rng = Rng::new(23);
+    let board = binary(&mut rng, 11, 9, 0.35);
     let p = program("LIFE_DT.tem").with_initial(Initial::Input);
     let options = RunOptions::default().with_boundaries(cnn_core::Boundaries {
         state: Boundary::Fixed(-1.0),

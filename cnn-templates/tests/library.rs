@@ -3,6 +3,7 @@
 
 use cnn_core::{Boundaries, Boundary};
 use cnn_templates::{Initial, LIBRARY, Recipe, RunOptions, TemplateError};
+use cnn_testkit::Rng;
 use ndarray::{Array2, s};
 use proptest::prelude::*;
 
@@ -40,19 +41,13 @@ fn assert_binary(name: &str, out: &Array2<f64>) {
 /// Random binary images with blobs: a coarse random pattern refined by noise.
 fn arbitrary_image(max: usize) -> impl Strategy<Value = Array2<f64>> {
     (3..=max, 3..=max, 1usize..4, any::<u64>()).prop_map(|(rows, cols, scale, seed)| {
-        let mut s = seed | 1;
-        let mut next = move || {
-            s ^= s << 13;
-            s ^= s >> 7;
-            s ^= s << 17;
-            s
-        };
+        let mut rng = Rng::new(seed);
         let coarse: Vec<bool> = (0..(rows / scale + 1) * (cols / scale + 1))
-            .map(|_| next() % 2 == 0)
+            .map(|_| rng.below(2) == 0)
             .collect();
         Array2::from_shape_fn((rows, cols), |(i, j)| {
             let c = coarse[(i / scale) * (cols / scale + 1) + j / scale];
-            let noise = next() % 10 == 0;
+            let noise = rng.below(10) == 0;
             if c ^ noise { B } else { W }
         })
     })
@@ -173,8 +168,8 @@ proptest! {
 
     #[test]
     fn logic_follows_the_truth_tables(p1 in arbitrary_image(12), seed in any::<u64>()) {
-        let mut s = seed | 1;
-        let p2 = p1.mapv(|_| { s ^= s << 13; s ^= s >> 7; s ^= s << 17; if s % 2 == 0 { B } else { W } });
+        let mut rng = Rng::new(seed);
+        let p2 = p1.mapv(|_| if rng.below(2) == 0 { B } else { W });
         let not = run("LOGNOT", &p1, None);
         let and = run("LOGAND", &p1, Some(&p2));
         let or = run("LOGOR", &p1, Some(&p2));

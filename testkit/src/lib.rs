@@ -27,6 +27,49 @@ pub fn arbitrary_lattice(
         .prop_map(move |v| ArrayD::from_shape_vec(IxDyn(&shape), v).unwrap())
 }
 
+/// The workspace's one seeded generator for test and bench data: Marsaglia's xorshift64
+/// (shifts 13, 7, 17; "Xorshift RNGs", 2003). A seed gives the same sequence on every
+/// machine, so that a bench measures the same map in every sitting and a failing test can be
+/// replayed. Not for statistics: its low bits are weak, and its first outputs from a small
+/// seed are small.
+#[derive(Debug, Clone)]
+pub struct Rng(u64);
+
+impl Rng {
+    /// The generator seeded with `seed`; 0, the one state xorshift never leaves, becomes 1.
+    pub fn new(seed: u64) -> Self {
+        Rng(seed.max(1))
+    }
+
+    /// The next 64 bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+
+    /// A value in `0..n` (by remainder; `n` must be > 0).
+    pub fn below(&mut self, n: u64) -> u64 {
+        self.next_u64() % n
+    }
+
+    /// A value in [0, 1) from the top 53 bits.
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// A value in [lo, hi).
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.unit()
+    }
+
+    /// A value in [lo, hi) in `f32`, from the top 24 bits.
+    pub fn uniform_f32(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
 /// A random occupancy map: `true` = free, with the given obstacle density in percent.
 pub fn arbitrary_map(max_rows: usize, max_cols: usize) -> impl Strategy<Value = Array2<bool>> {
     (1..=max_rows, 1..=max_cols, 0u32..45).prop_flat_map(|(r, c, density)| {

@@ -666,29 +666,9 @@ mod tests {
         Boundary, CloningTemplate, Execution, Integrator, Moore, NetworkBuilder, Output,
         SpaceVariantTemplate, Stepper, VonNeumann,
     };
+    use cnn_testkit::Rng;
     use ndarray::{Array, IxDyn};
     use proptest::prelude::*;
-
-    /// SplitMix64: the values of one random network from one seed.
-    struct Rng(u64);
-
-    impl Rng {
-        fn next(&mut self) -> u64 {
-            self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^ (z >> 31)
-        }
-
-        fn below(&mut self, n: u64) -> u64 {
-            self.next() % n
-        }
-
-        fn uniform(&mut self, lo: f32, hi: f32) -> f32 {
-            lo + (hi - lo) * (self.next() >> 40) as f32 / (1u64 << 24) as f32
-        }
-    }
 
     /// A random network of `layers` layers on `shape`: linear links between random pairs of
     /// layers (Moore or von Neumann, radius 0–2, some space-variant), inputs, biases, fixed
@@ -713,16 +693,17 @@ mod tests {
         seed: u64,
         exec: Execution,
     ) -> Option<crate::Network<f32, IxDyn>> {
-        let mut rng = Rng(seed);
+        let mut rng = Rng::new(seed);
         let dim = IxDyn(shape);
         let ndim = shape.len();
-        let random = |rng: &mut Rng| Array::from_shape_fn(dim.clone(), |_| rng.uniform(-1.5, 1.5));
+        let random =
+            |rng: &mut Rng| Array::from_shape_fn(dim.clone(), |_| rng.uniform_f32(-1.5, 1.5));
         let mut b = NetworkBuilder::new(dim.clone(), exec).ok()?;
         for _ in 0..layers {
             let boundary = match (periodic, rng.below(2)) {
                 (true, _) => Boundary::Periodic,
                 (false, 0) => Boundary::ZeroFlux,
-                _ => Boundary::Fixed(rng.uniform(-1.0, 1.0)),
+                _ => Boundary::Fixed(rng.uniform_f32(-1.0, 1.0)),
             };
             let output = [
                 Output::Saturation,
@@ -740,7 +721,7 @@ mod tests {
                 }
                 let r = rng.below(radius + 1) as usize;
                 let kind = rng.below(3);
-                let mut w = |_: &[isize]| rng.uniform(-1.0, 1.0);
+                let mut w = |_: &[isize]| rng.uniform_f32(-1.0, 1.0);
                 match kind {
                     0 => b.feedback(
                         to,
@@ -762,11 +743,11 @@ mod tests {
             }
             if rng.below(2) == 0 {
                 let u = random(&mut rng);
-                let t =
-                    CloningTemplate::from_fn(Moore(1), ndim, |_| rng.uniform(-1.0, 1.0)).ok()?;
+                let t = CloningTemplate::from_fn(Moore(1), ndim, |_| rng.uniform_f32(-1.0, 1.0))
+                    .ok()?;
                 b.control(to, &t, u.view(), Boundary::ZeroFlux).ok()?;
             }
-            b.bias(to, rng.uniform(-1.0, 1.0)).ok()?;
+            b.bias(to, rng.uniform_f32(-1.0, 1.0)).ok()?;
             if rng.below(3) == 0 {
                 let mask = Array::from_shape_fn(dim.clone(), |_| rng.below(4) == 0);
                 b.fixed(to, mask.view()).ok()?;

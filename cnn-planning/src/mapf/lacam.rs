@@ -6,8 +6,9 @@
 //! on the distance fields; the search only constrains which agent goes where first when a
 //! configuration repeats.
 
-use super::pibt::{Pibt, mix};
+use super::pibt::Pibt;
 use super::table::{GoalTable, Graph};
+use crate::random::mix;
 use std::collections::{HashMap, VecDeque};
 
 /// A low-level node: agents `who[k]` must go to `cell[k]`.

@@ -44,9 +44,10 @@ mod table;
 
 use crate::error::{Coord, PlanningError};
 use crate::map::GridMap;
+use crate::random::mix;
 use cnn_core::Execution;
 use lacam::Found;
-use pibt::{Pibt, mix};
+use pibt::Pibt;
 use table::{GoalTable, Graph, UNREACHABLE};
 
 /// Which moves a robot may make in a tick (besides waiting).

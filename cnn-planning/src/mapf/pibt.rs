@@ -2,6 +2,7 @@
 //! the local rule that turns the distance fields into one tick of moves without collisions.
 
 use super::table::{GoalTable, Graph, UNREACHABLE};
+use crate::random::mix;
 
 const NONE: u32 = u32::MAX;
 
@@ -124,13 +125,4 @@ impl Pibt {
         self.next[i] = v;
         false
     }
-}
-
-/// A 64-bit mix (SplitMix64's finaliser) for deterministic tie-breaking.
-#[inline]
-pub(crate) fn mix(seed: u64, x: u64) -> u64 {
-    let mut z = seed.wrapping_add(x.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
