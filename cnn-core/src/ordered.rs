@@ -289,34 +289,14 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             rule.gain.as_deref(),
             rule.floor.as_deref(),
         );
-        let zero = T::zero();
         if !*open_fresh {
             fill_open(open, n, fixed, gain);
             *open_fresh = true;
         }
-        // The keys, in one pass that also keeps the state before: the centre self-link of
-        // weight 0 and the floor; cells with u = 0, read as y0 by the first step and as 0 ever
-        // after; fixed cells. The smallest key bounds the seed threshold from below.
+        // The keys, in one pass that also keeps the state before. The smallest key bounds
+        // the seed threshold from below.
+        let (low, mut top) = first_keys(&mut lat.state, &mut before, abs, floor, gain, fixed);
         let y0 = |x: T| if abs { x.abs() } else { x };
-        let (mut low, mut top) = (T::infinity(), T::neg_infinity());
-        for (i, (k, b)) in lat.state.iter_mut().zip(before.iter_mut()).enumerate() {
-            let x = *k;
-            *b = x;
-            let y = y0(x);
-            let mut key = y + zero;
-            if let Some(v) = floor {
-                key = <MaxPlus as crate::Semiring<T>>::add(v[i], key);
-            }
-            if gain.is_some_and(|g| g[i] == zero) {
-                key = if y > zero { y } else { zero };
-            }
-            if fixed.is_some_and(|f| f[i]) {
-                key = y;
-            }
-            low = if key < low { key } else { low };
-            top = if key > top { key } else { top };
-            *k = key;
-        }
         let keys = &mut lat.state;
         // Cells near the edge also read the boundary: take their whole first step.
         let geom = &lat.halo.geom;
@@ -352,21 +332,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         // keep their value; in the same pass, the largest change.
         let rule = &self.lat.rule;
         let (fixed, gain) = (rule.fixed.as_deref(), rule.gain.as_deref());
-        let mut residual = 0.0;
-        for (i, (x, &b)) in self.lat.state.iter_mut().zip(&before).enumerate() {
-            if let Some(g) = gain {
-                let u = g[i];
-                if u < zero {
-                    *x = u * *x;
-                } else if u == zero {
-                    *x = zero;
-                }
-            }
-            if fixed.is_some_and(|f| f[i]) {
-                *x = b;
-            }
-            residual = max_residual(residual, crate::Cell::distance(b, *x));
-        }
+        let residual = back_to_x(&mut self.lat.state, &before, gain, fixed);
         // The halo is refilled only when it is next read (most solves are followed by a
         // `reset`, which refills it anyway).
         self.halo_stale = true;
@@ -656,6 +622,150 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         }
         self.repair.written = written;
     }
+}
+
+/// Cells a whole-lattice pass of the solve takes at once: independent lanes, so that the
+/// compiler keeps them in vector registers and the running minimum and maximum are eight
+/// short chains instead of one long one.
+const LANES: usize = 8;
+
+/// `W` values of an optional per-cell array from cell `i` on, or `absent` when there is none.
+#[inline(always)]
+fn lanes<U: Copy, const W: usize>(values: Option<&[U]>, i: usize, absent: U) -> [U; W] {
+    match values {
+        Some(v) => {
+            let v = &v[i..i + W];
+            std::array::from_fn(|l| v[l])
+        }
+        None => [absent; W],
+    }
+}
+
+/// The first-step keys of `W` cells (see [`first_keys`]); without a floor, `floor` is −∞,
+/// without gains `gain` is 1.
+#[inline(always)]
+fn keys_of<T: Real, const W: usize>(
+    x: [T; W],
+    floor: [T; W],
+    gain: [T; W],
+    held: [bool; W],
+    abs: bool,
+) -> [T; W] {
+    let zero = T::zero();
+    std::array::from_fn(|l| {
+        let y = if abs { x[l].abs() } else { x[l] };
+        // The centre self-link of weight 0 and the floor (−∞ adds nothing).
+        let key = <MaxPlus as crate::Semiring<T>>::add(floor[l], y + zero);
+        // u = 0: read as y0 by the first step and as 0 ever after. Both arms are computed,
+        // so that the choices compile to selects, not to branches on random obstacles.
+        let positive = if y > zero { y } else { zero };
+        let key = if gain[l] == zero { positive } else { key };
+        if held[l] { y } else { key }
+    })
+}
+
+/// The solve's first pass: keeps the state in `before` and replaces it by every cell's key
+/// (the centre self-link of weight 0 and the floor; cells with u = 0, read as y0 by the
+/// first step and as 0 ever after; fixed cells); returns the smallest and largest key.
+fn first_keys<T: Real>(
+    state: &mut [T],
+    before: &mut [T],
+    abs: bool,
+    floor: Option<&[T]>,
+    gain: Option<&[T]>,
+    fixed: Option<&[bool]>,
+) -> (T, T) {
+    let (mut low, mut top) = ([T::infinity(); LANES], [T::neg_infinity(); LANES]);
+    let mut i = 0;
+    for (k, b) in state
+        .chunks_exact_mut(LANES)
+        .zip(before.chunks_exact_mut(LANES))
+    {
+        let x: [T; LANES] = std::array::from_fn(|l| k[l]);
+        b.copy_from_slice(&x);
+        let f = lanes(floor, i, T::neg_infinity());
+        let g = lanes(gain, i, T::one());
+        let h = lanes(fixed, i, false);
+        let key = keys_of(x, f, g, h, abs);
+        for l in 0..LANES {
+            low[l] = if key[l] < low[l] { key[l] } else { low[l] };
+            top[l] = if key[l] > top[l] { key[l] } else { top[l] };
+        }
+        k.copy_from_slice(&key);
+        i += LANES;
+    }
+    let (mut low, mut top) = low
+        .into_iter()
+        .zip(top)
+        .fold((T::infinity(), T::neg_infinity()), |(lo, hi), (l, t)| {
+            (if l < lo { l } else { lo }, if t > hi { t } else { hi })
+        });
+    for j in i..state.len() {
+        let x = state[j];
+        before[j] = x;
+        let [key] = keys_of(
+            [x],
+            lanes(floor, j, T::neg_infinity()),
+            lanes(gain, j, T::one()),
+            lanes(fixed, j, false),
+            abs,
+        );
+        low = if key < low { key } else { low };
+        top = if key > top { key } else { top };
+        state[j] = key;
+    }
+    (low, top)
+}
+
+/// Back from y to x for `W` cells: robots (u = −1) hold −y, cells with u = 0 hold 0 (their y
+/// is the key max(y0, 0), which no link raises, so u·y is +0), cells with u = 1 hold y, and
+/// fixed cells keep their value from `before`.
+#[inline(always)]
+fn x_of<T: Real, const W: usize>(
+    y: [T; W],
+    before: [T; W],
+    gain: [T; W],
+    held: [bool; W],
+) -> [T; W] {
+    // A product and a select rather than branches on the gain, which follows the obstacles.
+    std::array::from_fn(|l| if held[l] { before[l] } else { gain[l] * y[l] })
+}
+
+/// The solve's last pass: the state from y back to x (see [`x_of`]); returns the largest
+/// change from `before`.
+fn back_to_x<T: Real>(
+    state: &mut [T],
+    before: &[T],
+    gain: Option<&[T]>,
+    fixed: Option<&[bool]>,
+) -> f64 {
+    let mut residual = [0.0; LANES];
+    let mut i = 0;
+    for (k, b) in state
+        .chunks_exact_mut(LANES)
+        .zip(before.chunks_exact(LANES))
+    {
+        let b: [T; LANES] = std::array::from_fn(|l| b[l]);
+        let y = std::array::from_fn(|l| k[l]);
+        let x = x_of(y, b, lanes(gain, i, T::one()), lanes(fixed, i, false));
+        for l in 0..LANES {
+            residual[l] = max_residual(residual[l], crate::Cell::distance(b[l], x[l]));
+        }
+        k.copy_from_slice(&x);
+        i += LANES;
+    }
+    let mut residual = residual.into_iter().fold(0.0, max_residual);
+    for j in i..state.len() {
+        let [x] = x_of(
+            [state[j]],
+            [before[j]],
+            lanes(gain, j, T::one()),
+            lanes(fixed, j, false),
+        );
+        residual = max_residual(residual, crate::Cell::distance(before[j], x));
+        state[j] = x;
+    }
+    residual
 }
 
 /// Sets the bit of every cell that accepts propagation: not fixed, gain ≠ 0.
