@@ -38,7 +38,7 @@ pub(crate) struct Kernel<T> {
 /// Cloning kernels with at most this many taps take the register-blocked row loop.
 const MAX_BLOCKED_TAPS: usize = 27;
 
-/// Cells per register block: four AVX2 registers of f32, enough independent chains of add
+/// Cells per register block: four AVX2 registers of f32 (two AVX-512 ones), enough independent chains of add
 /// and max to hide their latency (16 measured slower once the kernels were wide). A row's
 /// last `len % 32` cells take the per-cell fold; a second, 8-cell block for them was
 /// measured slower on 2048-wide rows (2026-12-15) and not kept.

@@ -1,13 +1,14 @@
 //! The vectorised row kernels against their scalar twins.
 //!
 //! With the `simd` feature every row kernel runs through [`crate::execution::vectorised`],
-//! compiled a second time for AVX2 and chosen at run time. Rust does not contract or reorder
-//! floating-point operations, so the wide code must give the scalar code's results bit for
-//! bit. These tests run each path twice on one thread, once with the scalar override set, and
-//! compare every value and residual. They run serially: the override is per thread, and the
-//! parallel paths are tied to the serial ones by their own tests.
+//! compiled twice more, for AVX2 and for AVX-512, and chosen at run time. Rust does not
+//! contract or reorder floating-point operations, so the wide code must give the scalar
+//! code's results bit for bit. These tests run each path three times on one thread (the
+//! widest copy, the AVX2 copy, the scalar copy) and compare every value and residual. They
+//! run serially: the override is per thread, and the parallel paths are tied to the serial
+//! ones by their own tests.
 
-use crate::execution::SCALAR;
+use crate::execution::{LEVEL, Level};
 use crate::{
     Boundary, Cell, CloningTemplate, DtCnnRule, Execution, GatedTemplate, Integrator, MaxPlusRule,
     Moore, NetworkBuilder, Output, Stepper, SumProduct, Synchronous, correlate,
@@ -15,45 +16,58 @@ use crate::{
 use ndarray::{Array2, ArrayViewD};
 use proptest::prelude::*;
 
-/// Clears the scalar override when dropped, so that a failing case cannot leave it set for
-/// the cases proptest runs next.
-struct ScalarOverride;
+/// Sets which copy of the kernels runs on this thread until dropped, so that a failing case
+/// cannot leave it set for the cases proptest runs next.
+struct LevelOverride(Level);
 
-impl ScalarOverride {
-    fn set() -> Self {
-        SCALAR.set(true);
-        ScalarOverride
+impl LevelOverride {
+    fn set(level: Level) -> Self {
+        LevelOverride(LEVEL.replace(level))
     }
 }
 
-impl Drop for ScalarOverride {
+impl Drop for LevelOverride {
     fn drop(&mut self) {
-        SCALAR.set(false);
+        LEVEL.set(self.0);
     }
 }
 
-/// Runs `f` with the vectorised kernels, then with the scalar ones, and returns both results.
-fn both<R>(f: impl Fn() -> R) -> (R, R) {
-    let wide = f();
-    let scalar = {
-        let _scalar = ScalarOverride::set();
+/// Runs `f` with each compiled copy of the kernels: the widest this CPU has and the AVX2 one
+/// (the same copy where AVX2 is the widest), then the scalar one; returns the wide copies'
+/// results and the scalar result.
+fn copies<R>(f: impl Fn() -> R) -> ([R; 2], R) {
+    let run = |level| {
+        let _level = LevelOverride::set(level);
         f()
     };
-    (wide, scalar)
+    ([run(Level::Widest), run(Level::Avx2)], run(Level::Scalar))
 }
 
-/// On a CPU with AVX2 and FMA the wide copy is the one taken, so that the comparisons below
-/// compare two different compilations (elsewhere both halves are scalar, and say so here).
+/// The widest copy the CPU can run is the one taken (AVX-512 where the CPU has pulp's x86-v4
+/// set, else AVX2 with FMA), so that the comparisons below compare different compilations
+/// (on a CPU with neither, every copy is scalar, and this says so).
 #[test]
-fn the_wide_copy_is_taken_where_the_cpu_has_it() {
+fn the_widest_copy_is_taken_where_the_cpu_has_it() {
     #[cfg(target_arch = "x86_64")]
     {
-        let wide = std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma");
+        use std::is_x86_feature_detected as has;
+        let avx2 = has!("avx2") && has!("fma");
+        let avx512 = avx2
+            && has!("avx512f")
+            && has!("avx512bw")
+            && has!("avx512cd")
+            && has!("avx512dq")
+            && has!("avx512vl");
         let arch = pulp::Arch::new();
-        if wide {
+        if avx512 {
+            assert!(matches!(arch, pulp::Arch::V4(_)), "{arch:?}");
+        } else if avx2 {
             assert!(matches!(arch, pulp::Arch::V3(_)), "{arch:?}");
         } else {
             eprintln!("no AVX2 here: the twin tests compare scalar code with itself");
+        }
+        if !avx512 {
+            eprintln!("no AVX-512 here: the widest copy compared is the AVX2 one");
         }
     }
 }
@@ -139,16 +153,22 @@ proptest! {
             b.build().unwrap()
         };
         for integrator in [Integrator::Euler, Integrator::Rk4, Integrator::Dopri5] {
-            let (wide, scalar) = both(|| trace(net().continuous(integrator, 0.05).unwrap(), 4));
-            prop_assert_eq!(wide, scalar, "{:?}", integrator);
+            let (wides, scalar) = copies(|| trace(net().continuous(integrator, 0.05).unwrap(), 4));
+            for wide in &wides {
+                prop_assert_eq!(wide, &scalar, "{:?}", integrator);
+            }
         }
         // RK4 runs banded here; its stage-by-stage twin as well.
-        let (wide, scalar) = both(|| {
+        let (wides, scalar) = copies(|| {
             trace(net().continuous(Integrator::Rk4, 0.05).unwrap().unbanded(), 4)
         });
-        prop_assert_eq!(wide, scalar);
-        let (wide, scalar) = both(|| trace(net().discrete(), 4));
-        prop_assert_eq!(wide, scalar);
+        for wide in &wides {
+            prop_assert_eq!(wide, &scalar);
+        }
+        let (wides, scalar) = copies(|| trace(net().discrete(), 4));
+        for wide in &wides {
+            prop_assert_eq!(wide, &scalar);
+        }
     }
 
     #[test]
@@ -159,16 +179,20 @@ proptest! {
     ) {
         prop_assume!(boundary != Boundary::Periodic || x.nrows() >= 3 && x.ncols() >= 3);
         let a = template(&weights, 0);
-        let (wide, scalar) = both(|| {
+        let (wides, scalar) = copies(|| {
             correlate::<SumProduct, _, _>(&a, x.view(), boundary, Execution::Serial).unwrap()
         });
-        prop_assert!(same(wide.view().into_dyn(), scalar.view().into_dyn()));
+        for wide in &wides {
+            prop_assert!(same(wide.view().into_dyn(), scalar.view().into_dyn()));
+        }
 
         let dt = DtCnnRule::new(&a, x.view(), Output::Saturation).unwrap();
-        let (wide, scalar) = both(|| {
+        let (wides, scalar) = copies(|| {
             trace(Synchronous::new(dt.clone(), x.clone(), boundary, Execution::Serial).unwrap(), 4)
         });
-        prop_assert_eq!(wide, scalar);
+        for wide in &wides {
+            prop_assert_eq!(wide, &scalar);
+        }
 
         let mut k = 0;
         let gated = GatedTemplate::from_fn(a.clone(), x.raw_dim(), |_, _| {
@@ -178,10 +202,12 @@ proptest! {
         .unwrap();
         let gain = x.mapv(|v| if v > 1.5 { -1.0 } else { 0.0 });
         let rule = MaxPlusRule::new(&gated, x.raw_dim()).unwrap().with_gain(gain.view()).unwrap();
-        let (wide, scalar) = both(|| {
+        let (wides, scalar) = copies(|| {
             trace(Synchronous::new(rule.clone(), x.clone(), boundary, Execution::Serial).unwrap(), 4)
         });
-        prop_assert_eq!(wide, scalar);
+        for wide in &wides {
+            prop_assert_eq!(wide, &scalar);
+        }
 
         // A cloning template takes the register-blocked kernel and its fused finish: gains
         // mostly 1 (some 0 and 0.5), a floor and fixed cells.
@@ -192,10 +218,12 @@ proptest! {
             .with_gain(gain.view()).unwrap()
             .with_floor(floor.view()).unwrap()
             .with_fixed(fixed.view()).unwrap();
-        let (wide, scalar) = both(|| {
+        let (wides, scalar) = copies(|| {
             trace(Synchronous::new(rule.clone(), x.clone(), boundary, Execution::Serial).unwrap(), 4)
         });
-        prop_assert_eq!(wide, scalar);
+        for wide in &wides {
+            prop_assert_eq!(wide, &scalar);
+        }
     }
 
     #[test]
@@ -214,11 +242,13 @@ proptest! {
         .unwrap();
         // Several rows to a slab of the resident halo.
         let rule = MaxPlusRule::new(&a, x.raw_dim()).unwrap();
-        let (wide, scalar) = both(|| {
+        let (wides, scalar) = copies(|| {
             trace(Synchronous::new(rule.clone(), x.clone(), Boundary::ZeroFlux, Execution::Serial).unwrap(), 3)
         });
-        prop_assert_eq!(wide, scalar);
-        let (wide, scalar) = both(|| {
+        for wide in &wides {
+            prop_assert_eq!(wide, &scalar);
+        }
+        let (wides, scalar) = copies(|| {
             let mut b = NetworkBuilder::new(x.raw_dim(), Execution::Serial).unwrap();
             let layer = b.layer(x.mapv(|v| 0.5 * v), Output::Saturation, Boundary::ZeroFlux).unwrap();
             b.feedback(layer, layer, &a).unwrap();
@@ -226,6 +256,8 @@ proptest! {
             b.bias(layer, 0.1).unwrap();
             trace(b.build().unwrap().continuous(Integrator::Rk4, 0.05).unwrap(), 3)
         });
-        prop_assert_eq!(wide, scalar);
+        for wide in &wides {
+            prop_assert_eq!(wide, &scalar);
+        }
     }
 }
