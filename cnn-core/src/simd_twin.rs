@@ -13,7 +13,7 @@ use crate::{
     Boundary, Cell, CloningTemplate, DtCnnRule, Execution, GatedTemplate, Integrator, MaxPlusRule,
     Moore, NetworkBuilder, Output, Stepper, SumProduct, Synchronous, correlate,
 };
-use ndarray::{Array2, ArrayViewD};
+use ndarray::Array2;
 use proptest::prelude::*;
 
 /// Sets which copy of the kernels runs on this thread until dropped, so that a failing case
@@ -32,15 +32,19 @@ impl Drop for LevelOverride {
     }
 }
 
-/// Runs `f` with each compiled copy of the kernels: the widest this CPU has and the AVX2 one
-/// (the same copy where AVX2 is the widest), then the scalar one; returns the wide copies'
-/// results and the scalar result.
-fn copies<R>(f: impl Fn() -> R) -> ([R; 2], R) {
+/// Runs `f` with each compiled copy of the kernels, the widest this CPU has and the AVX2 one
+/// (the same copy where AVX2 is the widest), and checks that each gives what the scalar copy
+/// gives.
+fn twins<R: PartialEq + std::fmt::Debug>(f: impl Fn() -> R) -> Result<(), TestCaseError> {
     let run = |level| {
         let _level = LevelOverride::set(level);
         f()
     };
-    ([run(Level::Widest), run(Level::Avx2)], run(Level::Scalar))
+    let scalar = run(Level::Scalar);
+    for level in [Level::Widest, Level::Avx2] {
+        prop_assert_eq!(&run(level), &scalar, "the {:?} copy", level);
+    }
+    Ok(())
 }
 
 /// The widest copy the CPU can run is the one taken (AVX-512 where the CPU has pulp's x86-v4
@@ -70,14 +74,6 @@ fn the_widest_copy_is_taken_where_the_cpu_has_it() {
             eprintln!("no AVX-512 here: the widest copy compared is the AVX2 one");
         }
     }
-}
-
-/// Bitwise equality, NaN included.
-fn same(a: ArrayViewD<'_, f32>, b: ArrayViewD<'_, f32>) -> bool {
-    a.shape() == b.shape()
-        && a.iter()
-            .zip(b.iter())
-            .all(|(x, y)| x.to_bits() == y.to_bits())
 }
 
 /// `steps` steps of `stepper`: the states after each, as bits (an f32 widens to f64
@@ -153,22 +149,13 @@ proptest! {
             b.build().unwrap()
         };
         for integrator in [Integrator::Euler, Integrator::Rk4, Integrator::Dopri5] {
-            let (wides, scalar) = copies(|| trace(net().continuous(integrator, 0.05).unwrap(), 4));
-            for wide in &wides {
-                prop_assert_eq!(wide, &scalar, "{:?}", integrator);
-            }
+            twins(|| (integrator, trace(net().continuous(integrator, 0.05).unwrap(), 4)))?;
         }
         // RK4 runs banded here; its stage-by-stage twin as well.
-        let (wides, scalar) = copies(|| {
+        twins(|| {
             trace(net().continuous(Integrator::Rk4, 0.05).unwrap().unbanded(), 4)
-        });
-        for wide in &wides {
-            prop_assert_eq!(wide, &scalar);
-        }
-        let (wides, scalar) = copies(|| trace(net().discrete(), 4));
-        for wide in &wides {
-            prop_assert_eq!(wide, &scalar);
-        }
+        })?;
+        twins(|| trace(net().discrete(), 4))?;
     }
 
     #[test]
@@ -179,20 +166,17 @@ proptest! {
     ) {
         prop_assume!(boundary != Boundary::Periodic || x.nrows() >= 3 && x.ncols() >= 3);
         let a = template(&weights, 0);
-        let (wides, scalar) = copies(|| {
-            correlate::<SumProduct, _, _>(&a, x.view(), boundary, Execution::Serial).unwrap()
-        });
-        for wide in &wides {
-            prop_assert!(same(wide.view().into_dyn(), scalar.view().into_dyn()));
-        }
+        // As bits, so that NaN compares equal to NaN.
+        twins(|| {
+            correlate::<SumProduct, _, _>(&a, x.view(), boundary, Execution::Serial)
+                .unwrap()
+                .mapv(f32::to_bits)
+        })?;
 
         let dt = DtCnnRule::new(&a, x.view(), Output::Saturation).unwrap();
-        let (wides, scalar) = copies(|| {
+        twins(|| {
             trace(Synchronous::new(dt.clone(), x.clone(), boundary, Execution::Serial).unwrap(), 4)
-        });
-        for wide in &wides {
-            prop_assert_eq!(wide, &scalar);
-        }
+        })?;
 
         let mut k = 0;
         let gated = GatedTemplate::from_fn(a.clone(), x.raw_dim(), |_, _| {
@@ -202,12 +186,9 @@ proptest! {
         .unwrap();
         let gain = x.mapv(|v| if v > 1.5 { -1.0 } else { 0.0 });
         let rule = MaxPlusRule::new(&gated, x.raw_dim()).unwrap().with_gain(gain.view()).unwrap();
-        let (wides, scalar) = copies(|| {
+        twins(|| {
             trace(Synchronous::new(rule.clone(), x.clone(), boundary, Execution::Serial).unwrap(), 4)
-        });
-        for wide in &wides {
-            prop_assert_eq!(wide, &scalar);
-        }
+        })?;
 
         // A cloning template takes the register-blocked kernel and its fused finish: gains
         // mostly 1 (some 0 and 0.5), a floor and fixed cells.
@@ -218,12 +199,9 @@ proptest! {
             .with_gain(gain.view()).unwrap()
             .with_floor(floor.view()).unwrap()
             .with_fixed(fixed.view()).unwrap();
-        let (wides, scalar) = copies(|| {
+        twins(|| {
             trace(Synchronous::new(rule.clone(), x.clone(), boundary, Execution::Serial).unwrap(), 4)
-        });
-        for wide in &wides {
-            prop_assert_eq!(wide, &scalar);
-        }
+        })?;
     }
 
     #[test]
@@ -242,22 +220,16 @@ proptest! {
         .unwrap();
         // Several rows to a slab of the resident halo.
         let rule = MaxPlusRule::new(&a, x.raw_dim()).unwrap();
-        let (wides, scalar) = copies(|| {
+        twins(|| {
             trace(Synchronous::new(rule.clone(), x.clone(), Boundary::ZeroFlux, Execution::Serial).unwrap(), 3)
-        });
-        for wide in &wides {
-            prop_assert_eq!(wide, &scalar);
-        }
-        let (wides, scalar) = copies(|| {
+        })?;
+        twins(|| {
             let mut b = NetworkBuilder::new(x.raw_dim(), Execution::Serial).unwrap();
             let layer = b.layer(x.mapv(|v| 0.5 * v), Output::Saturation, Boundary::ZeroFlux).unwrap();
             b.feedback(layer, layer, &a).unwrap();
             b.control(layer, &a, x.view(), Boundary::ZeroFlux).unwrap();
             b.bias(layer, 0.1).unwrap();
             trace(b.build().unwrap().continuous(Integrator::Rk4, 0.05).unwrap(), 3)
-        });
-        for wide in &wides {
-            prop_assert_eq!(wide, &scalar);
-        }
+        })?;
     }
 }
