@@ -183,7 +183,7 @@ fn dense_step(c: &mut Criterion) {
         .with_gain(u.view())
         .unwrap();
     let mut rng = Rng::new(3);
-    let x0 = Array2::from_shape_fn((n, n), |_| (rng.next_u64() % 1000) as f32);
+    let x0 = Array2::from_shape_fn((n, n), |_| rng.below(1000) as f32);
     let mut group = c.benchmark_group("step_maxplus_2048");
     group.throughput(Throughput::Elements((n * n) as u64));
     // Correct once: one step equals the definition, cell by cell, on a sample of cells.
@@ -198,8 +198,8 @@ fn dense_step(c: &mut Criterion) {
     let mut check = Rng::new(11);
     for _ in 0..10_000 {
         let (i, j) = (
-            (check.next_u64() % n as u64) as usize,
-            (check.next_u64() % n as u64) as usize,
+            check.below(n as u64) as usize,
+            check.below(n as u64) as usize,
         );
         let mut best = f32::NEG_INFINITY;
         for di in -1isize..=1 {

@@ -30,7 +30,7 @@ fn rk4_edge(c: &mut Criterion) {
     let n = 512;
     let mut rng = Rng::new(42);
     // Blobs: a coarse random pattern, so that edges are neither everywhere nor nowhere.
-    let coarse = Array2::from_shape_fn((n / 8, n / 8), |_| rng.next_u64() % 2 == 0);
+    let coarse = Array2::from_shape_fn((n / 8, n / 8), |_| rng.below(2) == 0);
     let image = Array2::from_shape_fn(
         (n, n),
         |(i, j)| if coarse[(i / 8, j / 8)] { 1.0f32 } else { -1.0 },
@@ -113,7 +113,7 @@ fn nonlinear_tem(c: &mut Criterion) {
     let n = 512;
     let mut rng = Rng::new(7);
     // A gray ramp with 10 % impulse noise.
-    let image = Array2::from_shape_fn((n, n), |(i, j)| match rng.next_u64() % 20 {
+    let image = Array2::from_shape_fn((n, n), |(i, j)| match rng.below(20) {
         0 => 1.0,
         1 => -1.0,
         _ => (i + j) as f64 / (2 * n) as f64 - 0.5,

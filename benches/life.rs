@@ -16,7 +16,7 @@ use ndarray::Array2;
 fn life_1024(c: &mut Criterion) {
     let n = 1024;
     let mut rng = Rng::new(1024);
-    let soup = Array2::from_shape_fn((n, n), |_| u8::from(rng.next_u64() % 10 < 3));
+    let soup = Array2::from_shape_fn((n, n), |_| u8::from(rng.below(10) < 3));
     let pattern = Pattern {
         comments: vec![
             "C seeded soup of benches/life.rs".into(),

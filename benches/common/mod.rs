@@ -13,7 +13,7 @@ pub use cnn_testkit::Rng;
 /// A `rows × cols` map with `percent`% random obstacles, the centre kept free.
 pub fn random_map(rows: usize, cols: usize, percent: u64, seed: u64) -> Array2<bool> {
     let mut rng = Rng::new(seed);
-    let mut free = Array2::from_shape_fn((rows, cols), |_| rng.next_u64() % 100 >= percent);
+    let mut free = Array2::from_shape_fn((rows, cols), |_| rng.below(100) >= percent);
     free[(rows / 2, cols / 2)] = true;
     free
 }

@@ -54,7 +54,7 @@ impl Peer<'_> {
         c.push(v);
         // Shuffle, then sort by distance: ties are broken at random.
         for k in (1..c.len()).rev() {
-            let r = (self.rng.below(k as u64 + 1)) as usize;
+            let r = self.rng.below(k as u64 + 1) as usize;
             c.swap(k, r);
         }
         c.sort_by_key(|&u| self.dist[i][u]);

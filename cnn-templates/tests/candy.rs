@@ -78,7 +78,7 @@ fn every_file_of_the_library_runs() {
     names.sort();
     assert_eq!(names.len(), 165);
     let mut rng = Rng::new(7);
-    let input = Array2::from_shape_fn((10, 11), |_| rng.unit() * 2.0 - 1.0);
+    let input = Array2::from_shape_fn((10, 11), |_| rng.uniform(-1.0, 1.0));
     let second = binary(&mut rng, 10, 11, 0.4);
     let options = RunOptions::default()
         .with_max_steps(200)
@@ -175,7 +175,7 @@ fn median_files_settle_between_the_middle_order_statistics() {
 #[test]
 fn globmax_fills_the_image_with_the_global_maximum() {
     let mut rng = Rng::new(3);
-    let image = Array2::from_shape_fn((9, 12), |_| rng.unit() * 1.6 - 0.8);
+    let image = Array2::from_shape_fn((9, 12), |_| rng.uniform(-0.8, 0.8));
     let max = image.iter().copied().fold(f64::MIN, f64::max);
     let out = program("GLOBMAX.tem")
         .run(
