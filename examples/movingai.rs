@@ -6,7 +6,8 @@
 //! ```
 //!
 //! One field is computed per distinct goal (the exact ordered schedule of cnn-core, under the
-//! Moving AI rule: no corner cutting) and reused for that goal's rows. The goals are solved in
+//! Moving AI rule: no corner cutting), as far as that goal's starts: the solve stops once they
+//! hold their final values, which are those of the whole field bit for bit. The goals are solved in
 //! parallel, one reusable solver per thread (`--serial`: one after another, the same
 //! results). The last line is `N passed, M failed`; the exit code is non-zero if M > 0.
 
@@ -77,17 +78,15 @@ fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
     let started = std::time::Instant::now();
     let goals: Vec<(&(usize, usize), &Vec<usize>)> = by_goal.iter().collect();
     // Every row's field length, by goal: the same whether the goals run in parallel or not.
-    let solve = |fields: &mut cnn::planning::GoalFields<'_>,
+    let solve = |fields: &mut cnn::planning::GoalDistances<'_>,
                  (goal, indices): &(&(usize, usize), &Vec<usize>)|
      -> Result<Vec<(usize, Option<f64>)>, cnn::planning::PlanningError> {
-        fields.solve(**goal)?;
-        Ok(indices
-            .iter()
-            .map(|&k| (k, fields.path_length(rows[k].start)))
-            .collect())
+        let starts: Vec<(usize, usize)> = indices.iter().map(|&k| rows[k].start).collect();
+        let lengths = fields.path_lengths(**goal, &starts)?;
+        Ok(indices.iter().copied().zip(lengths).collect())
     };
     let lengths: Vec<Vec<(usize, Option<f64>)>> = if serial {
-        let mut fields = diffusion.goal_fields()?;
+        let mut fields = diffusion.goal_distances()?;
         goals
             .iter()
             .map(|g| solve(&mut fields, g))
@@ -96,7 +95,7 @@ fn run(args: Args) -> Result<ExitCode, Box<dyn std::error::Error>> {
         goals
             .par_iter()
             .map_init(
-                || diffusion.goal_fields(),
+                || diffusion.goal_distances(),
                 |fields, g| match fields {
                     Ok(f) => solve(f, g),
                     Err(e) => Err(e.clone()),

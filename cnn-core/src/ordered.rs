@@ -20,10 +20,12 @@ mod repair;
 pub use repair::Repair;
 
 /// Queue runs: a full solve, a repair that records the cells it expands, a bounded solve that
-/// records the cells it writes and stops once its settle set is done.
+/// records the cells it writes and stops once its settle set is done, and a query that stops
+/// there too but records nothing.
 const FULL: u8 = 0;
 const TRACK: u8 = 1;
 const BOUNDED: u8 = 2;
+const QUERY: u8 = 3;
 
 /// The most buckets the bucket queue may use before the solver switches to a binary heap.
 const MAX_BUCKETS: f64 = 65_536.0;
@@ -261,16 +263,123 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     }
 
     /// Solves for the fixed point and returns the largest change from the state before.
+    fn solve(&mut self) -> f64 {
+        self.repair.forget();
+        self.repair.open_valid = true;
+        self.lat.steps += 1;
+        let top = self.first_step();
+        self.run_queue::<FULL>(top);
+        // Back from y to x: robots (u = −1) hold −y, cells with u = 0 hold 0, and fixed cells
+        // keep their value; in the same pass, the largest change.
+        let rule = &self.lat.rule;
+        let (fixed, gain) = (rule.fixed.as_deref(), rule.gain.as_deref());
+        let residual = back_to_x(&mut self.lat.state, &self.before, gain, fixed);
+        // The halo is refilled only when it is next read (most solves are followed by a
+        // `reset`, which refills it anyway).
+        self.halo_stale = true;
+        residual
+    }
+
+    /// The fixed-point values at `cells` (indices as `(i, j)` on a 2-D lattice), bit for bit
+    /// those a [`Stepper::step`] would give, without changing the state.
+    ///
+    /// The solve runs in order of value as a step does and stops once every cell asked for
+    /// holds its final value, so it visits only the cells whose value is at least about the
+    /// smallest of theirs: for a distance field, the cells no farther from the sources than
+    /// the farthest cell asked for. A shortest-path search stops at its goal the same way.
+    /// The state, the halo and the repair's bookkeeping are left as they were, so that one
+    /// solver answers query after query on inputs edited in between (through
+    /// [`Ordered::set_cell`], [`Ordered::set_held`] and the other cell editors).
+    ///
+    /// # Complexity
+    /// Three passes over the lattice (the first step's keys, the seeds, the restore), then the
+    /// queue over the cells visited. With the state already solved, only the reads.
+    ///
+    /// # Errors
+    /// [`CoreError::OutOfBounds`] naming the first index outside the lattice (or
+    /// [`CoreError::DimensionMismatch`] for an `IxDyn` index of another length); nothing is
+    /// solved then.
+    ///
+    /// ```
+    /// use cnn_core::{Boundary, CloningTemplate, Execution, MaxPlusRule, Moore, Ordered, Stepper};
+    /// use ndarray::Array2;
+    /// let a = CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { 0.0 } else { -1.0 })?;
+    /// let mut held = Array2::from_elem((50, 50), false);
+    /// held[(0, 0)] = true;
+    /// let rule = MaxPlusRule::new(&a, ndarray::Ix2(50, 50))?.with_fixed(held.view())?;
+    /// let mut x0 = Array2::zeros((50, 50));
+    /// x0[(0, 0)] = 100.0;
+    /// let mut field = Ordered::new(rule, x0.clone(), Boundary::Fixed(0.0), Execution::Serial)?;
+    /// // Chebyshev distance 3 from the held cell: 100 − 3.
+    /// assert_eq!(field.fixed_point_at(&[(3, 2)])?, vec![97.0]);
+    /// assert_eq!(field.state(), x0);
+    /// field.step();
+    /// assert_eq!(field.state()[(3, 2)], 97.0);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn fixed_point_at(&mut self, cells: &[D::Pattern]) -> Result<Vec<T>, CoreError> {
+        let mut flat = std::mem::take(&mut self.repair.settle_cells);
+        flat.clear();
+        for index in cells {
+            match self.flat(index.clone()) {
+                Ok(q) => flat.push(q),
+                Err(e) => {
+                    self.repair.settle_cells = flat;
+                    return Err(e);
+                }
+            }
+        }
+        let values = if self.solved {
+            flat.iter().map(|&q| self.lat.state[q]).collect()
+        } else {
+            self.query(&flat)
+        };
+        self.repair.settle_cells = flat;
+        Ok(values)
+    }
+
+    /// [`Ordered::fixed_point_at`] on C-order positions, from an unsolved state.
+    fn query(&mut self, cells: &[usize]) -> Vec<T> {
+        let top = self.first_step();
+        // The open cells asked for: the others keep their key, which no link raises.
+        self.repair.remaining = 0;
+        if !cells.is_empty() {
+            self.mark_settle(cells);
+        }
+        if self.repair.remaining > 0 {
+            self.run_queue::<QUERY>(top);
+        }
+        self.clear_settle();
+        let rule = &self.lat.rule;
+        let (fixed, gain) = (rule.fixed.as_deref(), rule.gain.as_deref());
+        let values = cells
+            .iter()
+            .map(|&q| {
+                let [x] = x_of(
+                    [self.lat.state[q]],
+                    [self.before[q]],
+                    lanes(gain, q, T::one()),
+                    lanes(fixed, q, false),
+                );
+                x
+            })
+            .collect();
+        // The state as it was: the halo, which the solve only read, still matches it, and
+        // the repair's bookkeeping (which reads `expanded` as clear) still holds.
+        self.lat.state.copy_from_slice(&self.before);
+        self.expanded.iter_mut().for_each(|w| *w = 0);
+        values
+    }
+
+    /// The part of a solve before the queue: keeps the state in `self.before`, replaces it
+    /// by every cell's key and seeds the queue; returns the largest key.
     ///
     /// Every cell starts with a key that no value of the synchronous run from the first step on
     /// is below, and no greater than the first step's value where the cell accepts propagation;
     /// the ordered propagation from those keys then finds the synchronous fixed point (see
     /// the type's documentation).
-    fn solve(&mut self) -> f64 {
-        self.repair.forget();
-        self.repair.open_valid = true;
+    fn first_step(&mut self) -> T {
         self.fresh_halo();
-        self.lat.steps += 1;
         let mut before = std::mem::take(&mut self.before);
         let abs = self.lat.rule.output() == Output::Abs;
         self.expanded.iter_mut().for_each(|w| *w = 0);
@@ -317,6 +426,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 }
             }
         }
+        self.before = before;
         // `low` is the smallest key before the border's first steps, which only raise keys:
         // a threshold from it can only seed more cells, never fewer.
         let seed = self.seed_threshold(low);
@@ -327,17 +437,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 .filter(|&(_, &v)| v > seed)
                 .map(|(c, _)| c),
         );
-        self.run_queue::<FULL>(top);
-        // Back from y to x: robots (u = −1) hold −y, cells with u = 0 hold 0, and fixed cells
-        // keep their value; in the same pass, the largest change.
-        let rule = &self.lat.rule;
-        let (fixed, gain) = (rule.fixed.as_deref(), rule.gain.as_deref());
-        let residual = back_to_x(&mut self.lat.state, &before, gain, fixed);
-        // The halo is refilled only when it is next read (most solves are followed by a
-        // `reset`, which refills it anyway).
-        self.halo_stale = true;
-        self.before = before;
-        residual
+        top
     }
 
     /// Propagates from `self.seeds` in order of value, with a bucket queue when the costs
@@ -430,8 +530,17 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
 
     /// Runs the bucket queue from `self.seeds`. With `MODE` [`TRACK`], every expanded cell is
     /// also recorded in the repair's list of touched cells; with [`BOUNDED`], every improved
-    /// cell is recorded in its list of written cells, and the run stops once every cell of
-    /// the settle set has been expanded.
+    /// cell is recorded in its list of written cells; with [`BOUNDED`] and [`QUERY`], the run
+    /// stops once every cell of the settle set holds its final value.
+    ///
+    /// A settle cell is counted when it is expanded from the bucket its value belongs to, and
+    /// the run stops at the end of the bucket where the last one was counted. That is exact:
+    /// the bucket index is monotone in the value (a subtraction and a product by a positive
+    /// constant round monotonically), so a cell with a larger value is never in a later
+    /// bucket, and once a bucket is drained no value that maps into it or an earlier one
+    /// can still appear. Stopping at the count itself would not be: a zero-cost link, or a
+    /// cost that rounding puts within one bucket, can still raise the cell from its own
+    /// bucket.
     fn run_buckets<const MODE: u8>(&mut self, top: T, count: usize, width: f64) {
         // A power of two, so that the circular index is a mask.
         let count = count.next_power_of_two();
@@ -476,8 +585,8 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         } = lat;
         let (rule, halo) = (&*rule, &*halo);
         let mut fast = fast_taps(&rule.kernel.weights, loffsets, centre, open);
-        if MODE == FULL {
-            // The open bits do not change during a full solve: fold each gate into them once,
+        if MODE == FULL || MODE == QUERY {
+            // The open bits do not change during a full solve or a query: fold each gate into them once,
             // so that the hot loop tests one bit per link.
             if let Some(taps) = &mut fast {
                 links.clear();
@@ -501,7 +610,8 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         // full solve expands it early and again once it improves; a bounded solve must expand
         // every cell at its final value, so it defers the seed to its own lap.
         let mut deferred: Vec<u32> = Vec::new();
-        'run: while live > 0 {
+        let mut done = false;
+        while live > 0 && !done {
             let slot = (current & mask) as usize;
             while let Some(c) = buckets[slot].pop() {
                 live -= 1;
@@ -515,15 +625,21 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                     live += 1;
                     continue;
                 }
+                if (MODE == BOUNDED || MODE == QUERY) && settle[word] & bit != 0 {
+                    // A query defers only the settle cells: the others may be expanded early
+                    // (and again once they improve), as in a full solve.
+                    if MODE == QUERY && index(state[c]) > current {
+                        deferred.push(c as u32);
+                        live += 1;
+                        continue;
+                    }
+                    settle[word] &= !bit;
+                    *remaining -= 1;
+                    done = *remaining == 0;
+                }
                 expanded[word] |= bit;
                 if MODE == TRACK {
                     touched.push(c as u32);
-                }
-                if MODE == BOUNDED && settle[word] & open[word] & bit != 0 {
-                    *remaining -= 1;
-                    if *remaining == 0 {
-                        break 'run;
-                    }
                 }
                 let yc = state[c];
                 let mut improve = |state: &mut [T], q: usize, w: T, buckets: &mut Vec<Vec<u32>>| {
@@ -588,7 +704,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                     }
                 }
             }
-            if MODE == BOUNDED {
+            if MODE == BOUNDED || MODE == QUERY {
                 buckets[slot].append(&mut deferred);
             }
             current += 1;
@@ -610,7 +726,9 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             if MODE == TRACK {
                 self.repair.touched.push(c as u32);
             }
-            if MODE == BOUNDED && crate::kernel::bit(&self.open, c) && self.repair.settled(c) {
+            // The heap pops in order of value, so a popped cell's value is final: no later
+            // candidate exceeds it.
+            if (MODE == BOUNDED || MODE == QUERY) && self.repair.settled(c) {
                 break;
             }
             self.relax(c, |_, heap, q, v| {

@@ -44,7 +44,14 @@ fn edit(n: usize, abs: bool) -> impl Strategy<Value = Edit> {
 }
 
 fn case() -> impl Strategy<Value = Case> {
-    (prop::collection::vec(3usize..9, 1..=3), any::<bool>()).prop_flat_map(|(shape, abs)| {
+    case_with(false)
+}
+
+/// A case whose costs are positive, or, with `zero_costs`, sometimes 0 (a link that passes a
+/// value on unchanged).
+fn case_with(zero_costs: bool) -> impl Strategy<Value = Case> {
+    let zero = if zero_costs { 2 } else { 0 };
+    (prop::collection::vec(3usize..9, 1..=3), any::<bool>()).prop_flat_map(move |(shape, abs)| {
         let n: usize = shape.iter().product();
         let taps = 3usize.pow(shape.len() as u32);
         (
@@ -55,7 +62,10 @@ fn case() -> impl Strategy<Value = Case> {
                 Just(Boundary::ZeroFlux),
                 Just(Boundary::Periodic)
             ],
-            prop::collection::vec(prop_oneof![5 => 0.2f64..3.0, 1 => Just(1.0)], taps),
+            prop::collection::vec(
+                prop_oneof![5 => 0.2f64..3.0, 1 => Just(1.0), zero => Just(0.0)],
+                taps,
+            ),
             prop::collection::vec(
                 prop::sample::select(if abs {
                     vec![-1.0, 0.0, 1.0, 1.0, 1.0]
@@ -260,7 +270,7 @@ proptest! {
     /// every other cell a lower bound, and a repair afterwards is exact again.
     #[test]
     fn bounded_solves_settle_what_they_are_asked_for(
-        case in case(),
+        case in case_with(true),
         picks in prop::collection::vec(prop::collection::vec(any::<prop::sample::Index>(), 0..6), 8),
     ) {
         let n: usize = case.shape.iter().product();
@@ -301,6 +311,90 @@ proptest! {
         let fresh = inputs.fresh(&case);
         prop_assert_eq!(field.state(), fresh.state());
     }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(200))]
+
+    /// Queries between edits, repairs and bounded solves: each answers what the dense
+    /// synchronous schedule reaches from the same state, bit for bit, and changes nothing,
+    /// so that a repair afterwards is as exact as without them. Zero-cost links are in the
+    /// mix: they can raise a cell again from its own bucket of the queue.
+    #[test]
+    fn queries_answer_what_a_step_would_and_change_nothing(
+        case in case_with(true),
+        picks in prop::collection::vec(prop::collection::vec(any::<prop::sample::Index>(), 0..6), 8),
+    ) {
+        let n: usize = case.shape.iter().product();
+        let mut inputs = Inputs::new(&case);
+        let mut field = inputs.solver(&case);
+        for (k, batch) in case.batches.iter().enumerate() {
+            for e in batch {
+                inputs.edit(&mut field, e);
+            }
+            match k % 4 {
+                1 => {
+                    field.repair();
+                }
+                2 => {
+                    let shape = field.state().shape().to_vec();
+                    field.solve_until(&[IxDyn(&unravel(k % n, &shape))]).unwrap();
+                }
+                _ => {}
+            }
+            let before = field.state().to_owned();
+            let mut dense = Synchronous::new(
+                field.rule().clone(),
+                before.clone(),
+                case.boundary,
+                Execution::Serial,
+            )
+            .unwrap();
+            dense.run_until_stable(&Stop::new(0.0, 10_000).unwrap()).unwrap();
+            let cells: Vec<usize> = picks[k % picks.len()].iter().map(|i| i.index(n)).collect();
+            let at: Vec<IxDyn> = cells.iter().map(|&q| IxDyn(&unravel(q, &case.shape))).collect();
+            let values = field.fixed_point_at(&at).unwrap();
+            prop_assert_eq!(values.len(), cells.len());
+            for ((&q, x), i) in cells.iter().zip(&values).zip(&at) {
+                let want = dense.state()[i];
+                prop_assert_eq!(x.to_bits(), want.to_bits(), "cell {}: query {} dense {}", q, x, want);
+            }
+            for (q, (a, b)) in field.state().iter().zip(before.iter()).enumerate() {
+                prop_assert_eq!(a.to_bits(), b.to_bits(), "cell {}: the query changed {} to {}", q, b, a);
+            }
+        }
+        field.repair();
+        let fresh = inputs.fresh(&case);
+        prop_assert_eq!(field.state(), fresh.state());
+    }
+}
+
+/// A query names the first index outside the lattice and changes nothing.
+#[test]
+fn a_query_outside_the_lattice_is_refused() {
+    let a = CloningTemplate::from_fn(Moore(1), 1, |o| if o[0] == 0 { 0.0 } else { -1.0 }).unwrap();
+    let mut held = ndarray::Array1::from_elem(5, false);
+    held[0] = true;
+    let rule = MaxPlusRule::new(&a, ndarray::Ix1(5))
+        .unwrap()
+        .with_fixed(held.view())
+        .unwrap();
+    let mut x0 = ndarray::Array1::zeros(5);
+    x0[0] = 10.0;
+    let mut field =
+        Ordered::new(rule, x0.clone(), Boundary::Fixed(0.0), Execution::Serial).unwrap();
+    assert!(matches!(
+        field.fixed_point_at(&[3, 5, 7]),
+        Err(CoreError::OutOfBounds { cell, .. }) if cell == vec![5]
+    ));
+    assert_eq!(field.state(), x0);
+    assert_eq!(
+        field.fixed_point_at(&[4, 0, 4]).unwrap(),
+        vec![6.0, 10.0, 6.0]
+    );
+    assert_eq!(field.fixed_point_at(&[]).unwrap(), Vec::<f64>::new());
+    assert_eq!(field.state(), x0);
+    assert_eq!(field.steps(), 0, "a query is not a step");
 }
 
 #[test]

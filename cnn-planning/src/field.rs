@@ -189,17 +189,21 @@ impl Diffusion {
     /// # Errors
     /// Engine errors (none for a valid map).
     pub fn goal_fields(&self) -> Result<GoalFields<'_>, PlanningError> {
-        let dim = self.map.free().raw_dim();
-        let rule = self
-            .single_rule
-            .clone()
-            .with_fixed(Array2::from_elem(dim, false).view())?;
-        let solver = Ordered::new(rule, Array2::zeros(dim), Boundary::Fixed(0.0), self.exec)?;
         Ok(GoalFields {
             diffusion: self,
-            solver,
-            goal: None,
-            x0: Array2::zeros(dim),
+            basal: Basal::new(self)?,
+        })
+    }
+
+    /// A solver for path lengths to many goals in turn, each field solved only as far as the
+    /// cells asked for; it reuses its buffers.
+    ///
+    /// # Errors
+    /// Engine errors (none for a valid map).
+    pub fn goal_distances(&self) -> Result<GoalDistances<'_>, PlanningError> {
+        Ok(GoalDistances {
+            diffusion: self,
+            basal: Basal::new(self)?,
         })
     }
 
@@ -386,14 +390,74 @@ impl Diffusion {
     }
 }
 
+/// The exact solver of eq. 6 with its state brought back to the basal state of a goal
+/// (G held at the goal, 0 elsewhere) through the solver's cell editors, which keep its
+/// bookkeeping instead of rebuilding it.
+#[derive(Debug, Clone)]
+struct Basal {
+    solver: Ordered<f64, Ix2>,
+    goal: Option<Coord>,
+    /// The basal state of `goal`.
+    x0: Array2<f64>,
+    /// Whether the solver's state is a solved field rather than the basal state.
+    stepped: bool,
+}
+
+impl Basal {
+    fn new(diffusion: &Diffusion) -> Result<Self, PlanningError> {
+        let dim = diffusion.map.free().raw_dim();
+        let rule = diffusion
+            .single_rule
+            .clone()
+            .with_fixed(Array2::from_elem(dim, false).view())?;
+        let solver = Ordered::new(
+            rule,
+            Array2::zeros(dim),
+            Boundary::Fixed(0.0),
+            diffusion.exec,
+        )?;
+        Ok(Basal {
+            solver,
+            goal: None,
+            x0: Array2::zeros(dim),
+            stepped: false,
+        })
+    }
+
+    /// The basal state of `goal`, which the caller has checked: a copy of the whole state
+    /// after a solved field, two cell edits after a query.
+    fn hold(&mut self, goal: Coord, g: f64) -> Result<(), PlanningError> {
+        if self.stepped {
+            self.solver.reset(self.x0.view())?;
+            self.stepped = false;
+        }
+        if self.goal == Some(goal) {
+            return Ok(());
+        }
+        if let Some(old) = self.goal.take() {
+            self.x0[old] = 0.0;
+            self.solver.set_held(old, None)?;
+            self.solver.set_cell(old, 0.0)?;
+        }
+        self.x0[goal] = g;
+        self.solver.set_held(goal, Some(g))?;
+        self.goal = Some(goal);
+        Ok(())
+    }
+}
+
+/// `G − y` for a solved value, or `None` where the field did not reach (y = 0).
+fn length(g: f64, x: f64) -> Option<f64> {
+    let y = x.abs();
+    (y > 0.0).then_some(g - y)
+}
+
 /// Solves the field of the paper's §3 for one goal after another on the same map, without
 /// allocating per goal. Made by [`Diffusion::goal_fields`].
 #[derive(Debug, Clone)]
 pub struct GoalFields<'a> {
     diffusion: &'a Diffusion,
-    solver: Ordered<f64, Ix2>,
-    goal: Option<Coord>,
-    x0: Array2<f64>,
+    basal: Basal,
 }
 
 impl GoalFields<'_> {
@@ -403,37 +467,79 @@ impl GoalFields<'_> {
     /// [`PlanningError::OutsideMap`] or [`PlanningError::OnObstacle`] for a bad goal.
     pub fn solve(&mut self, goal: Coord) -> Result<(), PlanningError> {
         self.diffusion.check_cell("goal", goal)?;
-        // The state first, then the holds through the solver's cell editors, which keep its
-        // bookkeeping (which cells accept propagation) instead of rebuilding it.
-        if let Some(old) = self.goal {
-            self.x0[old] = 0.0;
-        }
-        self.x0[goal] = self.diffusion.g;
-        self.solver.reset(self.x0.view())?;
-        if let Some(old) = self.goal {
-            self.solver.set_held(old, None)?;
-        }
-        self.goal = None;
-        self.solver.set_held(goal, Some(self.diffusion.g))?;
-        self.goal = Some(goal);
-        self.solver.step();
+        self.basal.hold(goal, self.diffusion.g)?;
+        self.basal.solver.step();
+        self.basal.stepped = true;
         Ok(())
     }
 
-    /// The values x of the last solved field.
+    /// The values x of the last solved field (before the first solve, all 0).
     pub fn values(&self) -> ndarray::ArrayView2<'_, f64> {
-        self.solver.state()
+        self.basal.solver.state()
     }
 
     /// `G − x` at `cell` for the last solved goal, or `None` when it is unreachable.
     pub fn path_length(&self, cell: Coord) -> Option<f64> {
-        let y = self.solver.state().get(cell).copied().unwrap_or(0.0).abs();
-        (y > 0.0).then_some(self.diffusion.g - y)
+        let x = self.basal.solver.state().get(cell).copied().unwrap_or(0.0);
+        length(self.diffusion.g, x)
     }
 
     /// The last solved field, copied out.
     pub fn field(&self) -> Field {
-        Field::new(self.solver.state().to_owned(), self.diffusion.g)
+        Field::new(self.basal.solver.state().to_owned(), self.diffusion.g)
+    }
+}
+
+/// Path lengths to one goal after another on the same map, each field solved only as far as
+/// the cells asked for ([`cnn_core::Ordered::fixed_point_at`]): the values of the whole
+/// field, bit for bit, at a fraction of its cost when the cells are near the goal. Made by
+/// [`Diffusion::goal_distances`]; the `movingai` example validates the field this way.
+///
+/// ```
+/// use cnn_core::Moore;
+/// use cnn_planning::{Diagonals, Diffusion, GridMap};
+/// use cnn_templates::{CellSize, DistanceTemplate, Metric};
+/// let map = GridMap::parse_movingai("type octile\nheight 3\nwidth 4\nmap\n....\n.@@.\n....\n")?;
+/// let a = DistanceTemplate::new(Moore(1), Metric::Octile, CellSize::UNIT)?;
+/// let diffusion = Diffusion::new(&map, a, Diagonals::NoCornerCutting)?;
+/// let mut distances = diffusion.goal_distances()?;
+/// // Up, three across and down (a diagonal would cut a corner of the wall); none in it.
+/// assert_eq!(distances.path_lengths((1, 0), &[(1, 3), (1, 1)])?, vec![Some(5.0), None]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct GoalDistances<'a> {
+    diffusion: &'a Diffusion,
+    basal: Basal,
+}
+
+impl GoalDistances<'_> {
+    /// `G − x` at each of `cells` in the field of `goal`, or `None` where a cell is not
+    /// reached (an obstacle, or free but walled off): what [`GoalFields::solve`] and
+    /// [`GoalFields::path_length`] give, bit for bit.
+    ///
+    /// # Errors
+    /// [`PlanningError::OutsideMap`] or [`PlanningError::OnObstacle`] for a bad goal,
+    /// [`PlanningError::OutsideMap`] for the first cell outside the map.
+    pub fn path_lengths(
+        &mut self,
+        goal: Coord,
+        cells: &[Coord],
+    ) -> Result<Vec<Option<f64>>, PlanningError> {
+        let map = self.diffusion.map();
+        self.diffusion.check_cell("goal", goal)?;
+        if let Some(&cell) = cells.iter().find(|&&c| !map.contains(c)) {
+            return Err(PlanningError::OutsideMap {
+                what: "cell".to_string(),
+                cell,
+                rows: map.rows(),
+                cols: map.cols(),
+            });
+        }
+        let g = self.diffusion.g;
+        self.basal.hold(goal, g)?;
+        let x = self.basal.solver.fixed_point_at(cells)?;
+        Ok(x.into_iter().map(|x| length(g, x)).collect())
     }
 }
 
@@ -467,8 +573,7 @@ impl Field {
     /// `G − |x|`: the length of the shortest path from `cell` to the goal, or `None` when
     /// the goal cannot be reached from it (the value is 0).
     pub fn path_length(&self, cell: Coord) -> Option<f64> {
-        let y = self.value(cell).abs();
-        (y > 0.0).then_some(self.g - y)
+        length(self.g, self.value(cell))
     }
 }
 

@@ -21,7 +21,9 @@ pub use behaviour::{
     Occupancy, SlotProblem, SlotReport, Surround, Swarm, World,
 };
 pub use error::{Coord, MapError, PlanningError};
-pub use field::{ContinualField, Diagonals, Diffusion, Field, FieldMode, GoalFields, dilate};
+pub use field::{
+    ContinualField, Diagonals, Diffusion, Field, FieldMode, GoalDistances, GoalFields, dilate,
+};
 pub use formation::{Formation, assignment_error, check_epsilon};
 pub use layer::LayerUpdate;
 pub use map::{

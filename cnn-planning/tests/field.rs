@@ -4,7 +4,7 @@
 use cnn_testkit as common;
 
 use cnn_core::Moore;
-use cnn_planning::{Diagonals, Diffusion, GridMap, dilate};
+use cnn_planning::{Diagonals, Diffusion, GridMap, PlanningError, dilate};
 use cnn_templates::{CellSize, DistanceTemplate, Metric};
 use ndarray::Array2;
 use proptest::prelude::*;
@@ -51,6 +51,53 @@ proptest! {
                     prop_assert!((b.unwrap() - e).abs() < 1e-9);
                 }
                 None => prop_assert!(a.is_none() && b.is_none()),
+            }
+        }
+    }
+
+    /// One `GoalDistances` answering goal after goal (some goals again, so that the solver
+    /// goes back to a goal it left) gives the whole field's lengths bit for bit, and
+    /// Dijkstra's distances, at every cell asked for, obstacles included.
+    #[test]
+    fn bounded_path_lengths_equal_the_whole_field_and_dijkstra(
+        free in common::arbitrary_map(20, 20),
+        goals in prop::collection::vec(any::<prop::sample::Index>(), 1..5),
+        asks in prop::collection::vec(prop::collection::vec(any::<prop::sample::Index>(), 0..5), 5),
+        no_cutting in any::<bool>(),
+    ) {
+        let rule = if no_cutting { Diagonals::NoCornerCutting } else { Diagonals::All };
+        let d = diffusion(&free, rule);
+        let mut distances = d.goal_distances().unwrap();
+        let mut fields = d.goal_fields().unwrap();
+        let n = free.len();
+        let cols = free.ncols();
+        let mut sequence: Vec<_> = goals.iter().filter_map(|&g| free_cell(&free, g)).collect();
+        if let Some(&first) = sequence.first() {
+            sequence.push(first);
+        }
+        for (k, &goal) in sequence.iter().enumerate() {
+            let cells: Vec<(usize, usize)> = asks[k % asks.len()]
+                .iter()
+                .map(|i| {
+                    let q = i.index(n);
+                    (q / cols, q % cols)
+                })
+                .collect();
+            let lengths = distances.path_lengths(goal, &cells).unwrap();
+            prop_assert_eq!(lengths.len(), cells.len());
+            fields.solve(goal).unwrap();
+            let oracle = common::dijkstra(&free, goal, !no_cutting);
+            for (&cell, length) in cells.iter().zip(&lengths) {
+                let whole = fields.path_length(cell);
+                prop_assert_eq!(
+                    length.map(f64::to_bits),
+                    whole.map(f64::to_bits),
+                    "goal {:?} cell {:?}: bounded {:?}, whole {:?}", goal, cell, length, whole
+                );
+                match oracle[cell] {
+                    Some(e) => prop_assert!((length.unwrap() - e).abs() < 1e-9),
+                    None => prop_assert!(length.is_none()),
+                }
             }
         }
     }
@@ -165,4 +212,37 @@ fn continual_inputs_that_are_not_finite_are_refused_whole() {
         field.settle(10_000).unwrap();
         assert_eq!(field.field().values(), reference.field().values(), "{bad}");
     }
+}
+
+/// A bad goal or a cell outside the map is named, and the solver still answers afterwards.
+#[test]
+fn bounded_path_lengths_refuse_bad_cells() {
+    let map = GridMap::parse_movingai("type octile\nheight 2\nwidth 3\nmap\n.@.\n...\n").unwrap();
+    let a = DistanceTemplate::new(Moore(1), Metric::Octile, CellSize::UNIT).unwrap();
+    let d = Diffusion::new(&map, a, Diagonals::NoCornerCutting).unwrap();
+    let mut distances = d.goal_distances().unwrap();
+    assert!(matches!(
+        distances.path_lengths((0, 1), &[(0, 0)]),
+        Err(PlanningError::OnObstacle { cell: (0, 1), .. })
+    ));
+    assert!(matches!(
+        distances.path_lengths((2, 0), &[(0, 0)]),
+        Err(PlanningError::OutsideMap {
+            cell: (2, 0),
+            rows: 2,
+            cols: 3,
+            ..
+        })
+    ));
+    assert!(matches!(
+        distances.path_lengths((0, 0), &[(1, 1), (0, 3), (5, 5)]),
+        Err(PlanningError::OutsideMap { cell: (0, 3), .. })
+    ));
+    // Around the obstacle: down, two across and up; every diagonal would cut its corner.
+    assert_eq!(
+        distances
+            .path_lengths((0, 0), &[(0, 2), (0, 1), (0, 0)])
+            .unwrap(),
+        vec![Some(4.0), None, Some(0.0)]
+    );
 }

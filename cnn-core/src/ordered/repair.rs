@@ -78,9 +78,9 @@ pub(in crate::ordered) struct Book<T> {
     /// The settle set of a bounded solve: one bit per cell, and how many are not yet done.
     settle: Vec<u64>,
     settle_list: Vec<u32>,
-    /// The settle set's C-order positions, reused by every bounded solve.
-    settle_cells: Vec<usize>,
-    remaining: usize,
+    /// The settle set's C-order positions, reused by every bounded solve and query.
+    pub(in crate::ordered) settle_cells: Vec<usize>,
+    pub(in crate::ordered) remaining: usize,
     /// The open bits match the inputs before the pending edits.
     pub(in crate::ordered) open_valid: bool,
 }
@@ -89,7 +89,7 @@ pub(in crate::ordered) struct Book<T> {
 pub(in crate::ordered) struct Bounds<'a> {
     pub touched: &'a mut Vec<u32>,
     pub written: &'a mut Vec<u32>,
-    pub settle: &'a [u64],
+    pub settle: &'a mut [u64],
     pub remaining: &'a mut usize,
 }
 
@@ -122,14 +122,16 @@ impl<T: Real> Book<T> {
         Bounds {
             touched: &mut self.touched,
             written: &mut self.written,
-            settle: &self.settle,
+            settle: &mut self.settle,
             remaining: &mut self.remaining,
         }
     }
 
-    /// Counts `c` as settled if it is in the settle set; whether the set is now done.
+    /// Counts `c` as settled if it is in the settle set and was not counted before; whether
+    /// the set is now done.
     pub(in crate::ordered) fn settled(&mut self, c: usize) -> bool {
         if bit(&self.settle, c) {
+            set_bit(&mut self.settle, c, false);
             self.remaining -= 1;
         }
         self.remaining == 0
@@ -357,15 +359,8 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         written.extend_from_slice(&self.seeds);
         self.repair.written = written;
         // 4. The settle set: its open cells must be expanded.
-        let mut remaining = 0;
-        for &q in settle {
-            if !bit(&self.repair.settle, q) {
-                set_bit(&mut self.repair.settle, q, true);
-                self.repair.settle_list.push(q as u32);
-                remaining += usize::from(bit(&self.open, q));
-            }
-        }
-        self.repair.remaining = remaining;
+        self.mark_settle(settle);
+        let remaining = self.repair.remaining;
         let top = self
             .seeds
             .iter()
@@ -395,9 +390,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         for &(q, x) in &held {
             self.lat.state[q as usize] = x;
         }
-        for q in self.repair.settle_list.drain(..) {
-            set_bit(&mut self.repair.settle, q as usize, false);
-        }
+        self.clear_settle();
         let expanded = written.len();
         self.repair.written = written;
         self.repair.held = held;
@@ -409,6 +402,27 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             edited,
             reset,
             expanded,
+        }
+    }
+
+    /// Marks the open cells of `cells` as the settle set of a queue run, which counts each
+    /// of them once it holds its final value and stops when none is left.
+    pub(in crate::ordered) fn mark_settle(&mut self, cells: &[usize]) {
+        let book = &mut self.repair;
+        book.remaining = 0;
+        for &q in cells {
+            if bit(&self.open, q) && !bit(&book.settle, q) {
+                set_bit(&mut book.settle, q, true);
+                book.settle_list.push(q as u32);
+                book.remaining += 1;
+            }
+        }
+    }
+
+    /// Clears what is left of the settle set.
+    pub(in crate::ordered) fn clear_settle(&mut self) {
+        for q in self.repair.settle_list.drain(..) {
+            set_bit(&mut self.repair.settle, q as usize, false);
         }
     }
 
