@@ -273,7 +273,11 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         // keep their value; in the same pass, the largest change.
         let rule = &self.lat.rule;
         let (fixed, gain) = (rule.fixed.as_deref(), rule.gain.as_deref());
-        let residual = back_to_x(&mut self.lat.state, &self.before, gain, fixed);
+        let (state, before) = (&mut self.lat.state, &self.before);
+        let residual = crate::execution::vectorised(
+            #[inline(always)]
+            || back_to_x(state, before, gain, fixed),
+        );
         // The halo is refilled only when it is next read (most solves are followed by a
         // `reset`, which refills it anyway).
         self.halo_stale = true;
@@ -404,7 +408,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         }
         // The keys, in one pass that also keeps the state before. The smallest key bounds
         // the seed threshold from below.
-        let (low, mut top) = first_keys(&mut lat.state, &mut before, abs, floor, gain, fixed);
+        let (low, mut top) = crate::execution::vectorised(
+            #[inline(always)]
+            || first_keys(&mut lat.state, &mut before, abs, floor, gain, fixed),
+        );
         let y0 = |x: T| if abs { x.abs() } else { x };
         let keys = &mut lat.state;
         // Cells near the edge also read the boundary: take their whole first step.
@@ -430,12 +437,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         // `low` is the smallest key before the border's first steps, which only raise keys:
         // a threshold from it can only seed more cells, never fewer.
         let seed = self.seed_threshold(low);
-        self.seeds.clear();
-        self.seeds.extend(
-            (0u32..)
-                .zip(&self.lat.state)
-                .filter(|&(_, &v)| v > seed)
-                .map(|(c, _)| c),
+        let (keys, seeds) = (&self.lat.state, &mut self.seeds);
+        crate::execution::vectorised(
+            #[inline(always)]
+            || keys_above(keys, seed, seeds),
         );
         top
     }
@@ -785,6 +790,8 @@ fn keys_of<T: Real, const W: usize>(
 /// The solve's first pass: keeps the state in `before` and replaces it by every cell's key
 /// (the centre self-link of weight 0 and the floor; cells with u = 0, read as y0 by the
 /// first step and as 0 ever after; fixed cells); returns the smallest and largest key.
+/// Inlined into [`crate::execution::vectorised`], which widens it.
+#[inline(always)]
 fn first_keys<T: Real>(
     state: &mut [T],
     before: &mut [T],
@@ -835,6 +842,30 @@ fn first_keys<T: Real>(
     (low, top)
 }
 
+/// The cells whose key is above `seed`, in C order, into `seeds` (cleared first). Most
+/// cells are not seeds: a chunk of [`LANES`] keys is tested at once, and only a chunk with a
+/// seed is looked at cell by cell. Inlined into [`crate::execution::vectorised`].
+#[inline(always)]
+fn keys_above<T: Real>(keys: &[T], seed: T, seeds: &mut Vec<u32>) {
+    seeds.clear();
+    let mut push = |from: usize, chunk: &[T]| {
+        for (c, &k) in (from as u32..).zip(chunk) {
+            if k > seed {
+                seeds.push(c);
+            }
+        }
+    };
+    let mut chunks = keys.chunks_exact(LANES);
+    for (i, chunk) in chunks.by_ref().enumerate() {
+        let above = chunk.iter().fold(false, |any, &k| any | (k > seed));
+        if above {
+            push(i * LANES, chunk);
+        }
+    }
+    let rest = chunks.remainder();
+    push(keys.len() - rest.len(), rest);
+}
+
 /// Back from y to x for `W` cells: robots (u = −1) hold −y, cells with u = 0 hold 0 (their y
 /// is the key max(y0, 0), which no link raises, so u·y is +0), cells with u = 1 hold y, and
 /// fixed cells keep their value from `before`.
@@ -850,7 +881,8 @@ fn x_of<T: Real, const W: usize>(
 }
 
 /// The solve's last pass: the state from y back to x (see [`x_of`]); returns the largest
-/// change from `before`.
+/// change from `before`. Inlined into [`crate::execution::vectorised`], which widens it.
+#[inline(always)]
 fn back_to_x<T: Real>(
     state: &mut [T],
     before: &[T],

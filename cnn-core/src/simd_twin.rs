@@ -11,7 +11,7 @@
 use crate::execution::{LEVEL, Level};
 use crate::{
     Boundary, Cell, CloningTemplate, DtCnnRule, Execution, GatedTemplate, Integrator, MaxPlusRule,
-    Moore, NetworkBuilder, Output, Stepper, SumProduct, Synchronous, correlate,
+    Moore, NetworkBuilder, Ordered, Output, Stepper, SumProduct, Synchronous, correlate,
 };
 use ndarray::Array2;
 use proptest::prelude::*;
@@ -201,6 +201,47 @@ proptest! {
             .with_fixed(fixed.view()).unwrap();
         twins(|| {
             trace(Synchronous::new(rule.clone(), x.clone(), boundary, Execution::Serial).unwrap(), 4)
+        })?;
+    }
+
+    /// The exact schedule's whole-lattice passes (the first step's keys, the way back from y
+    /// to x) are widened too: a solve and a query on robots (u = −1), closed cells, floors and
+    /// held cells, with costs and without.
+    #[test]
+    fn the_exact_solve_and_its_queries_match_their_scalar_twins(
+        x in lattice(),
+        costs in prop::collection::vec(0.0f32..1.5, 9),
+        boundary in boundary(),
+        picks in prop::collection::vec(any::<prop::sample::Index>(), 0..6),
+    ) {
+        prop_assume!(boundary != Boundary::Periodic || x.nrows() >= 3 && x.ncols() >= 3);
+        let mut k = 0;
+        let a = CloningTemplate::from_fn(Moore(1), 2, |o| {
+            k += 1;
+            if o == [0, 0] { 0.0 } else { -costs[k % costs.len()] }
+        })
+        .unwrap_or_else(|e| panic!("a finite 3 × 3 template: {e}"));
+        let gain = x.mapv(|v| if v > 1.5 { -1.0 } else if v < -1.7 { 0.0 } else { 1.0 });
+        let floor = x.mapv(|v| if v > 1.2 { 4.0 * v } else { f32::NEG_INFINITY });
+        let fixed = x.mapv(|v| v.abs() < 0.05);
+        let mut rule = MaxPlusRule::new(&a, x.raw_dim()).unwrap()
+            .with_output(Output::Abs)
+            .with_gain(gain.view()).unwrap()
+            .with_fixed(fixed.view()).unwrap();
+        for ((i, j), &v) in floor.indexed_iter() {
+            rule.set_floor(&[i, j], v).unwrap();
+        }
+        let cells: Vec<(usize, usize)> = picks
+            .iter()
+            .map(|p| {
+                let q = p.index(x.len());
+                (q / x.ncols(), q % x.ncols())
+            })
+            .collect();
+        twins(|| {
+            let mut exact = Ordered::new(rule.clone(), x.clone(), boundary, Execution::Serial).unwrap();
+            let queried: Vec<u32> = exact.fixed_point_at(&cells).unwrap().iter().map(|v| v.to_bits()).collect();
+            (queried, trace(exact, 2))
         })?;
     }
 
