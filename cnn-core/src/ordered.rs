@@ -344,6 +344,23 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
 
     /// [`Ordered::fixed_point_at`] on C-order positions, from an unsolved state.
     fn query(&mut self, cells: &[usize]) -> Vec<T> {
+        let rule = &self.lat.rule;
+        let held = |q: usize| rule.fixed.as_ref().is_some_and(|f| f[q]);
+        let closed = |q: usize| held(q) || rule.gain.as_ref().is_some_and(|g| g[q] == T::zero());
+        if cells.iter().all(|&q| closed(q)) {
+            // Nothing to solve: a held cell keeps its value, a cell with u = 0 holds +0 (as
+            // `x_of` gives from its key, which is never negative).
+            return cells
+                .iter()
+                .map(|&q| {
+                    if held(q) {
+                        self.lat.state[q]
+                    } else {
+                        T::zero()
+                    }
+                })
+                .collect();
+        }
         let top = self.first_step();
         // The open cells asked for: the others keep their key, which no link raises.
         self.repair.remaining = 0;
@@ -591,8 +608,8 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         let (rule, halo) = (&*rule, &*halo);
         let mut fast = fast_taps(&rule.kernel.weights, loffsets, centre, open);
         if MODE == FULL || MODE == QUERY {
-            // The open bits do not change during a full solve or a query: fold each gate into them once,
-            // so that the hot loop tests one bit per link.
+            // The open bits do not change during a full solve or a query: fold each gate into
+            // them once, so that the hot loop tests one bit per link.
             if let Some(taps) = &mut fast {
                 links.clear();
                 for t in taps.iter() {
@@ -616,8 +633,11 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         // every cell at its final value, so it defers the seed to its own lap.
         let mut deferred: Vec<u32> = Vec::new();
         let mut done = false;
+        // Slots drained in a row without a cell expanded.
+        let mut idle = 0u64;
         while live > 0 && !done {
             let slot = (current & mask) as usize;
+            let mut busy = false;
             while let Some(c) = buckets[slot].pop() {
                 live -= 1;
                 let c = c as usize;
@@ -642,6 +662,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                     *remaining -= 1;
                     done = *remaining == 0;
                 }
+                busy = true;
                 expanded[word] |= bit;
                 if MODE == TRACK {
                     touched.push(c as u32);
@@ -711,6 +732,20 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             }
             if MODE == BOUNDED || MODE == QUERY {
                 buckets[slot].append(&mut deferred);
+                // A whole lap of the ring with nothing expanded: every queued cell waits for a
+                // later lap, and nothing can raise it before then. Go straight to the first of
+                // them instead of lapping the ring (a seed far below the others can be
+                // 10¹² buckets away).
+                idle = if busy { 0 } else { idle + 1 };
+                if idle > mask {
+                    let first = buckets
+                        .iter()
+                        .flatten()
+                        .map(|&c| index(state[c as usize]))
+                        .min();
+                    current = first.map_or(current, |b| b.max(current + 1) - 1);
+                    idle = 0;
+                }
             }
             current += 1;
         }

@@ -239,8 +239,10 @@ proptest! {
             })
             .collect();
         twins(|| {
-            let mut exact = Ordered::new(rule.clone(), x.clone(), boundary, Execution::Serial).unwrap();
-            let queried: Vec<u32> = exact.fixed_point_at(&cells).unwrap().iter().map(|v| v.to_bits()).collect();
+            let mut exact =
+                Ordered::new(rule.clone(), x.clone(), boundary, Execution::Serial).unwrap();
+            let queried: Vec<u32> =
+                exact.fixed_point_at(&cells).unwrap().iter().map(|v| v.to_bits()).collect();
             (queried, trace(exact, 2))
         })?;
     }

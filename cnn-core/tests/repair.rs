@@ -316,31 +316,43 @@ proptest! {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(200))]
 
-    /// Queries between edits, repairs and bounded solves: each answers what the dense
+    /// Queries between edits, repairs, bounded solves and steps: each answers what the dense
     /// synchronous schedule reaches from the same state, bit for bit, and changes nothing,
-    /// so that a repair afterwards is as exact as without them. Zero-cost links are in the
-    /// mix: they can raise a cell again from its own bucket of the queue.
+    /// so that what follows it (an incremental repair of the edits pending, a bounded solve
+    /// that resets only the cells the last one wrote) is as exact as without it. Zero-cost
+    /// links are in half the cases: they can raise a cell again from its own bucket.
     #[test]
     fn queries_answer_what_a_step_would_and_change_nothing(
-        case in case_with(true),
+        case in any::<bool>().prop_flat_map(case_with),
+        actions in prop::collection::vec(0u8..4, 8),
         picks in prop::collection::vec(prop::collection::vec(any::<prop::sample::Index>(), 0..6), 8),
     ) {
         let n: usize = case.shape.iter().product();
+        let at = |q: usize| IxDyn(&unravel(q, &case.shape));
         let mut inputs = Inputs::new(&case);
         let mut field = inputs.solver(&case);
         for (k, batch) in case.batches.iter().enumerate() {
-            for e in batch {
-                inputs.edit(&mut field, e);
-            }
-            match k % 4 {
+            // What comes before the query (after the last one): nothing, a repair, a bounded
+            // solve or a step; then this batch's edits, pending.
+            match actions[k % actions.len()] {
                 1 => {
                     field.repair();
+                    let fresh = inputs.fresh(&case);
+                    prop_assert_eq!(field.state(), fresh.state());
                 }
                 2 => {
-                    let shape = field.state().shape().to_vec();
-                    field.solve_until(&[IxDyn(&unravel(k % n, &shape))]).unwrap();
+                    let q = at(k % n);
+                    field.solve_until(std::slice::from_ref(&q)).unwrap();
+                    let fresh = inputs.fresh(&case);
+                    prop_assert!(field.state()[&q] == fresh.state()[&q], "settled cell {:?}", q);
+                }
+                3 => {
+                    field.step();
                 }
                 _ => {}
+            }
+            for e in batch {
+                inputs.edit(&mut field, e);
             }
             let before = field.state().to_owned();
             let mut dense = Synchronous::new(
@@ -351,22 +363,53 @@ proptest! {
             )
             .unwrap();
             dense.run_until_stable(&Stop::new(0.0, 10_000).unwrap()).unwrap();
-            let cells: Vec<usize> = picks[k % picks.len()].iter().map(|i| i.index(n)).collect();
-            let at: Vec<IxDyn> = cells.iter().map(|&q| IxDyn(&unravel(q, &case.shape))).collect();
-            let values = field.fixed_point_at(&at).unwrap();
+            let cells: Vec<IxDyn> = picks[k % picks.len()].iter().map(|i| at(i.index(n))).collect();
+            let values = field.fixed_point_at(&cells).unwrap();
             prop_assert_eq!(values.len(), cells.len());
-            for ((&q, x), i) in cells.iter().zip(&values).zip(&at) {
+            for (x, i) in values.iter().zip(&cells) {
                 let want = dense.state()[i];
-                prop_assert_eq!(x.to_bits(), want.to_bits(), "cell {}: query {} dense {}", q, x, want);
+                prop_assert_eq!(
+                    x.to_bits(), want.to_bits(), "cell {:?}: query {} dense {}", i, x, want
+                );
             }
             for (q, (a, b)) in field.state().iter().zip(before.iter()).enumerate() {
-                prop_assert_eq!(a.to_bits(), b.to_bits(), "cell {}: the query changed {} to {}", q, b, a);
+                prop_assert_eq!(
+                    a.to_bits(), b.to_bits(), "cell {}: the query changed {} to {}", q, b, a
+                );
             }
         }
         field.repair();
         let fresh = inputs.fresh(&case);
         prop_assert_eq!(field.state(), fresh.state());
     }
+}
+
+/// A cell asked for that nothing can raise, far below the top (10¹² buckets of the ring
+/// away): the query and the bounded solve go straight to its bucket instead of lapping the
+/// ring to it.
+#[test]
+fn a_cell_far_below_the_rest_is_reached_without_lapping_the_ring() {
+    let a =
+        CloningTemplate::from_fn(Moore(1), 1, |o| if o[0] == 0 { 0.0 } else { -0.001 }).unwrap();
+    let gain = ndarray::Array1::from(vec![1.0, 0.0, 1.0]);
+    let floor = ndarray::Array1::from(vec![1e9, 0.0, 5.0]);
+    let rule = MaxPlusRule::new(&a, ndarray::Ix1(3))
+        .unwrap()
+        .with_gain(gain.view())
+        .unwrap()
+        .with_floor(floor.view())
+        .unwrap();
+    let mut field = Ordered::new(
+        rule,
+        ndarray::Array1::zeros(3),
+        Boundary::Fixed(0.0),
+        Execution::Serial,
+    )
+    .unwrap();
+    assert_eq!(field.fixed_point_at(&[2]).unwrap(), vec![5.0]);
+    assert_eq!(field.fixed_point_at(&[2, 0]).unwrap(), vec![5.0, 1e9]);
+    field.solve_until(&[2]).unwrap();
+    assert_eq!(field.state()[2], 5.0);
 }
 
 /// A query names the first index outside the lattice and changes nothing.

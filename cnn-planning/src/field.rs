@@ -434,13 +434,15 @@ impl Basal {
         if self.goal == Some(goal) {
             return Ok(());
         }
-        if let Some(old) = self.goal.take() {
-            self.x0[old] = 0.0;
+        // The solver first, then the record of it, so that an error leaves them agreeing.
+        if let Some(old) = self.goal {
             self.solver.set_held(old, None)?;
             self.solver.set_cell(old, 0.0)?;
+            self.x0[old] = 0.0;
+            self.goal = None;
         }
-        self.x0[goal] = g;
         self.solver.set_held(goal, Some(g))?;
+        self.x0[goal] = g;
         self.goal = Some(goal);
         Ok(())
     }
