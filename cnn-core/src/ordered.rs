@@ -322,24 +322,13 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn fixed_point_at(&mut self, cells: &[D::Pattern]) -> Result<Vec<T>, CoreError> {
-        let mut flat = std::mem::take(&mut self.repair.settle_cells);
-        flat.clear();
-        for index in cells {
-            match self.flat(index.clone()) {
-                Ok(q) => flat.push(q),
-                Err(e) => {
-                    self.repair.settle_cells = flat;
-                    return Err(e);
-                }
+        self.on_flat(cells, |this, flat| {
+            if this.solved {
+                flat.iter().map(|&q| this.lat.state[q]).collect()
+            } else {
+                this.query(flat)
             }
-        }
-        let values = if self.solved {
-            flat.iter().map(|&q| self.lat.state[q]).collect()
-        } else {
-            self.query(&flat)
-        };
-        self.repair.settle_cells = flat;
-        Ok(values)
+        })
     }
 
     /// [`Ordered::fixed_point_at`] on C-order positions, from an unsolved state.

@@ -412,20 +412,25 @@ fn a_cell_far_below_the_rest_is_reached_without_lapping_the_ring() {
     assert_eq!(field.state()[2], 5.0);
 }
 
-/// A query names the first index outside the lattice and changes nothing.
-#[test]
-fn a_query_outside_the_lattice_is_refused() {
+/// A line of `n` cells with unit costs and cell 0 held at 10, and its initial state.
+fn held_line(n: usize) -> (Ordered<f64, ndarray::Ix1>, ndarray::Array1<f64>) {
     let a = CloningTemplate::from_fn(Moore(1), 1, |o| if o[0] == 0 { 0.0 } else { -1.0 }).unwrap();
-    let mut held = ndarray::Array1::from_elem(5, false);
+    let mut held = ndarray::Array1::from_elem(n, false);
     held[0] = true;
-    let rule = MaxPlusRule::new(&a, ndarray::Ix1(5))
+    let rule = MaxPlusRule::new(&a, ndarray::Ix1(n))
         .unwrap()
         .with_fixed(held.view())
         .unwrap();
-    let mut x0 = ndarray::Array1::zeros(5);
+    let mut x0 = ndarray::Array1::zeros(n);
     x0[0] = 10.0;
-    let mut field =
-        Ordered::new(rule, x0.clone(), Boundary::Fixed(0.0), Execution::Serial).unwrap();
+    let field = Ordered::new(rule, x0.clone(), Boundary::Fixed(0.0), Execution::Serial).unwrap();
+    (field, x0)
+}
+
+/// A query names the first index outside the lattice and changes nothing.
+#[test]
+fn a_query_outside_the_lattice_is_refused() {
+    let (mut field, x0) = held_line(5);
     assert!(matches!(
         field.fixed_point_at(&[3, 5, 7]),
         Err(CoreError::OutOfBounds { cell, .. }) if cell == vec![5]
@@ -539,17 +544,7 @@ fn edits_are_checked() {
 /// what it knows of which cells accept propagation.
 #[test]
 fn an_edit_through_rule_mut_is_seen_by_the_next_solve() {
-    let a = CloningTemplate::from_fn(Moore(1), 1, |o| if o[0] == 0 { 0.0 } else { -1.0 }).unwrap();
-    let mut held = ndarray::Array1::from_elem(6, false);
-    held[0] = true;
-    let rule = MaxPlusRule::new(&a, ndarray::Ix1(6))
-        .unwrap()
-        .with_fixed(held.view())
-        .unwrap();
-    let mut x0 = ndarray::Array1::zeros(6);
-    x0[0] = 10.0;
-    let mut field =
-        Ordered::new(rule, x0.clone(), Boundary::Fixed(0.0), Execution::Serial).unwrap();
+    let (mut field, x0) = held_line(6);
     field.step();
     assert_eq!(field.state().to_vec(), vec![10.0, 9.0, 8.0, 7.0, 6.0, 5.0]);
     // Close cell 3: nothing beyond it is reached any more.

@@ -79,7 +79,7 @@ pub(in crate::ordered) struct Book<T> {
     settle: Vec<u64>,
     settle_list: Vec<u32>,
     /// The settle set's C-order positions, reused by every bounded solve and query.
-    pub(in crate::ordered) settle_cells: Vec<usize>,
+    settle_cells: Vec<usize>,
     pub(in crate::ordered) remaining: usize,
     /// The open bits match the inputs before the pending edits.
     pub(in crate::ordered) open_valid: bool,
@@ -253,21 +253,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// [`CoreError::DimensionMismatch`] for an `IxDyn` index of another length); nothing is
     /// solved then.
     pub fn solve_until(&mut self, settle: &[D::Pattern]) -> Result<Repair, CoreError> {
-        // The settle set first, so that a bad index changes nothing.
-        let mut cells = std::mem::take(&mut self.repair.settle_cells);
-        cells.clear();
-        for index in settle {
-            match self.flat(index.clone()) {
-                Ok(q) => cells.push(q),
-                Err(e) => {
-                    self.repair.settle_cells = cells;
-                    return Err(e);
-                }
-            }
-        }
-        let repair = self.solve_until_flat(&cells);
-        self.repair.settle_cells = cells;
-        Ok(repair)
+        self.on_flat(settle, |this, cells| this.solve_until_flat(cells))
     }
 
     fn solve_until_flat(&mut self, settle: &[usize]) -> Repair {
@@ -790,6 +776,25 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             let open = !self.held_at(cell) && self.gain_at(cell) != T::zero();
             set_bit(&mut self.open, cell, open);
         }
+    }
+
+    /// Runs `f` on the C-order positions of `indices`, gathered in a buffer the solver
+    /// reuses. The first index outside the lattice is the error, and `f` does not run then,
+    /// so that a bad index changes nothing.
+    pub(in crate::ordered) fn on_flat<R>(
+        &mut self,
+        indices: &[D::Pattern],
+        f: impl FnOnce(&mut Self, &[usize]) -> R,
+    ) -> Result<R, CoreError> {
+        let mut cells = std::mem::take(&mut self.repair.settle_cells);
+        cells.clear();
+        let gathered = indices.iter().try_for_each(|index| {
+            cells.push(self.flat(index.clone())?);
+            Ok(())
+        });
+        let result = gathered.map(|()| f(self, &cells));
+        self.repair.settle_cells = cells;
+        result
     }
 
     /// The C-order position of the cell at `index`.
