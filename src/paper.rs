@@ -28,7 +28,9 @@
 //!   at G. A (max, +) template ([`crate::MaxPlus`]) in [`crate::MaxPlusRule`]: gain u, the
 //!   goal a held cell.
 //! - **Eq. 7**, stability: `x(t) = x(t + 1)` everywhere. [`crate::Stop`] with tolerance 0; the
-//!   exact ordered schedule [`crate::Ordered`] reaches the same fixed point directly, and
+//!   exact ordered schedule [`crate::Ordered`] reaches the same fixed point directly (or
+//!   only at the cells asked for, [`crate::Ordered::fixed_point_at`], as
+//!   [`crate::planning::GoalDistances`] reads path lengths), and
 //!   [`crate::verify::diffusion_bound`] bounds the synchronous steps it takes. The robot
 //!   moves to the neighbour of largest value: [`crate::planning::Diffusion::best_move`].
 //!
