@@ -7,8 +7,8 @@
 //!
 //! One field is computed per distinct goal (the exact ordered schedule of cnn-core, under the
 //! Moving AI rule: no corner cutting), as far as that goal's starts: the solve stops once they
-//! hold their final values, which are those of the whole field bit for bit. The goals are solved in
-//! parallel, one reusable solver per thread (`--serial`: one after another, the same
+//! hold their final values, which are those of the whole field bit for bit. The goals are
+//! solved in parallel, one reusable solver per thread (`--serial`: one after another, the same
 //! results). The last line is `N passed, M failed`; the exit code is non-zero if M > 0.
 
 mod common;

@@ -333,16 +333,16 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
 
     /// [`Ordered::fixed_point_at`] on C-order positions, from an unsolved state.
     fn query(&mut self, cells: &[usize]) -> Vec<T> {
-        let rule = &self.lat.rule;
-        let held = |q: usize| rule.fixed.as_ref().is_some_and(|f| f[q]);
-        let closed = |q: usize| held(q) || rule.gain.as_ref().is_some_and(|g| g[q] == T::zero());
-        if cells.iter().all(|&q| closed(q)) {
+        if cells
+            .iter()
+            .all(|&q| self.held_at(q) || self.gain_at(q) == T::zero())
+        {
             // Nothing to solve: a held cell keeps its value, a cell with u = 0 holds +0 (as
             // `x_of` gives from its key, which is never negative).
             return cells
                 .iter()
                 .map(|&q| {
-                    if held(q) {
+                    if self.held_at(q) {
                         self.lat.state[q]
                     } else {
                         T::zero()
@@ -351,14 +351,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 .collect();
         }
         let top = self.first_step();
-        // The open cells asked for: the others keep their key, which no link raises.
-        self.repair.remaining = 0;
-        if !cells.is_empty() {
-            self.mark_settle(cells);
-        }
-        if self.repair.remaining > 0 {
-            self.run_queue::<QUERY>(top);
-        }
+        // The open cells asked for (at least one): the others keep their key, which no link
+        // raises.
+        self.mark_settle(cells);
+        self.run_queue::<QUERY>(top);
         self.clear_settle();
         let rule = &self.lat.rule;
         let (fixed, gain) = (rule.fixed.as_deref(), rule.gain.as_deref());
@@ -619,7 +615,8 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             .is_some_and(|taps| taps.len() <= 64 && taps.iter().all(|t| t.gate.is_none()));
         // A seed far below the top can share a slot of the ring with the current bucket. The
         // full solve expands it early and again once it improves; a bounded solve must expand
-        // every cell at its final value, so it defers the seed to its own lap.
+        // every cell at its final value, and a query must count each settle cell at its final
+        // value, so they defer the seed to its own lap.
         let mut deferred: Vec<u32> = Vec::new();
         let mut done = false;
         // Slots drained in a row without a cell expanded.
@@ -634,19 +631,16 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 if expanded[word] & bit != 0 {
                     continue;
                 }
-                if MODE == BOUNDED && index(state[c]) > current {
+                let settles = (MODE == BOUNDED || MODE == QUERY) && settle[word] & bit != 0;
+                // A query defers only the settle cells: the others may be expanded early (and
+                // again once they improve), as in a full solve.
+                let defers = MODE == BOUNDED || (MODE == QUERY && settles);
+                if defers && index(state[c]) > current {
                     deferred.push(c as u32);
                     live += 1;
                     continue;
                 }
-                if (MODE == BOUNDED || MODE == QUERY) && settle[word] & bit != 0 {
-                    // A query defers only the settle cells: the others may be expanded early
-                    // (and again once they improve), as in a full solve.
-                    if MODE == QUERY && index(state[c]) > current {
-                        deferred.push(c as u32);
-                        live += 1;
-                        continue;
-                    }
+                if settles {
                     settle[word] &= !bit;
                     *remaining -= 1;
                     done = *remaining == 0;

@@ -260,21 +260,7 @@ impl Diffusion {
     /// # Errors
     /// [`PlanningError::OutsideMap`] or [`PlanningError::OnObstacle`].
     pub fn check_cell(&self, what: &str, cell: Coord) -> Result<(), PlanningError> {
-        if !self.map.contains(cell) {
-            return Err(PlanningError::OutsideMap {
-                what: what.to_string(),
-                cell,
-                rows: self.map.rows(),
-                cols: self.map.cols(),
-            });
-        }
-        if !self.map.is_free(cell) {
-            return Err(PlanningError::OnObstacle {
-                what: what.to_string(),
-                cell,
-            });
-        }
-        Ok(())
+        self.map.check_free(what, cell)
     }
 
     /// The moves a robot at `from` may make: `(target, cost)` for every tap of the template
@@ -529,14 +515,9 @@ impl GoalDistances<'_> {
         cells: &[Coord],
     ) -> Result<Vec<Option<f64>>, PlanningError> {
         let map = self.diffusion.map();
-        self.diffusion.check_cell("goal", goal)?;
-        if let Some(&cell) = cells.iter().find(|&&c| !map.contains(c)) {
-            return Err(PlanningError::OutsideMap {
-                what: "cell".to_string(),
-                cell,
-                rows: map.rows(),
-                cols: map.cols(),
-            });
+        map.check_free("goal", goal)?;
+        for &cell in cells {
+            map.check_inside("cell", cell)?;
         }
         let g = self.diffusion.g;
         self.basal.hold(goal, g)?;

@@ -1,6 +1,6 @@
 //! Occupancy grid maps: Moving AI `.map` and `.scen` files, and a plain ASCII form.
 
-use crate::error::{Coord, MapError};
+use crate::error::{Coord, MapError, PlanningError};
 use ndarray::Array2;
 
 /// The largest map accepted by the parsers, in cells (2²⁶ ≈ 67 million, an 8192² map).
@@ -194,6 +194,32 @@ impl GridMap {
     /// Whether `cell` is inside the map.
     pub fn contains(&self, cell: Coord) -> bool {
         cell.0 < self.rows() && cell.1 < self.cols()
+    }
+
+    /// `Ok` for a cell inside the map, else [`PlanningError::OutsideMap`] naming it as `what`.
+    pub(crate) fn check_inside(&self, what: &str, cell: Coord) -> Result<(), PlanningError> {
+        if self.contains(cell) {
+            return Ok(());
+        }
+        Err(PlanningError::OutsideMap {
+            what: what.to_string(),
+            cell,
+            rows: self.rows(),
+            cols: self.cols(),
+        })
+    }
+
+    /// `Ok` for a free cell, else [`PlanningError::OutsideMap`] or
+    /// [`PlanningError::OnObstacle`] naming it as `what`.
+    pub(crate) fn check_free(&self, what: &str, cell: Coord) -> Result<(), PlanningError> {
+        self.check_inside(what, cell)?;
+        if self.is_free(cell) {
+            return Ok(());
+        }
+        Err(PlanningError::OnObstacle {
+            what: what.to_string(),
+            cell,
+        })
     }
 
     /// The passability array (`true` = free).

@@ -80,7 +80,7 @@ pub(in crate::ordered) struct Book<T> {
     settle_list: Vec<u32>,
     /// The settle set's C-order positions, reused by every bounded solve and query.
     settle_cells: Vec<usize>,
-    pub(in crate::ordered) remaining: usize,
+    remaining: usize,
     /// The open bits match the inputs before the pending edits.
     pub(in crate::ordered) open_valid: bool,
 }
@@ -810,7 +810,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             .get_or_insert_with(|| super::cost_range(rule))
     }
 
-    fn gain_at(&self, q: usize) -> T {
+    pub(in crate::ordered) fn gain_at(&self, q: usize) -> T {
         self.lat.rule.gain.as_ref().map_or(T::one(), |g| g[q])
     }
 
@@ -822,7 +822,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             .map_or(T::neg_infinity(), |v| v[q])
     }
 
-    fn held_at(&self, q: usize) -> bool {
+    pub(in crate::ordered) fn held_at(&self, q: usize) -> bool {
         self.lat.rule.fixed.as_ref().is_some_and(|f| f[q])
     }
 }

@@ -170,18 +170,7 @@ impl Mapf {
         }
         for (k, (&s, &g)) in starts.iter().zip(goals).enumerate() {
             for (what, cell) in [("start", s), ("goal", g)] {
-                let name = || format!("robot {k}'s {what}");
-                if !map.contains(cell) {
-                    return Err(PlanningError::OutsideMap {
-                        what: name(),
-                        cell,
-                        rows: map.rows(),
-                        cols: map.cols(),
-                    });
-                }
-                if !map.is_free(cell) {
-                    return Err(PlanningError::OnObstacle { what: name(), cell });
-                }
+                map.check_free(&format!("robot {k}'s {what}"), cell)?;
             }
         }
         for (list, is_start) in [(starts, true), (goals, false)] {
