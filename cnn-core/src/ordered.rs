@@ -193,6 +193,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         self.open_fresh = false;
         self.repair.forget();
         self.repair.costs = None;
+        self.repair.sources = None;
         &mut self.lat.rule
     }
 
@@ -586,7 +587,11 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             written,
             settle,
             remaining,
+            level,
         } = repair.bounds();
+        // A bounded solve with a level also drains every bucket that can hold a value at or
+        // above it (the index is monotone in the value).
+        let level_bucket = if MODE == BOUNDED { index(level) } else { 0 };
         let crate::schedule::Lattice {
             rule, state, halo, ..
         } = lat;
@@ -618,10 +623,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         // every cell at its final value, and a query must count each settle cell at its final
         // value, so they defer the seed to its own lap.
         let mut deferred: Vec<u32> = Vec::new();
-        let mut done = false;
+        let mut done = MODE == BOUNDED && *remaining == 0;
         // Slots drained in a row without a cell expanded.
         let mut idle = 0u64;
-        while live > 0 && !done {
+        while live > 0 && !(done && current > level_bucket) {
             let slot = (current & mask) as usize;
             let mut busy = false;
             while let Some(c) = buckets[slot].pop() {
@@ -751,7 +756,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             }
             // The heap pops in order of value, so a popped cell's value is final: no later
             // candidate exceeds it.
-            if (MODE == BOUNDED || MODE == QUERY) && self.repair.settled(c) {
+            if (MODE == BOUNDED || MODE == QUERY)
+                && self.repair.settled(c)
+                && (MODE == QUERY || self.lat.state[c] < self.repair.level)
+            {
                 break;
             }
             self.relax(c, |_, heap, q, v| {

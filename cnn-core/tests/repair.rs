@@ -266,12 +266,17 @@ proptest! {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(150))]
 
-    /// Bounded solves, repairs and their mix: the cells asked for hold their final values,
-    /// every other cell a lower bound, and a repair afterwards is exact again.
+    /// Bounded solves, repairs and their mix: the cells asked for, and the cells whose value
+    /// reaches the level, hold their final values, every other cell a lower bound below the
+    /// level, and a repair afterwards is exact again.
     #[test]
     fn bounded_solves_settle_what_they_are_asked_for(
         case in case_with(true),
         picks in prop::collection::vec(prop::collection::vec(any::<prop::sample::Index>(), 0..6), 8),
+        levels in prop::collection::vec(
+            prop_oneof![2 => Just(f64::INFINITY), 1 => Just(f64::NEG_INFINITY), 3 => 0.0f64..45.0],
+            8,
+        ),
     ) {
         let n: usize = case.shape.iter().product();
         let mut inputs = Inputs::new(&case);
@@ -289,9 +294,16 @@ proptest! {
             }
             let shape = field.state().shape().to_vec();
             let settle_at: Vec<IxDyn> = settle.iter().map(|&q| IxDyn(&unravel(q, &shape))).collect();
-            field.solve_until(&settle_at).unwrap();
+            let level = levels[k % levels.len()];
+            if level == f64::INFINITY {
+                field.solve_until(&settle_at).unwrap();
+            } else {
+                field.solve_above(level, &settle_at).unwrap();
+            }
             for (q, (a, b)) in field.state().iter().zip(fresh.state().iter()).enumerate() {
-                if settle.contains(&q) {
+                if b.abs() >= level || a.abs() >= level {
+                    prop_assert!(a == b, "cell {} at or above level {}: {} vs {}", q, level, a, b);
+                } else if settle.contains(&q) {
                     // Equal values (a robot's unreached cell may read 0 where a full solve
                     // writes −0).
                     prop_assert!(a == b, "settled cell {}: {} vs {}", q, a, b);
@@ -493,6 +505,14 @@ fn a_robot_that_moves_costs_a_few_cells() {
         field.solve_until(&[(0, 0), (0, cols)]),
         Err(CoreError::OutOfBounds { cell, .. }) if cell == vec![0, cols]
     ));
+    assert!(matches!(
+        field.solve_above(f64::NAN, &[]),
+        Err(CoreError::InvalidTolerance { what: "level", value, .. }) if value.is_nan()
+    ));
+    assert_eq!(
+        before,
+        field.state().iter().map(|x| x.abs()).collect::<Vec<_>>()
+    );
 }
 
 #[test]

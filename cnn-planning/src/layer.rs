@@ -1,6 +1,6 @@
 //! One diffusion field of a behaviour, built once per simulator and kept from tick to tick.
 
-use crate::behaviour::Inputs;
+use crate::behaviour::{Inputs, Reach};
 use crate::error::{Coord, PlanningError};
 use crate::field::{Diffusion, Field, FieldMode};
 use cnn_core::{ActiveSet, MaxPlusRule, Ordered, Repair, Stepper};
@@ -59,6 +59,15 @@ pub(crate) struct Layer {
     edits: Vec<(usize, f64, f64)>,
     /// Inputs edited since the last update.
     dirty: bool,
+    /// Where the field is read, as the behaviour last set it.
+    reach: Option<Reach>,
+    /// The reach's level changed since the last update.
+    level_moved: bool,
+    /// Cells whose inputs were edited since the last update (with repeats).
+    touched: Vec<usize>,
+    /// The template's offsets, `(row, col)`: a cell reads these neighbours.
+    offsets: Vec<(isize, isize)>,
+    rows: usize,
 }
 
 impl Layer {
@@ -87,6 +96,16 @@ impl Layer {
             scratch: Vec::new(),
             edits: Vec::new(),
             dirty: true,
+            reach: None,
+            level_moved: false,
+            touched: Vec::new(),
+            offsets: diffusion
+                .distances()
+                .offsets()
+                .iter()
+                .map(|o| (o[0], o[1]))
+                .collect(),
+            rows: diffusion.map().rows(),
         })
     }
 
@@ -141,10 +160,46 @@ impl Layer {
                 .any(|&(_, was, now)| kind != Kind::Gain || was == 0.0 || now == 0.0);
             for &(q, _, v) in &edits {
                 self.edit(q, v, kind)?;
+                self.touched.push(q);
             }
         }
         self.edits = edits;
+        let reach = inputs.reach_set();
+        if reach.map(|r| r.level) != self.reach.map(|r| r.level) {
+            // A lower level needs cells the last bounded solve did not settle.
+            self.level_moved = true;
+            self.dirty = true;
+        }
+        self.reach = reach;
         Ok(())
+    }
+
+    /// Whether every cell edited since the last update lies below `level` and away from the
+    /// cells at or above it: then the values at or above `level` and the cells that hold
+    /// them stay as they are. (A path that gives a cell its value runs through cells at
+    /// least as high, from a source; an edited cell below `level` with no neighbour at or
+    /// above it is on no such path, and cannot start one: its floor and held value are below
+    /// `level` too.)
+    fn edits_below(&self, level: f64) -> bool {
+        let state = self.state();
+        let input = |list: &[(usize, f64)], q: usize| {
+            list.binary_search_by_key(&q, |&(c, _)| c)
+                .map_or(f64::NEG_INFINITY, |k| list[k].1)
+        };
+        self.touched.iter().all(|&q| {
+            let (i, j) = (q / self.cols, q % self.cols);
+            input(&self.floor, q) < level
+                && input(&self.held, q) < level
+                && self.offsets.iter().all(|&(di, dj)| {
+                    let (r, c) = (i.wrapping_add_signed(di), j.wrapping_add_signed(dj));
+                    r >= self.rows || c >= self.cols || state[(r, c)].abs() < level
+                })
+        })
+    }
+
+    /// Where the field is read ([`Inputs::reach`]), `None` for everywhere.
+    pub(crate) fn reach(&self) -> Option<Reach> {
+        self.reach
     }
 
     fn edit(&mut self, q: usize, v: f64, kind: Kind) -> Result<(), PlanningError> {
@@ -177,29 +232,54 @@ impl Layer {
     /// repaired where only signs flipped (eq. 9's robots moving), or, in a tick where sources
     /// moved or cells opened or closed (robots as obstacles, eq. 14), solved afresh but only
     /// until every cell of `settle` (sorted flat positions on the map: the cells the robots
-    /// read) holds its final value. A moving obstacle changes the field in its whole shadow,
-    /// which a repair would have to follow; the robots only read the cells near them.
+    /// read), and every cell at or above the reach's level, holds its final value. A moving
+    /// obstacle changes the field in its whole shadow, which a repair would have to follow;
+    /// the robots only read the cells near them.
     ///
     /// # Errors
     /// Engine errors, which cells of the map never cause.
     pub(crate) fn update(&mut self, settle: &[usize]) -> Result<LayerUpdate, PlanningError> {
         let dirty = std::mem::take(&mut self.dirty);
         let sources_moved = std::mem::take(&mut self.sources_moved);
+        let level_moved = std::mem::take(&mut self.level_moved);
         match &mut self.solver {
-            Solver::Exact(o) => {
+            Solver::Exact(_) => {
+                // What to do: solve from nothing, solve down to a level (the reach's, or +∞ for
+                // the settle cells only), keep the state, or repair it.
+                let level = self.reach.map(|r| r.level).filter(|_| !self.first);
+                let same_reads = self.bounded && self.settled == settle;
+                let bound = match level {
+                    _ if self.from_scratch => None,
+                    // A field with a reach: solved down to its level, and only when an edit
+                    // comes near what is read.
+                    Some(level) => {
+                        let keep = same_reads && !level_moved && self.edits_below(level);
+                        (!keep).then_some(level)
+                    }
+                    None if sources_moved && !self.first => Some(f64::INFINITY),
+                    None => None,
+                };
+                let keep = !self.from_scratch
+                    && bound.is_none()
+                    && same_reads
+                    && (level.is_some() || !dirty);
+                let Solver::Exact(o) = &mut self.solver else {
+                    return Ok(LayerUpdate::default());
+                };
                 let repair = if self.from_scratch {
                     o.rule_mut();
                     o.repair()
-                } else if sources_moved && !self.first {
+                } else if let Some(level) = bound {
                     let cols = self.cols;
                     self.settle_at.clear();
                     self.settle_at
                         .extend(settle.iter().map(|&q| (q / cols, q % cols)));
                     // Solved first, so that an error leaves the records as they were.
-                    let repair = match o.solve_until(&self.settle_at) {
+                    let repair = match o.solve_above(level, &self.settle_at) {
                         Ok(repair) => repair,
                         Err(e) => {
-                            (self.dirty, self.sources_moved) = (dirty, sources_moved);
+                            (self.dirty, self.sources_moved, self.level_moved) =
+                                (dirty, sources_moved, level_moved);
                             return Err(e.into());
                         }
                     };
@@ -207,7 +287,7 @@ impl Layer {
                     self.settled.clear();
                     self.settled.extend_from_slice(settle);
                     repair
-                } else if self.bounded && !dirty && self.settled == settle {
+                } else if keep {
                     Repair::default()
                 } else {
                     // After a bounded solve this solves once from scratch, then repairs.
@@ -215,6 +295,7 @@ impl Layer {
                     o.repair()
                 };
                 self.first = false;
+                self.touched.clear();
                 Ok(LayerUpdate {
                     repair,
                     changed: dirty,

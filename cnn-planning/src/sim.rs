@@ -379,22 +379,39 @@ impl Simulator {
             changed |= update.changed;
             self.stats.layers.push(update);
         }
+        for layer in &self.layers {
+            if let Some(r) = layer.reach() {
+                let read_everywhere = self
+                    .layers
+                    .get(r.fallback)
+                    .is_some_and(|f| f.reach().is_none());
+                if !read_everywhere {
+                    return Err(PlanningError::Count {
+                        what: "reach fallback layer",
+                        value: r.fallback,
+                        why: "a reach falls back on another layer of the behaviour, one without a reach",
+                    });
+                }
+            }
+        }
         Ok(changed)
     }
 
     /// The cells of layer `k` the readout needs: every working robot's cell and its
-    /// neighbours, and the behaviour's watched cells and theirs.
+    /// neighbours (unless the layer has a reach: its level bounds what is read), and the
+    /// behaviour's watched cells and theirs.
     fn settle_set(&mut self, k: usize) {
         let map = self.diffusion.map();
         let cols = map.cols();
         let offsets = self.diffusion.distances().offsets();
         self.settle.clear();
         let watched = self.behaviour.watched(k);
+        let every = self.layers[k].reach().is_none();
         let robots = self
             .positions
             .iter()
             .zip(&self.working)
-            .filter(|(_, w)| **w)
+            .filter(|(_, w)| every && **w)
             .map(|(p, _)| p);
         for &(i, j) in robots.chain(&watched) {
             for o in offsets.iter() {
@@ -520,8 +537,17 @@ impl Simulator {
             else {
                 continue;
             };
+            let mut potential = self.layers[l].open_value(self.positions[i]);
+            // Below its reach a field is not read: the robot ascends the fallback layer.
+            let l = match self.layers[l].reach() {
+                Some(r) if potential < r.level => {
+                    potential = self.layers[r.fallback].open_value(self.positions[i]);
+                    r.fallback
+                }
+                _ => l,
+            };
             self.layer_of[i] = l;
-            self.potentials[i] = self.layers[l].open_value(self.positions[i]);
+            self.potentials[i] = potential;
             self.order.push(i);
         }
         let leader = self.behaviour.leader();

@@ -81,16 +81,23 @@ pub(in crate::ordered) struct Book<T> {
     /// The settle set's C-order positions, reused by every bounded solve and query.
     settle_cells: Vec<usize>,
     remaining: usize,
+    /// A bounded solve's level: it also runs until every cell at or above it is final.
+    pub(in crate::ordered) level: T,
+    /// Every cell that may hold a floor above 0 or be held (a superset, with repeats), so
+    /// that a bounded solve finds its sources without a scan of the lattice; `None` until
+    /// the first scan, and after [`Ordered::rule_mut`].
+    pub(in crate::ordered) sources: Option<Vec<u32>>,
     /// The open bits match the inputs before the pending edits.
     pub(in crate::ordered) open_valid: bool,
 }
 
 /// The parts of the book a queue run writes.
-pub(in crate::ordered) struct Bounds<'a> {
+pub(in crate::ordered) struct Bounds<'a, T> {
     pub touched: &'a mut Vec<u32>,
     pub written: &'a mut Vec<u32>,
     pub settle: &'a mut [u64],
     pub remaining: &'a mut usize,
+    pub level: T,
 }
 
 impl<T: Real> Book<T> {
@@ -114,16 +121,19 @@ impl<T: Real> Book<T> {
             settle_list: Vec::new(),
             settle_cells: Vec::new(),
             remaining: 0,
+            level: T::infinity(),
+            sources: None,
             open_valid: false,
         }
     }
 
-    pub(in crate::ordered) fn bounds(&mut self) -> Bounds<'_> {
+    pub(in crate::ordered) fn bounds(&mut self) -> Bounds<'_, T> {
         Bounds {
             touched: &mut self.touched,
             written: &mut self.written,
             settle: &mut self.settle,
             remaining: &mut self.remaining,
+            level: self.level,
         }
     }
 
@@ -199,6 +209,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         if self.floor_at(cell) != v {
             self.note(cell);
             self.lat.rule.floor_mut()[cell] = v;
+            self.note_source(cell);
         }
         Ok(())
     }
@@ -224,6 +235,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         }
         self.note(cell);
         self.lat.rule.fixed_mut()[cell] = value.is_some();
+        self.note_source(cell);
         self.refresh_open(cell);
         if let Some(v) = value {
             self.fresh_halo();
@@ -241,7 +253,8 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// This is the exact schedule with a stopping rule, as a shortest-path search stops at its
     /// goals: when the sources move every tick (a leader's slots, a moving goal), the cells a
     /// reader needs are near them and the rest of the lattice is never visited. Consecutive
-    /// bounded solves reset only the cells the previous one wrote.
+    /// bounded solves reset only the cells the previous one wrote. It is
+    /// [`Ordered::solve_above`] with no level.
     ///
     /// # Complexity
     /// O(N / 64) for the bookkeeping, a scan of the floors and held cells for the sources,
@@ -253,10 +266,57 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// [`CoreError::DimensionMismatch`] for an `IxDyn` index of another length); nothing is
     /// solved then.
     pub fn solve_until(&mut self, settle: &[D::Pattern]) -> Result<Repair, CoreError> {
-        self.on_flat(settle, |this, cells| this.solve_until_flat(cells))
+        self.on_flat(settle, |this, cells| {
+            this.solve_until_flat(cells, T::infinity())
+        })
     }
 
-    fn solve_until_flat(&mut self, settle: &[usize]) -> Repair {
+    /// Solves from the basal state like [`Ordered::solve_until`], until every cell of
+    /// `settle` and every cell whose final value (|x| under [`Output::Abs`]) is at least
+    /// `level` hold their final values. Every other cell holds a lower bound below `level`:
+    /// a cell that holds at least `level` holds its final value.
+    ///
+    /// A reader that needs the field only where it is high, near its sources, stops the solve
+    /// there, whatever else it reads: the cost is the cells above `level`, not the lattice.
+    /// `level` = +∞ is [`Ordered::solve_until`]; −∞ solves every cell.
+    ///
+    /// # Complexity
+    /// As [`Ordered::solve_until`], with the cells whose value is at least `level` or the
+    /// smallest final value in `settle`, whichever is lower.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidTolerance`] for a NaN `level`, or [`CoreError::OutOfBounds`] naming
+    /// the first index outside the lattice (or [`CoreError::DimensionMismatch`] for an
+    /// `IxDyn` index of another length); nothing is solved then.
+    ///
+    /// ```
+    /// use cnn_core::{Boundary, CloningTemplate, Execution, MaxPlusRule, Moore, Ordered};
+    /// use ndarray::Array2;
+    /// let a = CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { 0.0 } else { -1.0 })?;
+    /// let mut held = Array2::from_elem((50, 50), false);
+    /// held[(0, 0)] = true;
+    /// let rule = MaxPlusRule::new(&a, ndarray::Ix2(50, 50))?.with_fixed(held.view())?;
+    /// let mut x0 = Array2::zeros((50, 50));
+    /// x0[(0, 0)] = 100.0;
+    /// let mut field = Ordered::new(rule, x0, Boundary::Fixed(0.0), Execution::Serial)?;
+    /// field.solve_above(96.0, &[])?;
+    /// // Within Chebyshev distance 4 of the held cell: final; beyond it, never visited.
+    /// assert_eq!(field.state()[(4, 1)], 96.0);
+    /// assert_eq!(field.state()[(40, 40)], 0.0);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn solve_above(&mut self, level: T, settle: &[D::Pattern]) -> Result<Repair, CoreError> {
+        if level.is_nan() {
+            return Err(CoreError::InvalidTolerance {
+                what: "level",
+                value: level.to_f64(),
+                rule: "a number or an infinity, not NaN",
+            });
+        }
+        self.on_flat(settle, |this, cells| this.solve_until_flat(cells, level))
+    }
+
+    fn solve_until_flat(&mut self, settle: &[usize], level: T) -> Repair {
         let n = self.lat.state.len();
         let zero = T::zero();
         let abs = self.lat.rule.output() == Output::Abs;
@@ -311,25 +371,40 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         let mut held = std::mem::take(&mut self.repair.held);
         held.clear();
         let y0 = |x: T| if abs { x.abs() } else { x };
-        // Two plain scans: held cells (when there are any), then floors on open cells.
-        if let Some(fixed) = &self.lat.rule.fixed {
-            for (q, _) in fixed.iter().enumerate().filter(|(_, f)| **f) {
+        // Held cells, then floors on open cells, in C order, from the list of cells that may
+        // be sources (one scan of the lattice the first time).
+        let mut sources = self.repair.sources.take().unwrap_or_else(|| {
+            let rule = &self.lat.rule;
+            let held = rule.fixed.iter().flat_map(|f| f.iter().enumerate());
+            let floors = rule.floor.iter().flat_map(|v| v.iter().enumerate());
+            held.filter(|(_, f)| **f)
+                .map(|(q, _)| q as u32)
+                .chain(floors.filter(|(_, v)| **v > zero).map(|(q, _)| q as u32))
+                .collect()
+        });
+        sources.sort_unstable();
+        sources.dedup();
+        sources.retain(|&q| self.held_at(q as usize) || self.floor_at(q as usize) > zero);
+        for &c in &sources {
+            let q = c as usize;
+            if self.held_at(q) {
                 let x = self.lat.state[q];
                 if y0(x) > zero {
-                    held.push((q as u32, x));
+                    held.push((c, x));
                     self.lat.state[q] = y0(x);
-                    self.seeds.push(q as u32);
+                    self.seeds.push(c);
                 }
             }
         }
-        if let Some(floor) = &self.lat.rule.floor {
-            for (q, &v) in floor.iter().enumerate() {
-                if v > zero && bit(&self.open, q) {
-                    self.lat.state[q] = v;
-                    self.seeds.push(q as u32);
-                }
+        for &c in &sources {
+            let q = c as usize;
+            let v = self.floor_at(q);
+            if v > zero && bit(&self.open, q) {
+                self.lat.state[q] = v;
+                self.seeds.push(c);
             }
         }
+        self.repair.sources = Some(sources);
         for k in 0..self.border.len() {
             let q = self.border[k] as usize;
             if bit(&self.open, q) {
@@ -352,8 +427,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             .iter()
             .map(|&c| self.lat.state[c as usize])
             .fold(T::neg_infinity(), |m, v| if v > m { v } else { m });
-        if remaining > 0 && !self.seeds.is_empty() {
+        if (remaining > 0 || level <= top) && !self.seeds.is_empty() {
+            self.repair.level = level;
             self.run_queue::<{ super::BOUNDED }>(top);
+            self.repair.level = T::infinity();
         }
         // 5. The halo, the signs and the marks, on the written cells only.
         let written = std::mem::take(&mut self.repair.written);
@@ -751,6 +828,13 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             self.lat.halo.data[p] = value;
         } else {
             self.lat.halo.set(q, value, &mut self.scratch);
+        }
+    }
+
+    /// Keeps the list of possible sources, once there is one, a superset after an edit.
+    fn note_source(&mut self, cell: usize) {
+        if let Some(sources) = &mut self.repair.sources {
+            sources.push(cell as u32);
         }
     }
 

@@ -74,16 +74,39 @@ pub struct FormationReport {
 /// Slots that fall off the map, on an obstacle, out of the goal's reach or out of the leader's
 /// sight are moved to the nearest cell that can hold them (the robots change their
 /// configuration where the formation cannot be kept, fig. 7c), or dropped if none is near;
-/// the report says which, per slot, and what became of every follower.
+/// the report says which, per slot, and what became of every follower. Placing the slots is
+/// the one thing here that is not a field: a look along lines of sight and a scan of the
+/// cells around each slot, which grows with the formation, not with the map.
+///
+/// **Gathering.** A follower farther than the *reach* from every slot (by path, through free
+/// cells that hold no robot) ascends the leader's field instead, towards the goal, until it
+/// comes within reach ([`Inputs::reach`]): the formation's field is read only near the
+/// formation. That is what makes a tick cheap on a large map: the slots move with the leader
+/// every tick, and their field is solved each tick only down to the reach, not out to the
+/// farthest follower. Within the reach the field is eq. 15's, exact. The default reach is
+/// 32 steps plus twice the largest slot distance; [`InFormation::with_reach`] sets it, and
+/// `f64::INFINITY` turns gathering off (the paper's rule everywhere, and a solve out to the
+/// farthest follower every tick while the leader moves).
+///
+/// # Cost of a tick
+/// The leader's field (eqs. 8–10) is repaired where robots moved: about the robots' moves.
+/// The followers' field is solved from its slots down to the reach while the leader moves or
+/// robots move: the cells within the reach of the formation, O(reach²) on open ground,
+/// independent of the map's size; a tick where nothing moves costs nothing. Placing the slots
+/// costs O(F · (extent + 2)²) for F followers. So a tick grows with the team and the reach,
+/// not with the map.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InFormation {
     goal: Coord,
     formation: Formation,
     epsilon: f64,
+    reach: Option<f64>,
     leader: Option<usize>,
     heading: (isize, isize),
     slots: Vec<SlotReport>,
     dists: Vec<f64>,
+    /// The leader's cell, its heading and the number of followers the slots were placed for.
+    placed_for: Option<(Coord, (isize, isize), usize)>,
     /// Per tick: whether every follower was on a slot or every slot held a follower.
     formed: Vec<bool>,
 }
@@ -95,12 +118,27 @@ impl InFormation {
             goal,
             formation,
             epsilon,
+            reach: None,
             leader: None,
             heading: (-1, 0),
             slots: Vec::new(),
             dists: Vec::new(),
+            placed_for: None,
             formed: Vec::new(),
         }
+    }
+
+    /// The reach of the formation's field: how far from the slots, by path, a follower ascends
+    /// it rather than the leader's field (see the type's notes). Checked with the behaviour:
+    /// it must be > 0 (`f64::INFINITY` for no gathering).
+    pub fn with_reach(mut self, reach: f64) -> Self {
+        self.reach = Some(reach);
+        self
+    }
+
+    /// The reach, `step` being the smallest step's cost.
+    fn reach_for(&self, step: f64) -> f64 {
+        self.reach.unwrap_or(step * super::GATHER_STEPS)
     }
 
     fn followers(&self, world: &World<'_>) -> Vec<usize> {
@@ -109,9 +147,16 @@ impl InFormation {
             .collect()
     }
 
-    /// Places the slots around the leader at `at`.
+    /// Places the slots around the leader at `at`, unless they stand already for the same
+    /// leader cell, heading and team (the map and the goal's field, which say where a slot can
+    /// go, change only when a robot stops working, and that changes the team).
     fn place(&mut self, world: &World<'_>, at: Coord) {
         let count = self.followers(world).len();
+        let key = (at, self.heading, count);
+        if self.placed_for == Some(key) {
+            return;
+        }
+        self.placed_for = Some(key);
         let ideal = self.formation.ideal_slots(at, self.heading, count);
         let map = world.map();
         let extent = ideal
@@ -247,6 +292,7 @@ impl Behaviour for InFormation {
     fn check(&self, world: &World<'_>) -> Result<(), PlanningError> {
         check_free(world, "goal", self.goal)?;
         let followers = world.robots().len().saturating_sub(1);
+        super::check_reach(self.reach)?;
         if let Formation::Custom(offsets) = &self.formation {
             if offsets.is_empty() && followers > 0 {
                 return Err(PlanningError::Formation {
@@ -300,14 +346,22 @@ impl Behaviour for InFormation {
         }
         let Some(l) = self.leader else {
             self.slots.clear();
+            self.placed_for = None;
             return Ok(());
         };
         self.place(world, world.robots()[l]);
         let g = world.g();
+        let mut lowest = g;
         for (slot, &d) in self.slots.iter().zip(&self.dists) {
             if let Some(c) = slot.cell {
-                inputs.floor(c, g - self.epsilon * d)?;
+                let v = g - self.epsilon * d;
+                inputs.floor(c, v)?;
+                lowest = lowest.min(v);
             }
+        }
+        let reach = self.reach_for(world.diffusion().distances().min_step());
+        if reach.is_finite() {
+            inputs.reach(lowest - reach, 0)?;
         }
         Ok(())
     }

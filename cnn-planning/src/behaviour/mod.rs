@@ -161,6 +161,17 @@ pub struct Inputs {
     gain: Vec<(Coord, f64)>,
     floor: Vec<(Coord, f64)>,
     held: Vec<(Coord, f64)>,
+    reach: Option<Reach>,
+}
+
+/// How far a field is read: robots ascend it where their own value is at least `level`,
+/// and ascend layer `fallback` elsewhere (see [`Inputs::reach`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reach {
+    /// The lowest value read.
+    pub level: f64,
+    /// The layer robots below it ascend.
+    pub fallback: usize,
 }
 
 impl Inputs {
@@ -172,6 +183,7 @@ impl Inputs {
             gain: Vec::new(),
             floor: Vec::new(),
             held: Vec::new(),
+            reach: None,
         }
     }
 
@@ -179,6 +191,11 @@ impl Inputs {
         self.gain.clear();
         self.floor.clear();
         self.held.clear();
+        self.reach = None;
+    }
+
+    pub(crate) fn reach_set(&self) -> Option<Reach> {
+        self.reach
     }
 
     pub(crate) fn helds(&self) -> &[(Coord, f64)] {
@@ -265,6 +282,34 @@ impl Inputs {
             });
         }
         self.held.push((cell, value));
+        Ok(())
+    }
+
+    /// Limits where the field is read: a robot ascends it only where its own value (what the
+    /// engine's rule gives its cell) is at least `level`; a robot below `level` ascends layer
+    /// `fallback` instead, which must be another layer, read everywhere (one without a reach
+    /// of its own). The rule is the behaviour's: it holds alike in every
+    /// [`crate::FieldMode`].
+    ///
+    /// What it buys is speed. A field whose sources move every tick (a formation's slots, a
+    /// moving goal) is then solved each tick only down to `level`
+    /// ([`cnn_core::Ordered::solve_above`]): the cells near its sources, not the whole
+    /// region out to the farthest robot. Every value at or above `level` is exact, every
+    /// value below it a lower bound, and a robot's own value is at or above `level` in the
+    /// bounded field exactly when it is in the exact one, so the runs are identical to
+    /// [`crate::FieldMode::FromScratch`]'s.
+    ///
+    /// # Errors
+    /// [`PlanningError::Setting`] for a `level` that is NaN.
+    pub fn reach(&mut self, level: f64, fallback: usize) -> Result<(), PlanningError> {
+        if level.is_nan() {
+            return Err(PlanningError::Setting {
+                what: "reach level",
+                value: level,
+                why: "the level of a reach must be a number",
+            });
+        }
+        self.reach = Some(Reach { level, fallback });
         Ok(())
     }
 
@@ -365,7 +410,9 @@ pub trait Behaviour: std::fmt::Debug {
     }
 
     /// Writes the inputs of field `layer` for this tick. A behaviour whose goal moves by
-    /// itself moves it here, in the call for layer 0, at ticks ≥ 1.
+    /// itself moves it here, at ticks ≥ 1, in the call for the first layer that depends on
+    /// the goal ([`Surround`]: the field of eqs. 13–14, after the evading goal has read its
+    /// own field).
     ///
     /// # Errors
     /// A [`PlanningError`] from [`Inputs`].
@@ -472,6 +519,22 @@ impl<B: Behaviour + ?Sized> Behaviour for Box<B> {
     }
     fn report(&self, world: &World<'_>, report: &mut RunReport) {
         (**self).report(world, report)
+    }
+}
+
+/// The default reach of a field whose sources move, in steps beyond its sources (see
+/// [`Inputs::reach`]).
+pub(crate) const GATHER_STEPS: f64 = 32.0;
+
+/// Checks a behaviour's reach setting: > 0, or +∞ for none.
+pub(crate) fn check_reach(reach: Option<f64>) -> Result<(), PlanningError> {
+    match reach {
+        Some(r) if r.is_nan() || r <= 0.0 => Err(PlanningError::Setting {
+            what: "reach",
+            value: r,
+            why: "the reach must be > 0 (infinity for none)",
+        }),
+        _ => Ok(()),
     }
 }
 

@@ -29,16 +29,39 @@ pub enum GoalMotion {
 ///   taken from the engine's [`Moore`] offsets (eq. 13);
 /// - u = 1 free, 0 on obstacles, robots and the goal itself (eq. 14).
 ///
-/// An evading goal reads a second field (layer 0), with v = G on every robot, to find the
-/// neighbour farthest from them; the robots then ascend layer 1. A robot has reached the goal
-/// when it is in N_r(goal).
+/// An evading goal reads a field of its own (layer 0), with v = G on every robot, to find the
+/// neighbour farthest from them; the robots then ascend the field of eqs. 13–14 (layer 1, or
+/// layer 0 for a scripted goal). A robot has reached the goal when it is in N_r(goal).
+///
+/// **Gathering.** A robot farther than the *reach* from N_r(goal) (by path, through free cells
+/// that hold no robot) ascends a gathering field instead (the last layer, which is also
+/// [`Behaviour::goal_layer`]): eq. 13 around an *anchor*, the goal's cell when the field was
+/// last moved, with the robots at u = −1 as in eq. 9. The anchor follows the goal once the
+/// goal is more than a quarter of the reach from N_r(anchor). A far robot so heads for where
+/// the goal was, a few cells from where it is, until it comes within reach. That is what makes
+/// a tick cheap on a large map: the field of eqs. 13–14 moves with the goal and changes with
+/// every robot's move, and it is solved each tick only down to the reach, not out to the
+/// farthest robot ([`Inputs::reach`]); within the reach it is exact. The default reach is 32
+/// steps; [`Surround::with_reach`] sets it (`f64::INFINITY`: the paper's rule everywhere).
+///
+/// # Cost of a tick
+/// The evading goal's field is solved from the robots until the goal's neighbourhood is
+/// final: the cells nearer to some robot than the goal is to the nearest, small once the
+/// robots are near. The field of eqs. 13–14 is solved down to the reach: O(reach²) cells on
+/// open ground. The gathering field is repaired where robots moved (sign flips, a few cells),
+/// and solved again, once, when its anchor moves. So a tick grows with the team and the
+/// reach, not with the map, apart from the rare moves of the anchor.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Surround {
     goal: Coord,
     motion: GoalMotion,
     radius: usize,
+    reach: Option<f64>,
+    anchor: Coord,
     script: usize,
     moved: bool,
+    /// The evading goal moves this tick: its field is read.
+    evades: bool,
 }
 
 impl Surround {
@@ -48,13 +71,56 @@ impl Surround {
             goal,
             motion,
             radius,
+            reach: None,
+            anchor: goal,
             script: 0,
             moved: false,
+            evades: false,
         }
     }
 
+    /// The reach of the field of eqs. 13–14: how far from N_r(goal), by path, a robot ascends
+    /// it rather than the gathering field. Checked with the behaviour: it must be > 0
+    /// (`f64::INFINITY` for no gathering).
+    pub fn with_reach(mut self, reach: f64) -> Self {
+        self.reach = Some(reach);
+        self
+    }
+
+    /// The field of eqs. 13–14.
     fn main(&self) -> usize {
+        self.layers() - 2
+    }
+
+    /// The gathering field.
+    fn gather(&self) -> usize {
         self.layers() - 1
+    }
+
+    fn reach_of(&self, world: &World<'_>) -> f64 {
+        let step = world.diffusion().distances().min_step();
+        self.reach.unwrap_or(step * super::GATHER_STEPS)
+    }
+
+    /// v = G on the free cells of N_r(centre) but the centre (eq. 13).
+    fn ring(
+        &self,
+        world: &World<'_>,
+        centre: Coord,
+        inputs: &mut Inputs,
+    ) -> Result<(), PlanningError> {
+        let map = world.map();
+        let offsets = Moore(self.radius).offsets(2)?;
+        for o in offsets.iter() {
+            let cell = (
+                centre.0.wrapping_add_signed(o[0]),
+                centre.1.wrapping_add_signed(o[1]),
+            );
+            if o != [0, 0] && map.is_free(cell) {
+                inputs.floor(cell, world.g())?;
+            }
+        }
+        Ok(())
     }
 
     /// Moves the goal, at ticks ≥ 1, by its motion.
@@ -94,8 +160,8 @@ impl Surround {
 impl Behaviour for Surround {
     fn layers(&self) -> usize {
         match self.motion {
-            GoalMotion::Scripted { .. } => 1,
-            GoalMotion::Evading { .. } => 2,
+            GoalMotion::Scripted { .. } => 2,
+            GoalMotion::Evading { .. } => 3,
         }
     }
 
@@ -104,11 +170,12 @@ impl Behaviour for Surround {
     }
 
     fn goal_layer(&self) -> usize {
-        self.main()
+        self.gather()
     }
 
     fn check(&self, world: &World<'_>) -> Result<(), PlanningError> {
         check_free(world, "goal", self.goal)?;
+        super::check_reach(self.reach)?;
         if self.radius == 0 {
             return Err(PlanningError::Setting {
                 what: "radius",
@@ -150,31 +217,37 @@ impl Behaviour for Surround {
         inputs: &mut Inputs,
     ) -> Result<(), PlanningError> {
         if layer < self.main() {
-            // The evading goal's field: distance to the nearest robot.
+            // The evading goal's field: distance to the nearest robot, read on the ticks the
+            // goal moves.
+            let t = world.tick();
+            self.evades =
+                matches!(self.motion, GoalMotion::Evading { every } if t > 0 && t % every == 0);
             for &p in world.robots() {
                 inputs.floor(p, world.g())?;
             }
             return Ok(());
         }
-        self.step_goal(world);
-        inputs.robots_as_obstacles(world)?;
-        inputs.occupy(self.goal, Occupancy::Obstacle)?;
-        let map = world.map();
-        let offsets = Moore(self.radius).offsets(2)?;
-        for o in offsets.iter() {
-            let cell = (
-                self.goal.0.wrapping_add_signed(o[0]),
-                self.goal.1.wrapping_add_signed(o[1]),
-            );
-            if o != [0, 0] && map.is_free(cell) {
-                inputs.floor(cell, world.g())?;
+        let reach = self.reach_of(world);
+        if layer == self.main() {
+            self.step_goal(world);
+            inputs.robots_as_obstacles(world)?;
+            inputs.occupy(self.goal, Occupancy::Obstacle)?;
+            if reach.is_finite() {
+                inputs.reach(world.g() - reach, self.gather())?;
             }
+            return self.ring(world, self.goal, inputs);
         }
-        Ok(())
+        // The gathering field, still as it was last tick: how far the goal is from N_r(anchor).
+        let apart = world.path_length(self.gather(), self.goal);
+        if world.tick() > 0 && apart.is_none_or(|d| d > reach / 4.0) {
+            self.anchor = self.goal;
+        }
+        inputs.robots_as_minus_one(world)?;
+        self.ring(world, self.anchor, inputs)
     }
 
     fn watched(&self, layer: usize) -> Vec<Coord> {
-        if layer < self.main() {
+        if layer < self.main() && self.evades {
             vec![self.goal]
         } else {
             Vec::new()

@@ -13,12 +13,25 @@ use crate::sim::RunReport;
 ///
 /// A robot has reached the swarm when the leader is on the goal and the robot is joined to the
 /// leader through 8-adjacent robots. If the leader stops working, the next shortest path leads.
-#[derive(Debug, Clone, PartialEq, Eq)]
+///
+/// **Gathering.** A follower farther than the *reach* from the cell behind the leader (by
+/// path) ascends the leader's field instead, towards the goal, until it comes within reach
+/// ([`Inputs::reach`]), so that the followers' field, whose source moves with the leader, is
+/// solved each tick only near the leader. The default reach is 32 steps;
+/// [`Swarm::with_reach`] sets it (`f64::INFINITY`: the paper's rule everywhere).
+///
+/// # Cost of a tick
+/// The leader's field is repaired where robots moved, about the robots' moves. While the
+/// leader moves, the followers' field is solved down to the reach: O(reach²) cells on open
+/// ground, whatever the map's size; after that it is repaired, and a follower's move only
+/// flips the sign of two cells (eq. 9). So a tick grows with the team, not with the map.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Swarm {
     goal: Coord,
     /// The leader's field: the common goal's.
     towards: CommonGoal,
     ahead: usize,
+    reach: Option<f64>,
     leader: Option<usize>,
     behind: Option<Coord>,
 }
@@ -30,9 +43,18 @@ impl Swarm {
             goal,
             towards: CommonGoal::new(goal),
             ahead,
+            reach: None,
             leader: None,
             behind: None,
         }
+    }
+
+    /// The reach of the followers' field: how far from the cell behind the leader, by path, a
+    /// follower ascends it rather than the leader's field. Checked with the behaviour: it
+    /// must be > 0 (`f64::INFINITY` for no gathering).
+    pub fn with_reach(mut self, reach: f64) -> Self {
+        self.reach = Some(reach);
+        self
     }
 }
 
@@ -46,7 +68,8 @@ impl Behaviour for Swarm {
     }
 
     fn check(&self, world: &World<'_>) -> Result<(), PlanningError> {
-        check_free(world, "goal", self.goal)
+        check_free(world, "goal", self.goal)?;
+        super::check_reach(self.reach)
     }
 
     fn inputs(
@@ -67,6 +90,11 @@ impl Behaviour for Swarm {
         let at = world.robots()[l];
         for &cell in world.ascent(0, at, self.ahead).iter().skip(1) {
             inputs.occupy(cell, Occupancy::Obstacle)?;
+        }
+        let step = world.diffusion().distances().min_step();
+        let reach = self.reach.unwrap_or(step * super::GATHER_STEPS);
+        if reach.is_finite() {
+            inputs.reach(world.g() - reach, 0)?;
         }
         inputs.floor(self.behind.unwrap_or(at), world.g())
     }
