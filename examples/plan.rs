@@ -4,22 +4,27 @@
 //! ```text
 //! cargo run --release --example plan -- MAP.map --robots N --seed S \
 //!     --behaviour goal|swarm|surround|chain|triangle|diamond|line --goal ROW,COL \
-//!     --rule moving-ai|paper --csv OUT.csv [--gif OUT.gif] [--max-ticks T] [--scen FILE.scen]
+//!     --rule moving-ai|paper --csv OUT.csv [--gif OUT.gif] [--max-ticks T] [--scen FILE.scen] \
+//!     [--reach STEPS]
 //! ```
 //!
 //! Robots start on random free cells from which the goal can be reached (`--seed`), or on the
 //! starts of the first N rows of a `.scen` file (`--scen`). The run shows its progress on
-//! stderr; its last stdout line is exactly `ticks T, reached R/N, collisions C`, the
-//! collisions counted from the trajectories. Bad arguments or files give one line on stderr
-//! and exit code 2; no output file is left half-written.
+//! stderr, and at the end what became of the robots that did not reach their aim (and, for a
+//! formation, of every follower); its last stdout line is exactly
+//! `ticks T, reached R/N, collisions C`, the collisions counted from the trajectories.
+//!
+//! Exit codes: 0 when every robot reached its aim, 1 when some did not (the files are still
+//! written), 2 for bad arguments or files (one line on stderr; no output file is left
+//! half-written).
 
 mod common;
 
 use clap::Parser;
 use cnn::planning::{
-    Behaviour, CommonGoal, Coord, Diffusion, Formation, GoalMotion, GridMap, InFormation, Outcome,
-    SimConfig, Simulator, Surround, Swarm, count_collisions, random_starts, read_scenarios,
-    scenario_starts,
+    Behaviour, CommonGoal, Coord, Diffusion, FollowerFate, Formation, GoalMotion, GridMap,
+    InFormation, Outcome, RobotReport, RunReport, SimConfig, Simulator, Surround, Swarm,
+    count_collisions, random_starts, read_scenarios, scenario_starts,
 };
 use cnn::render;
 use cnn::templates::{CellSize, DistanceTemplate, Metric};
@@ -71,6 +76,12 @@ struct Args {
     /// The longest run (default: one tick per free cell, at least 1000).
     #[arg(long, value_name = "T", value_parser = at_least_one, allow_negative_numbers = true)]
     max_ticks: Option<usize>,
+    /// swarm, surround and formations: how far from the moving field's sources, in steps,
+    /// robots ascend it; farther away they gather on a static field (default 32; `inf` for
+    /// the paper's rule everywhere, which solves the field out to the farthest robot every
+    /// tick).
+    #[arg(long, value_name = "STEPS", allow_negative_numbers = true)]
+    reach: Option<f64>,
 }
 
 fn at_least_one(v: &str) -> Result<usize, String> {
@@ -92,7 +103,8 @@ fn main() -> ExitCode {
         Err(code) => return code,
     };
     match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
         Err(e) => {
             eprintln!("plan: {e}");
             ExitCode::from(2)
@@ -100,7 +112,8 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(args: &Args) -> Result<(), String> {
+/// Runs the planner; whether every robot reached its aim.
+fn run(args: &Args) -> Result<bool, String> {
     common::check_outputs(&[("--csv", &args.csv), ("--gif", &args.gif)])?;
     let map = GridMap::from_file(&args.map).map_err(|e| e.to_string())?;
     let mut config = match args.rule.as_deref() {
@@ -135,24 +148,45 @@ fn run(args: &Args) -> Result<(), String> {
     };
     let followers = args.robots.saturating_sub(1) as f64;
     let epsilon = 0.5 / (followers + 1.0);
+    if args.reach.is_some() && args.behaviour == "goal" {
+        return Err("--reach is for swarm, surround and the formations, not goal".into());
+    }
+    if let Some(r) = args.reach.filter(|r| r.is_nan() || *r <= 0.0) {
+        return Err(format!(
+            "--reach {r}: must be > 0 (inf for the paper's rule everywhere)"
+        ));
+    }
+    let formation = |shape: Formation| {
+        let f = InFormation::new(goal, shape, epsilon);
+        Box::new(match args.reach {
+            Some(r) => f.with_reach(r),
+            None => f,
+        })
+    };
     let behaviour: Box<dyn Behaviour> = match args.behaviour.as_str() {
         "goal" => Box::new(CommonGoal::new(goal)),
-        "swarm" => Box::new(Swarm::new(goal, 3)),
+        "swarm" => {
+            let s = Swarm::new(goal, 3);
+            Box::new(match args.reach {
+                Some(r) => s.with_reach(r),
+                None => s,
+            })
+        }
         "surround" => {
             // N_r must have room for the team: the smallest r with (2r + 1)² − 1 ≥ N.
             let radius = (1..)
                 .find(|r| (2 * r + 1) * (2 * r + 1) > args.robots)
                 .unwrap_or(1);
-            Box::new(Surround::new(
-                goal,
-                GoalMotion::Evading { every: 2 },
-                radius,
-            ))
+            let s = Surround::new(goal, GoalMotion::Evading { every: 2 }, radius);
+            Box::new(match args.reach {
+                Some(r) => s.with_reach(r),
+                None => s,
+            })
         }
-        "chain" => Box::new(InFormation::new(goal, Formation::Chain, epsilon)),
-        "triangle" => Box::new(InFormation::new(goal, Formation::Triangle, epsilon)),
-        "diamond" => Box::new(InFormation::new(goal, Formation::Diamond, epsilon)),
-        "line" => Box::new(InFormation::new(goal, Formation::Line, epsilon)),
+        "chain" => formation(Formation::Chain),
+        "triangle" => formation(Formation::Triangle),
+        "diamond" => formation(Formation::Diamond),
+        "line" => formation(Formation::Line),
         other => {
             return Err(format!(
                 "--behaviour is goal, swarm, surround, chain, triangle, diamond or line, not {other:?}"
@@ -199,25 +233,14 @@ fn run(args: &Args) -> Result<(), String> {
         elapsed,
         1e6 * elapsed / report.steps.max(1) as f64
     );
-    if let Some(f) = &report.formation {
-        let moved = f
-            .slots
-            .iter()
-            .filter(|s| s.problem.is_some() && s.cell.is_some());
-        let dropped = f.slots.iter().filter(|s| s.cell.is_none()).count();
-        println!(
-            "formation: {} slots, {} moved off their ideal cell, {} dropped; error {:.3}",
-            f.slots.len(),
-            moved.count(),
-            dropped,
-            report.formation_error.unwrap_or(f64::NAN)
+    if report.outcome == Outcome::TickLimit {
+        eprintln!(
+            "plan: the run reached its tick limit ({}) with robots still moving: raise it with \
+             --max-ticks",
+            sim.config().max_ticks
         );
-        for (robot, fate) in &f.followers {
-            if !matches!(fate, cnn::planning::FollowerFate::InSlot { .. }) {
-                println!("  robot {robot}: {fate:?}");
-            }
-        }
     }
+    print_fates(&report);
     if let Some(path) = &args.csv {
         render::write_atomically(path, |out| sim.write_csv(out)).map_err(|e| e.to_string())?;
     }
@@ -233,7 +256,71 @@ fn run(args: &Args) -> Result<(), String> {
         robots.len(),
         vertex + swap
     );
-    Ok(())
+    Ok(report.reached() == robots.len())
+}
+
+/// What became of the robots, on stderr: how many reached their aim and why the others did
+/// not; for a formation, the slots and every follower's fate.
+fn print_fates(report: &RunReport) {
+    let count = |f: &dyn Fn(&RobotReport) -> bool| report.robots.iter().filter(|r| f(r)).count();
+    let missed = |r: &RobotReport| !r.reached;
+    let timed_out = report.outcome == Outcome::TickLimit;
+    let other = |r: &RobotReport| missed(r) && !r.unreachable && !r.walled_off && !r.failed;
+    eprintln!(
+        "plan: robots: {} reached; not reached: {} unreachable, {} walled off by other robots, \
+         {} failed, {} {} ({} of them beyond the reach)",
+        report.reached(),
+        count(&|r| missed(r) && r.unreachable),
+        count(&|r| missed(r) && !r.unreachable && r.walled_off),
+        count(&|r| missed(r) && !r.unreachable && !r.walled_off && r.failed),
+        count(&other),
+        if timed_out { "timed out" } else { "stuck" },
+        count(&|r| other(r) && r.beyond_reach),
+    );
+    if count(&|r| other(r) && r.beyond_reach) > 0 {
+        eprintln!(
+            "plan: robots beyond the reach gather on a static field and may wait behind others; \
+             a larger --reach (inf: the paper's rule everywhere) lets them find the way round"
+        );
+    }
+    let Some(f) = &report.formation else { return };
+    let placed = f.slots.iter().filter(|s| s.cell.is_some()).count();
+    let moved = f
+        .slots
+        .iter()
+        .filter(|s| s.problem.is_some() && s.cell.is_some())
+        .count();
+    let fate =
+        |want: fn(&FollowerFate) -> bool| f.followers.iter().filter(|(_, x)| want(x)).count();
+    let replaced = f
+        .followers
+        .iter()
+        .filter(
+            |(_, x)| matches!(x, FollowerFate::InSlot { slot } if f.slots[*slot].problem.is_some()),
+        )
+        .count();
+    eprintln!(
+        "plan: formation: {} slots, {} moved off their ideal cell, {} dropped; error {:.3}",
+        f.slots.len(),
+        moved,
+        f.slots.len() - placed,
+        report.formation_error.unwrap_or(f64::NAN)
+    );
+    eprintln!(
+        "plan: followers: {} in slot, {} re-placed, {} no slot, {} unreachable, {} walled off, \
+         {} timed out, {} stuck, {} failed",
+        fate(|x| matches!(x, FollowerFate::InSlot { .. })) - replaced,
+        replaced,
+        fate(|x| *x == FollowerFate::NoSlot),
+        fate(|x| *x == FollowerFate::Unreachable),
+        fate(|x| *x == FollowerFate::WalledOff),
+        fate(|x| *x == FollowerFate::TimedOut),
+        fate(|x| *x == FollowerFate::Stuck),
+        fate(|x| *x == FollowerFate::Failed),
+    );
+    if let Some(t) = report.time_to_form {
+        eprintln!("plan: formed from tick {t} on");
+    }
 }
 
 /// The free cell nearest the centre of the map (Euclidean; ties by row, then column).

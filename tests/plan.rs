@@ -66,6 +66,45 @@ fn a_run_ends_with_its_summary_line_and_writes_every_tick() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// Exit code 0 when every robot reached its aim, 1 when some did not, with what became of them
+/// on stderr; the reached count read from the last line decides which.
+#[test]
+fn the_exit_code_says_whether_every_robot_reached_its_aim() {
+    for (behaviour, robots, code) in [("goal", "10", 0), ("line", "30", 1)] {
+        let out = example("plan")
+            .args([
+                &map(),
+                "--robots",
+                robots,
+                "--seed",
+                "4",
+                "--behaviour",
+                behaviour,
+            ])
+            .output()
+            .unwrap();
+        let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+        let last = stdout.lines().last().unwrap();
+        let reached = last
+            .split(", ")
+            .nth(1)
+            .unwrap()
+            .strip_prefix("reached ")
+            .unwrap();
+        let (r, n) = reached.split_once('/').unwrap();
+        let all = r == n;
+        assert_eq!(all, code == 0, "{behaviour}: {last}");
+        assert_eq!(out.status.code(), Some(code), "{behaviour}: {stderr}");
+        assert!(
+            stderr.contains(&format!("plan: robots: {r} reached")),
+            "{stderr}"
+        );
+        if behaviour == "line" {
+            assert!(stderr.contains("plan: followers: "), "{stderr}");
+        }
+    }
+}
+
 #[test]
 fn robots_can_start_on_a_scenario_files_starts() {
     let scen = format!(
@@ -97,6 +136,22 @@ fn robots_can_start_on_a_scenario_files_starts() {
 #[test]
 fn bad_arguments_and_files_get_one_line_and_exit_2() {
     refused(&example("plan").output().unwrap(), "<MAP.map>");
+    for reach in ["0", "-1", "nan"] {
+        refused(
+            &example("plan")
+                .args([&map(), "--behaviour", "line", "--reach", reach])
+                .output()
+                .unwrap(),
+            "--reach",
+        );
+    }
+    refused(
+        &example("plan")
+            .args([&map(), "--behaviour", "goal", "--reach", "5"])
+            .output()
+            .unwrap(),
+        "--reach",
+    );
     refused(
         &example("plan").arg("no-such.map").output().unwrap(),
         "no-such.map",

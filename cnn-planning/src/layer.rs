@@ -253,7 +253,10 @@ impl Layer {
                     // A field with a reach: solved down to its level, and only when an edit
                     // comes near what is read.
                     Some(level) => {
-                        let keep = same_reads && !level_moved && self.edits_below(level);
+                        let keep = same_reads
+                            && !level_moved
+                            && settle.is_empty()
+                            && self.edits_below(level);
                         (!keep).then_some(level)
                     }
                     None if sources_moved && !self.first => Some(f64::INFINITY),

@@ -140,6 +140,14 @@ pub struct RobotReport {
     /// Whether the goal could not be reached from its start (layer [`Behaviour::goal_layer`]
     /// read 0 there at tick 0), so it never set off towards it.
     pub unreachable: bool,
+    /// Whether, at the end, it has not reached its aim and cannot: the other robots wall off
+    /// every free cell of it (for behaviours whose robots are obstacles to each other, eqs.
+    /// 12 and 14: the surrounded goal's N_r, a formation's free slots).
+    pub walled_off: bool,
+    /// Whether, in the last tick, it was beyond the reach of its field ([`crate::Inputs::reach`])
+    /// and ascended the fallback field: a robot that has not reached its aim and is not walled
+    /// off may find its way with a larger reach.
+    pub beyond_reach: bool,
 }
 
 /// What a run produced.
@@ -245,6 +253,8 @@ pub struct Simulator {
     inputs: Inputs,
     potentials: Vec<f64>,
     layer_of: Vec<usize>,
+    /// Per robot: it ascended the fallback of a field with a reach in the last tick.
+    beyond_reach: Vec<bool>,
     order: Vec<usize>,
     settle: Vec<usize>,
     stats: TickStats,
@@ -349,6 +359,7 @@ impl Simulator {
             layers,
             potentials: vec![0.0; n],
             layer_of: vec![usize::MAX; n],
+            beyond_reach: vec![false; n],
             order: Vec::with_capacity(n),
             settle: Vec::new(),
             stats: TickStats::default(),
@@ -527,6 +538,7 @@ impl Simulator {
         self.order.clear();
         for i in 0..self.positions.len() {
             self.layer_of[i] = usize::MAX;
+            self.beyond_reach[i] = false;
             if !self.working[i] {
                 continue;
             }
@@ -542,6 +554,7 @@ impl Simulator {
             let l = match self.layers[l].reach() {
                 Some(r) if potential < r.level => {
                     potential = self.layers[r.fallback].open_value(self.positions[i]);
+                    self.beyond_reach[i] = true;
                     r.fallback
                 }
                 _ => l,
@@ -651,6 +664,8 @@ impl Simulator {
                 reached: reached.get(i).copied().unwrap_or(false),
                 failed: self.failures[i].is_some_and(|at| at <= self.tick),
                 unreachable: self.unreachable[i],
+                walled_off: false,
+                beyond_reach: self.beyond_reach[i],
             })
             .collect();
         let outcome = match self.outcome {

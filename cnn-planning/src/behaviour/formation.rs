@@ -48,6 +48,11 @@ pub enum FollowerFate {
     Unreachable,
     /// Every slot that could be placed is held by another follower.
     NoSlot,
+    /// A slot is free, but the other robots wall it off: every way there passes through
+    /// cells that robots hold, and robots are obstacles in the followers' field (eq. 14). A
+    /// line abreast as wide as a corridor, for one, seals it for the followers on the wrong
+    /// side.
+    WalledOff,
     /// A slot is free, but the run ended at its tick limit before the robot got there.
     TimedOut,
     /// A slot is free, but the robot is stuck: no neighbour is better (other robots block the
@@ -73,7 +78,8 @@ pub struct FormationReport {
 ///
 /// Slots that fall off the map, on an obstacle, out of the goal's reach or out of the leader's
 /// sight are moved to the nearest cell that can hold them (the robots change their
-/// configuration where the formation cannot be kept, fig. 7c), or dropped if none is near;
+/// configuration where the formation cannot be kept, fig. 7c), or dropped if none within
+/// 16 cells (and two beyond the formation's extent) can;
 /// the report says which, per slot, and what became of every follower. Placing the slots is
 /// the one thing here that is not a field: a look along lines of sight and a scan of the
 /// cells around each slot, which grows with the formation, not with the map.
@@ -166,6 +172,29 @@ impl InFormation {
             .unwrap_or(0);
         let mut taken: HashSet<Coord> = HashSet::with_capacity(ideal.len() + 1);
         taken.insert(at);
+        // A slot that cannot stay on its cell moves at most this far (Chebyshev).
+        let search = (extent + 2).min(SLOT_SEARCH);
+        // Lines of sight from the leader, each looked along once: 0 not yet, 1 seen, 2 hidden,
+        // over the square of every cell a slot may be given.
+        let window = extent + search;
+        let side = (2 * window + 1) as usize;
+        let sight: Vec<std::cell::Cell<u8>> = vec![std::cell::Cell::new(0); side * side];
+        let seen = |cell: Coord| {
+            let di = (cell.0 as isize - at.0 as isize + window) as usize;
+            let dj = (cell.1 as isize - at.1 as isize + window) as usize;
+            let memo = &sight[di * side + dj];
+            if memo.get() == 0 {
+                memo.set(if in_sight(world, at, cell) { 1 } else { 2 });
+            }
+            memo.get() == 1
+        };
+        // How far a cell lies ahead of the leader: of two cells equally near a slot's ideal
+        // one, the slot takes the one farther behind, on the side the followers come from (a
+        // slot ahead of a line abreast that spans a corridor is out of their way).
+        let heading = self.heading;
+        let ahead = |(i, j): (isize, isize)| {
+            (i - at.0 as isize) * heading.0 + (j - at.1 as isize) * heading.1
+        };
         let problem = |(i, j): (isize, isize)| -> Option<SlotProblem> {
             if i < 0 || j < 0 || i as usize >= map.rows() || j as usize >= map.cols() {
                 return Some(SlotProblem::OffMap);
@@ -175,7 +204,7 @@ impl InFormation {
                 Some(SlotProblem::Obstacle)
             } else if world.path_length(0, cell).is_none() {
                 Some(SlotProblem::Unreachable)
-            } else if !in_sight(world, at, cell) {
+            } else if !seen(cell) {
                 Some(SlotProblem::Hidden)
             } else {
                 None
@@ -190,7 +219,7 @@ impl InFormation {
                 Some(_) => None,
             };
             let cell = cell.or_else(|| {
-                nearest(pos, extent + 2, |(i, j)| {
+                nearest(pos, search, ahead, |(i, j)| {
                     i >= 0
                         && j >= 0
                         && problem((i, j)).is_none()
@@ -223,6 +252,10 @@ impl InFormation {
     }
 }
 
+/// How far, at most, a slot that cannot stay on its cell moves (in cells, Chebyshev): within
+/// two cells beyond the formation's extent, and never more than this.
+const SLOT_SEARCH: isize = 16;
+
 /// Whether a straight line from `a` to `b` (Bresenham's) crosses only free cells.
 fn in_sight(world: &World<'_>, a: Coord, b: Coord) -> bool {
     let map = world.map();
@@ -250,11 +283,12 @@ fn in_sight(world: &World<'_>, a: Coord, b: Coord) -> bool {
     }
 }
 
-/// The cell nearest to `centre` (Euclidean; ties by row, then column) within Chebyshev
-/// distance `radius` for which `ok` holds.
+/// The cell nearest to `centre` (Euclidean) within Chebyshev distance `radius` for which `ok`
+/// holds; of cells equally near, the one with the smallest `ahead`, then by row and column.
 fn nearest(
     centre: (isize, isize),
     radius: isize,
+    ahead: impl Fn((isize, isize)) -> isize,
     ok: impl Fn((isize, isize)) -> bool,
 ) -> Option<Coord> {
     let mut best: Option<((isize, isize), isize)> = None;
@@ -270,7 +304,7 @@ fn nearest(
                 }
                 let c = (centre.0 + di, centre.1 + dj);
                 let d2 = di * di + dj * dj;
-                let better = best.is_none_or(|(b, bd)| (d2, c) < (bd, b));
+                let better = best.is_none_or(|(b, bd)| (d2, ahead(c), c) < (bd, ahead(b), b));
                 if better && ok(c) {
                     best = Some((c, d2));
                 }
@@ -411,11 +445,21 @@ impl Behaviour for InFormation {
         for (s, &r) in slots.iter_mut().zip(&occupants) {
             s.robot = r;
         }
-        let free_slot = occupants
+        let free_cells: Vec<Coord> = occupants
             .iter()
             .zip(&slots)
-            .any(|(r, s)| r.is_none() && s.cell.is_some());
-        let followers = (0..world.robots().len())
+            .filter(|(r, _)| r.is_none())
+            .filter_map(|(_, s)| s.cell)
+            .collect();
+        let free_slot = !free_cells.is_empty();
+        let n = world.robots().len();
+        // The solve can fail only on shapes that differ from the map's, which these are not.
+        let walled = if free_slot {
+            super::walled_off(world, &free_cells).unwrap_or_else(|_| vec![false; n])
+        } else {
+            vec![false; n]
+        };
+        let followers: Vec<(usize, FollowerFate)> = (0..world.robots().len())
             .filter(|&i| Some(i) != self.leader)
             .map(|i| {
                 let fate = if let Some(k) = occupants.iter().position(|&r| r == Some(i)) {
@@ -426,6 +470,8 @@ impl Behaviour for InFormation {
                     FollowerFate::Unreachable
                 } else if !free_slot {
                     FollowerFate::NoSlot
+                } else if walled[i] {
+                    FollowerFate::WalledOff
                 } else if report.outcome == Outcome::TickLimit {
                     FollowerFate::TimedOut
                 } else {
@@ -447,6 +493,9 @@ impl Behaviour for InFormation {
             Some(k) if k + 1 < self.formed.len() => Some(k + 2),
             _ => None,
         };
+        for &(i, fate) in &followers {
+            report.robots[i].walled_off = fate == FollowerFate::WalledOff;
+        }
         report.formation = Some(FormationReport { slots, followers });
     }
 }

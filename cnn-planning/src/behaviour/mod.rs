@@ -549,6 +549,44 @@ pub(crate) fn elect(world: &World<'_>, layer: usize) -> Option<usize> {
         .map(|(i, _)| i)
 }
 
+/// For every robot, whether it is walled off from `aims` by the others: no free cell of `aims`
+/// that holds no robot can be reached from it through free cells that hold no robot, so that
+/// under eqs. 12 and 14 (robots are obstacles) no field leads it there. A robot standing on
+/// an aim is not walled off. One solve of eq. 10 over the whole map, with v = G on the free
+/// aims and u = 0 on every robot: a robot is walled off when none of its moves reaches a
+/// cell the field reached.
+pub(crate) fn walled_off(world: &World<'_>, aims: &[Coord]) -> Result<Vec<bool>, PlanningError> {
+    let map = world.map();
+    let mut u = map.free().mapv(|f| if f { 1.0 } else { 0.0 });
+    let mut v = Array2::zeros(u.raw_dim());
+    for &p in world.robots() {
+        u[p] = 0.0;
+    }
+    let mut open = false;
+    for &a in aims {
+        if map.is_free(a) && world.robot_at(a).is_none() {
+            v[a] = world.g();
+            open = true;
+        }
+    }
+    let n = world.robots().len();
+    if !open {
+        return Ok(vec![false; n]);
+    }
+    let field = world.diffusion().solve(&u, &v)?;
+    Ok(world
+        .robots()
+        .iter()
+        .map(|&p| {
+            !aims.contains(&p)
+                && world
+                    .diffusion()
+                    .moves(p)
+                    .all(|(to, _)| field.value(to).abs() <= 0.0)
+        })
+        .collect())
+}
+
 /// Checks that `cell` is inside the map and free.
 pub(crate) fn check_free(world: &World<'_>, what: &str, cell: Coord) -> Result<(), PlanningError> {
     world.diffusion().check_cell(what, cell)

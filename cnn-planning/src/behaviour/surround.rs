@@ -2,6 +2,7 @@
 
 use super::{Behaviour, Inputs, Occupancy, World, check_free};
 use crate::error::{Coord, PlanningError};
+use crate::sim::RunReport;
 use cnn_core::{Moore, Neighbourhood};
 
 /// How a moving goal moves (the paper's §4.2).
@@ -220,8 +221,15 @@ impl Behaviour for Surround {
             // The evading goal's field: distance to the nearest robot, read on the ticks the
             // goal moves.
             let t = world.tick();
-            self.evades =
-                matches!(self.motion, GoalMotion::Evading { every } if t > 0 && t % every == 0);
+            let every = match self.motion {
+                GoalMotion::Evading { every } => every,
+                GoalMotion::Scripted { .. } => return Ok(()),
+            };
+            self.evades = t > 0 && t % every == 0;
+            if !self.evades {
+                // Not read this tick: no sources, and nothing to solve.
+                return Ok(());
+            }
             for &p in world.robots() {
                 inputs.floor(p, world.g())?;
             }
@@ -262,6 +270,32 @@ impl Behaviour for Surround {
         match &self.motion {
             GoalMotion::Scripted { path, .. } => !self.moved && self.script >= path.len(),
             GoalMotion::Evading { .. } => !self.moved,
+        }
+    }
+
+    /// Which robots that are not in N_r(goal) are walled off from it (see
+    /// [`crate::RobotReport::walled_off`]): under eq. 14 the first robots to reach N_r stop on
+    /// its outer cells, and a ring of them seals the cells inside from the rest.
+    fn report(&self, world: &World<'_>, report: &mut RunReport) {
+        let reached = self.reached(world);
+        if reached.iter().all(|&r| r) {
+            return;
+        }
+        let g = self.goal;
+        let ring: Vec<Coord> = Moore(self.radius)
+            .offsets(2)
+            .map(|o| {
+                o.iter()
+                    .filter(|o| *o != [0, 0])
+                    .map(|o| (g.0.wrapping_add_signed(o[0]), g.1.wrapping_add_signed(o[1])))
+                    .collect()
+            })
+            .unwrap_or_default();
+        // The solve can fail only on shapes that differ from the map's, which these are not.
+        if let Ok(walled) = super::walled_off(world, &ring) {
+            for (i, r) in report.robots.iter_mut().enumerate() {
+                r.walled_off = walled[i] && !reached[i] && world.working(i);
+            }
         }
     }
 
