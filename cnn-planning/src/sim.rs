@@ -484,6 +484,14 @@ impl Simulator {
         self.layers.get(layer).map(|l| l.field(self.diffusion.g()))
     }
 
+    /// Where field `layer` is read, as its behaviour set it for the last tick
+    /// ([`crate::Inputs::reach`]): values at or above the level are exact, robots below it
+    /// ascend the fallback. `None` for a field read everywhere, or a layer the behaviour does
+    /// not have.
+    pub fn reach(&self, layer: usize) -> Option<crate::Reach> {
+        self.layers.get(layer).and_then(Layer::reach)
+    }
+
     /// The field towards the goal ([`Behaviour::goal_layer`]), copied out.
     pub fn goal_field(&self) -> Option<Field> {
         self.field(self.behaviour.goal_layer())

@@ -92,6 +92,67 @@ proptest! {
         prop_assert_eq!(count_collisions(paths), (0, 0));
     }
 
+    /// A field with a reach, solved only down to its level (and not at all while nothing near
+    /// it changes), gives the very run that solving every field from nothing gives, and the
+    /// same value at every cell at or above the level, tick by tick.
+    #[test]
+    fn fields_with_a_reach_give_the_runs_of_solving_from_scratch(
+        free in common::arbitrary_map(16, 16),
+        picks in prop::collection::vec(any::<prop::sample::Index>(), 2..9),
+        kind in 1u8..5,
+        formation in any::<u8>(),
+        reach in prop_oneof![3 => 0.5f64..6.0, 1 => Just(f64::INFINITY)],
+        no_cutting in any::<bool>(),
+    ) {
+        let cells: Vec<_> = free.indexed_iter().filter(|c| *c.1).map(|c| c.0).collect();
+        prop_assume!(cells.len() > picks.len());
+        let mut chosen: Vec<(usize, usize)> = Vec::new();
+        for p in &picks {
+            let c = cells[p.index(cells.len())];
+            if !chosen.contains(&c) {
+                chosen.push(c);
+            }
+        }
+        prop_assume!(chosen.len() >= 2);
+        let goal = chosen.pop().unwrap();
+        let make = || -> Box<dyn Behaviour> {
+            let shape = match formation % 4 {
+                0 => Formation::Chain,
+                1 => Formation::Triangle,
+                2 => Formation::Diamond,
+                _ => Formation::Line,
+            };
+            match kind {
+                1 => Box::new(Swarm::new(goal, 2).with_reach(reach)),
+                2 => Box::new(Surround::new(goal, GoalMotion::Evading { every: 2 }, 1).with_reach(reach)),
+                3 => Box::new(Surround::new(goal, GoalMotion::Scripted { path: vec![goal], every: 1 }, 2).with_reach(reach)),
+                _ => Box::new(InFormation::new(goal, shape, 0.001).with_reach(reach)),
+            }
+        };
+        let map = GridMap::new(free.clone()).unwrap();
+        let diagonals = if no_cutting { Diagonals::NoCornerCutting } else { Diagonals::All };
+        let sim = |mode| {
+            let config = SimConfig::default().with_diagonals(diagonals).with_mode(mode).with_max_ticks(80);
+            Simulator::new(&map, &chosen, make(), config).unwrap()
+        };
+        let (mut fast, mut exact) = (sim(FieldMode::Converge), sim(FieldMode::FromScratch));
+        for tick in 1..=60 {
+            fast.step().unwrap();
+            exact.step().unwrap();
+            prop_assert_eq!(fast.positions(), exact.positions(), "tick {}", tick);
+            for layer in 0..fast.behaviour().layers() {
+                prop_assert_eq!(fast.reach(layer), exact.reach(layer));
+                let Some(r) = fast.reach(layer) else { continue };
+                let (a, b) = (fast.field(layer).unwrap(), exact.field(layer).unwrap());
+                for ((cell, x), y) in a.values().indexed_iter().zip(b.values().iter()) {
+                    if x.abs() >= r.level || y.abs() >= r.level {
+                        prop_assert!(x.abs() == y.abs(), "tick {}, layer {}, cell {:?}: {} against {}", tick, layer, cell, x, y);
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn formation_error_is_the_optimal_assignment(
         robots in prop::collection::vec((0isize..8, 0isize..8), 0..6),

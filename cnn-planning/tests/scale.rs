@@ -2,7 +2,9 @@
 //! the outside: the run's CSV trajectories are read back and checked against the `.map` file's
 //! own characters by a checker that shares nothing with the simulator (no GridMap, no
 //! collision counter): free cells only, 8-connected unit moves without corner cutting, no two
-//! robots on a cell, no swaps.
+//! robots on a cell, no swaps. What the report says of the robots (reached, in a slot, walled
+//! off) is checked against their final cells, and walled-off claims against a breadth-first
+//! search of the `pathfinding` crate over the map's characters.
 //!
 //! A workspace test: it reads `../shared/data/movingai` beside the checkout and fails, naming
 //! the file, when it is absent.
@@ -12,6 +14,7 @@ use cnn_planning::{
     Outcome, RunReport, SimConfig, Simulator, Surround, Swarm, random_starts,
 };
 use std::collections::{HashMap, HashSet};
+use std::time::Instant;
 
 fn path(name: &str) -> String {
     format!(
@@ -325,4 +328,182 @@ fn incremental_fields_give_the_same_runs_as_solving_from_scratch() {
         }
         assert_eq!(runs[0], runs[1], "{:?}", make());
     }
+}
+
+/// The benchmark's moves from `(i, j)` (8-connected, no corner cutting) onto cells `open`
+/// accepts.
+fn moves(
+    (i, j): (usize, usize),
+    open: impl Fn((isize, isize)) -> bool,
+) -> impl Iterator<Item = (usize, usize)> {
+    let (i, j) = (i as isize, j as isize);
+    (-1isize..=1)
+        .flat_map(|di| (-1isize..=1).map(move |dj| (di, dj)))
+        .filter(move |&(di, dj)| {
+            let straight = di == 0 || dj == 0;
+            (di, dj) != (0, 0)
+                && open((i + di, j + dj))
+                && (straight || (open((i + di, j)) && open((i, j + dj))))
+        })
+        .map(move |(di, dj)| ((i + di) as usize, (j + dj) as usize))
+        .collect::<Vec<_>>()
+        .into_iter()
+}
+
+/// Checks every walled-off claim of a report from the final cells: no move of a robot said to
+/// be walled off from `aims` leads into the cells from which a free aim can be reached through
+/// free cells that hold no robot (the moves are symmetric), found by `pathfinding`'s
+/// breadth-first search over the map's characters.
+fn check_walled_off(
+    name: &str,
+    free: &[Vec<bool>],
+    last: &[(usize, usize)],
+    report: &RunReport,
+    aims: &[(usize, usize)],
+) {
+    let robots: HashSet<_> = last.iter().copied().collect();
+    let open = |(i, j): (isize, isize)| {
+        i >= 0
+            && j >= 0
+            && free.get(i as usize).and_then(|r| r.get(j as usize)) == Some(&true)
+            && !robots.contains(&(i as usize, j as usize))
+    };
+    let sources: Vec<(usize, usize)> = aims
+        .iter()
+        .copied()
+        .filter(|&(i, j)| open((i as isize, j as isize)))
+        .collect();
+    let joined: HashSet<(usize, usize)> =
+        pathfinding::directed::bfs::bfs_reach(None, |c: &Option<(usize, usize)>| match c {
+            None => sources.iter().map(|&s| Some(s)).collect::<Vec<_>>(),
+            Some(c) => moves(*c, open).map(Some).collect(),
+        })
+        .flatten()
+        .collect();
+    for (i, r) in report.robots.iter().enumerate() {
+        if r.walled_off {
+            let mut way = moves(last[i], open).filter(|c| joined.contains(c));
+            assert!(
+                way.next().is_none(),
+                "{name}: robot {i} at {:?} is said to be walled off but a free aim is reachable",
+                last[i]
+            );
+        }
+    }
+}
+
+/// A behaviour of the paper with 50 robots across maze512-32-9, seeded anywhere on the map:
+/// the trajectories are valid, and what the report says of each robot holds on its final cell.
+fn fifty_across_maze512(what: &str) {
+    let name = "maze/maze512-32-9.map";
+    let free = passable(name);
+    let make = |g| -> Box<dyn Behaviour> {
+        match what {
+            "goal" => Box::new(CommonGoal::new(g)),
+            "swarm" => Box::new(Swarm::new(g, 3)),
+            "surround" => Box::new(Surround::new(g, GoalMotion::Evading { every: 2 }, 4)),
+            "chain" => Box::new(InFormation::new(g, Formation::Chain, 0.01)),
+            "triangle" => Box::new(InFormation::new(g, Formation::Triangle, 0.01)),
+            "diamond" => Box::new(InFormation::new(g, Formation::Diamond, 0.01)),
+            _ => Box::new(InFormation::new(g, Formation::Line, 0.01)),
+        }
+    };
+    {
+        let started = Instant::now();
+        let (sim, report, ticks, goal) = run(name, 50, f64::INFINITY, make);
+        let last = ticks.last().unwrap();
+        eprintln!(
+            "{what}: {} ticks, reached {}, {:?}, {:.1} s",
+            report.steps,
+            report.reached(),
+            report.outcome,
+            started.elapsed().as_secs_f64()
+        );
+        assert_eq!(report.outcome, Outcome::Settled, "{what}");
+        match what {
+            "goal" => assert_eq!(packed_around(last, goal), 50, "{what}"),
+            "swarm" => {
+                assert_eq!(last[sim.leader().unwrap()], goal, "{what}");
+                assert_eq!(packed_around(last, goal), report.reached(), "{what}");
+                assert_eq!(report.reached(), 50, "{what}");
+            }
+            "surround" => {
+                let g = sim.goal();
+                let near: Vec<(usize, usize)> = (0..9)
+                    .flat_map(|i| (0..9).map(move |j| (i, j)))
+                    .filter_map(|(i, j)| {
+                        let c = ((g.0 + i).checked_sub(4)?, (g.1 + j).checked_sub(4)?);
+                        (c != g).then_some(c)
+                    })
+                    .collect();
+                let inside = last.iter().filter(|c| near.contains(c)).count();
+                assert_eq!(inside, report.reached(), "{what}");
+                assert!(inside >= 20, "{what}: only {inside} around the goal");
+                check_walled_off(what, &free, last, &report, &near);
+            }
+            _ => {
+                let f = report.formation.as_ref().unwrap();
+                assert_eq!(last[report.leader.unwrap()], goal, "{what}");
+                let mut in_slot = 0;
+                for &(robot, fate) in &f.followers {
+                    if let FollowerFate::InSlot { slot } = fate {
+                        assert_eq!(
+                            Some(last[robot]),
+                            f.slots[slot].cell,
+                            "{what}: robot {robot}"
+                        );
+                        in_slot += 1;
+                    }
+                }
+                assert_eq!(in_slot + 1, report.reached(), "{what}");
+                let slots: Vec<_> = f.slots.iter().filter_map(|s| s.cell).collect();
+                for &c in &slots {
+                    assert!(free[c.0][c.1], "{what}: a slot on a wall {c:?}");
+                }
+                check_walled_off(what, &free, last, &report, &slots);
+                // Every follower is in a slot or walled off from every free one: none waits.
+                for &(robot, fate) in &f.followers {
+                    assert!(
+                        matches!(fate, FollowerFate::InSlot { .. } | FollowerFate::WalledOff),
+                        "{what}: robot {robot} {fate:?}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn fifty_robots_across_maze512_reach_a_common_goal() {
+    fifty_across_maze512("goal");
+}
+
+#[test]
+fn fifty_robots_across_maze512_swarm_behind_a_leader() {
+    fifty_across_maze512("swarm");
+}
+
+#[test]
+fn fifty_robots_across_maze512_surround_an_evading_goal() {
+    fifty_across_maze512("surround");
+}
+
+#[test]
+fn fifty_robots_across_maze512_move_in_a_chain() {
+    fifty_across_maze512("chain");
+}
+
+#[test]
+fn fifty_robots_across_maze512_move_in_a_triangle() {
+    fifty_across_maze512("triangle");
+}
+
+#[test]
+fn fifty_robots_across_maze512_move_in_a_diamond() {
+    fifty_across_maze512("diamond");
+}
+
+#[test]
+fn fifty_robots_across_maze512_move_in_a_line() {
+    fifty_across_maze512("line");
 }
