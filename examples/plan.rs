@@ -321,6 +321,23 @@ fn print_fates(report: &RunReport) {
     if let Some(t) = report.time_to_form {
         eprintln!("plan: formed from tick {t} on");
     }
+    let mut took: Vec<usize> = f.regroupings.iter().filter_map(|r| r.ticks()).collect();
+    took.sort_unstable();
+    if !f.regroupings.is_empty() {
+        eprintln!(
+            "plan: after it first stood the formation broke {} times and formed again after \
+             {} ticks at the median, {} at the most{}",
+            f.regroupings.len(),
+            took.get(took.len() / 2)
+                .map_or("-".into(), |t| t.to_string()),
+            took.last().map_or("-".into(), |t| t.to_string()),
+            if took.len() < f.regroupings.len() {
+                "; it was broken at the end"
+            } else {
+                ""
+            }
+        );
+    }
 }
 
 /// The free cell nearest the centre of the map (Euclidean; ties by row, then column).

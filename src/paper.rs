@@ -53,8 +53,10 @@
 //! - **Eq. 15**, `v = G − ε·dist_ij` on the formation's cells S around the leader, and
 //!   **eq. 16**, the constraint `ε·dist_ij ≪ a_kl` that keeps the slots' order below one
 //!   step. [`crate::planning::InFormation`] over a [`crate::planning::Formation`] (chain,
-//!   triangle, diamond, line), [`crate::planning::check_epsilon`] for eq. 16; slots that
-//!   fall on obstacles are reported ([`crate::planning::SlotProblem`]), never dropped.
+//!   triangle, diamond, line), [`crate::planning::check_epsilon`] for eq. 16; a slot that
+//!   falls on an obstacle, off the map or out of the leader's sight moves to the nearest cell
+//!   that can hold it, or is dropped when none within 16 cells can; the report says which
+//!   ([`crate::planning::SlotProblem`], [`crate::planning::SlotReport`]).
 //!
 //! Beyond the paper: multi-agent path finding on the same fields ([`crate::planning::mapf`]),
 //! the classic image-processing templates and the CANDY file format

@@ -28,7 +28,11 @@ pub enum FieldMode {
     /// schedule of `cnn-core`, incrementally: a field whose sources stay put is repaired where
     /// its inputs changed ([`cnn_core::Ordered::repair`]); a field whose sources move is solved
     /// afresh only as far as the robots' cells and their neighbours
-    /// ([`cnn_core::Ordered::solve_until`]). What the robots read is exact either way.
+    /// ([`cnn_core::Ordered::solve_until`]), or, when its behaviour gave it a reach
+    /// ([`crate::Inputs::reach`]), only down to the reach's level
+    /// ([`cnn_core::Ordered::solve_above`]), and not at all while every change lies below the
+    /// level. What the robots read is exact either way: the runs equal
+    /// [`FieldMode::FromScratch`]'s.
     #[default]
     Converge,
     /// Every field solved from nothing before every move: the slow reference that the

@@ -18,7 +18,7 @@ mod trajectory;
 
 pub use behaviour::{
     Behaviour, CommonGoal, FollowerFate, FormationReport, GoalMotion, InFormation, Inputs,
-    Occupancy, Reach, SlotProblem, SlotReport, Surround, Swarm, World,
+    Occupancy, Reach, Regrouping, SlotProblem, SlotReport, Surround, Swarm, World,
 };
 pub use error::{Coord, MapError, PlanningError};
 pub use field::{

@@ -60,13 +60,68 @@ pub enum FollowerFate {
     Stuck,
 }
 
-/// The formation at the end of a run: every slot's fate and every follower's.
+/// The formation at the end of a run: every slot's fate and every follower's, and how the
+/// formation held over time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FormationReport {
     /// The slots, nearest to the leader first.
     pub slots: Vec<SlotReport>,
     /// Every robot but the leader, with its fate.
     pub followers: Vec<(usize, FollowerFate)>,
+    /// The formation's error over time: for every tick (index 0 is tick 1), how many of the
+    /// slots that could be held were not, after the tick's moves (the placed slots or the
+    /// working followers, whichever are fewer, less the followers on a slot). 0 when the
+    /// formation stood.
+    pub missing: Vec<usize>,
+    /// Every time the formation broke after it had first stood (a passage too narrow for it,
+    /// a turn), and when it stood again.
+    pub regroupings: Vec<Regrouping>,
+}
+
+/// One break of a formation that had stood: from the first tick it did not stand.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Regrouping {
+    /// The first tick at which it did not stand.
+    pub broke: usize,
+    /// The first tick at which it stood again, `None` if it had not by the end.
+    pub formed: Option<usize>,
+}
+
+impl Regrouping {
+    /// How many ticks it took to form again, `None` if it had not by the end.
+    pub fn ticks(&self) -> Option<usize> {
+        self.formed.map(|f| f - self.broke)
+    }
+}
+
+/// The breaks in `missing` (index 0 is tick 1) after the first tick at 0.
+fn regroupings(missing: &[usize]) -> Vec<Regrouping> {
+    let mut out = Vec::new();
+    let Some(first) = missing.iter().position(|&m| m == 0) else {
+        return out;
+    };
+    let mut open: Option<usize> = None;
+    for (k, &m) in missing.iter().enumerate().skip(first) {
+        let tick = k + 1;
+        match (m == 0, open) {
+            (false, None) => open = Some(tick),
+            (true, Some(broke)) => {
+                out.push(Regrouping {
+                    broke,
+                    formed: Some(tick),
+                });
+                open = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(broke) = open {
+        out.push(Regrouping {
+            broke,
+            formed: None,
+        });
+    }
+    out
 }
 
 /// The leader (the robot with the shortest path) heads for the goal on the field of eqs. 8–10
@@ -113,8 +168,8 @@ pub struct InFormation {
     dists: Vec<f64>,
     /// The leader's cell, its heading and the number of followers the slots were placed for.
     placed_for: Option<(Coord, (isize, isize), usize)>,
-    /// Per tick: whether every follower was on a slot or every slot held a follower.
-    formed: Vec<bool>,
+    /// Per tick: how many slots that could be held were not (see [`FormationReport::missing`]).
+    missing: Vec<usize>,
 }
 
 impl InFormation {
@@ -130,7 +185,7 @@ impl InFormation {
             slots: Vec::new(),
             dists: Vec::new(),
             placed_for: None,
-            formed: Vec::new(),
+            missing: Vec::new(),
         }
     }
 
@@ -418,7 +473,8 @@ impl Behaviour for InFormation {
         let held = self.occupants(world).iter().flatten().count();
         let placed = self.slots.iter().filter(|s| s.cell.is_some()).count();
         let followers = self.followers(world).len();
-        self.formed.push(held == placed.min(followers));
+        self.missing
+            .push(placed.min(followers).saturating_sub(held));
     }
 
     fn reached(&self, world: &World<'_>) -> Vec<bool> {
@@ -488,15 +544,20 @@ impl Behaviour for InFormation {
             .collect();
         let cells: Vec<_> = slots.iter().filter_map(|s| s.cell).map(at).collect();
         report.formation_error = self.leader.map(|_| assignment_error(&robots, &cells));
-        report.time_to_form = match self.formed.iter().rposition(|&f| !f) {
-            None if !self.formed.is_empty() => Some(1),
-            Some(k) if k + 1 < self.formed.len() => Some(k + 2),
+        report.time_to_form = match self.missing.iter().rposition(|&m| m > 0) {
+            None if !self.missing.is_empty() => Some(1),
+            Some(k) if k + 1 < self.missing.len() => Some(k + 2),
             _ => None,
         };
         for &(i, fate) in &followers {
             report.robots[i].walled_off = fate == FollowerFate::WalledOff;
         }
-        report.formation = Some(FormationReport { slots, followers });
+        report.formation = Some(FormationReport {
+            slots,
+            followers,
+            missing: self.missing.clone(),
+            regroupings: regroupings(&self.missing),
+        });
     }
 }
 
@@ -506,4 +567,21 @@ fn quantise(from: Coord, to: Coord) -> (isize, isize) {
     let dr = (to.0 as isize - from.0 as isize).signum();
     let dc = (to.1 as isize - from.1 as isize).signum();
     if dr != 0 { (dr, 0) } else { (0, dc) }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Regrouping, regroupings};
+
+    #[test]
+    fn breaks_count_only_after_the_formation_first_stood() {
+        let r = |broke, formed| Regrouping { broke, formed };
+        assert_eq!(regroupings(&[]), vec![]);
+        assert_eq!(regroupings(&[3, 2, 1]), vec![]);
+        // Tick 3 stands first; it breaks at tick 4, stands at 6, breaks at 8 for good.
+        let missing = [2, 1, 0, 1, 2, 0, 0, 1, 1];
+        assert_eq!(regroupings(&missing), vec![r(4, Some(6)), r(8, None)]);
+        assert_eq!(regroupings(&missing)[0].ticks(), Some(2));
+        assert_eq!(regroupings(&missing)[1].ticks(), None);
+    }
 }

@@ -9,10 +9,15 @@ use crate::error::{Coord, PlanningError};
 /// - u = 1 free, 0 obstacle, −1 robot (eq. 9), a robot that stopped working is an obstacle;
 /// - `x = u · max(v, max_kl(|x_kl| − a_kl))` (eq. 10).
 ///
+/// The team ends packed around the goal: a robot has reached it when it is on the goal or
+/// joined to it through 8-adjacent robots.
+///
+/// # Cost of a tick
 /// Under eq. 10 a robot's −1 only flips the sign of its own cell, so the field barely changes
-/// from tick to tick and its repair costs about as much as the robots' moves. The team ends
-/// packed around the goal: a robot has reached it when it is on the goal or joined to it
-/// through 8-adjacent robots.
+/// from tick to tick: after one solve of the whole map at the start, a tick's repair costs
+/// about as much as the robots' moves, O(R) for R robots, whatever the map's size (a robot
+/// that stops working becomes an obstacle, and its repair reaches the cells whose best path
+/// it cut).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct CommonGoal {
     goal: Coord,

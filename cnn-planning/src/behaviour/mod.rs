@@ -10,7 +10,9 @@ mod goal;
 mod surround;
 mod swarm;
 
-pub use formation::{FollowerFate, FormationReport, InFormation, SlotProblem, SlotReport};
+pub use formation::{
+    FollowerFate, FormationReport, InFormation, Regrouping, SlotProblem, SlotReport,
+};
 pub use goal::CommonGoal;
 pub use surround::{GoalMotion, Surround};
 pub use swarm::Swarm;
