@@ -32,6 +32,12 @@ struct Setup {
 fn setup(robots: usize, within: f64) -> Setup {
     let map = movingai(MAZE);
     let goal = central_free_cell(map.free());
+    team(map, goal, robots, within)
+}
+
+/// `robots` on random cells within path length `within` of `goal` (seed 1), the Moving AI
+/// rule.
+fn team(map: GridMap, goal: (usize, usize), robots: usize, within: f64) -> Setup {
     let config = SimConfig::moving_ai(&map);
     let distances =
         DistanceTemplate::new(cnn::Moore(1), Metric::Euclidean, CellSize::UNIT).unwrap();
@@ -172,23 +178,7 @@ fn plan_setup(map: GridMap, robots: usize) -> Setup {
         .map(|(c, _)| c)
         .min_by(|a, b| d(a).total_cmp(&d(b)).then(a.cmp(b)))
         .unwrap();
-    let config = SimConfig::moving_ai(&map);
-    let distances =
-        DistanceTemplate::new(cnn::Moore(1), Metric::Euclidean, CellSize::UNIT).unwrap();
-    let field = Diffusion::new(&map, distances, config.diagonals)
-        .unwrap()
-        .single(goal)
-        .unwrap();
-    let robots = random_starts(&map, robots, 1, |c| {
-        c != goal && field.path_length(c).is_some()
-    })
-    .unwrap();
-    Setup {
-        map,
-        goal,
-        robots,
-        config,
-    }
+    team(map, goal, robots, f64::INFINITY)
 }
 
 /// A behaviour as `plan --behaviour NAME` builds it for `robots` robots.

@@ -32,6 +32,29 @@ fn behaviour(kind: u8, goal: (usize, usize), formation: u8) -> Box<dyn Behaviour
     }
 }
 
+type Cell = (usize, usize);
+
+/// Distinct free cells drawn by `picks`: the robots' starts and, last, the goal; `None` with
+/// fewer than two.
+fn robots_and_goal(
+    free: &ndarray::Array2<bool>,
+    picks: &[prop::sample::Index],
+) -> Option<(Vec<Cell>, Cell)> {
+    let cells: Vec<_> = free.indexed_iter().filter(|c| *c.1).map(|c| c.0).collect();
+    if cells.len() <= picks.len() {
+        return None;
+    }
+    let mut chosen: Vec<Cell> = Vec::new();
+    for p in picks {
+        let c = cells[p.index(cells.len())];
+        if !chosen.contains(&c) {
+            chosen.push(c);
+        }
+    }
+    let goal = chosen.pop().filter(|_| !chosen.is_empty())?;
+    Some((chosen, goal))
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(160))]
     #[test]
@@ -44,17 +67,9 @@ proptest! {
         continual in any::<bool>(),
         failure in prop::option::of((any::<prop::sample::Index>(), 0usize..10)),
     ) {
-        let cells: Vec<_> = free.indexed_iter().filter(|c| *c.1).map(|c| c.0).collect();
-        prop_assume!(cells.len() > picks.len());
-        let mut chosen: Vec<(usize, usize)> = Vec::new();
-        for p in &picks {
-            let c = cells[p.index(cells.len())];
-            if !chosen.contains(&c) {
-                chosen.push(c);
-            }
-        }
-        prop_assume!(chosen.len() >= 2);
-        let goal = chosen.pop().unwrap();
+        let Some((chosen, goal)) = robots_and_goal(&free, &picks) else {
+            return Err(TestCaseError::reject("too few free cells"));
+        };
         let config = SimConfig::default().with_diagonals(if no_cutting { Diagonals::NoCornerCutting } else { Diagonals::All }).with_mode(if continual { FieldMode::Continual { steps_per_move: 2 } } else { FieldMode::Converge }).with_max_ticks(120);
         let map = GridMap::new(free.clone()).unwrap();
         let mut sim = Simulator::new(&map, &chosen, behaviour(kind, goal, formation), config).unwrap();
@@ -104,17 +119,9 @@ proptest! {
         reach in prop_oneof![3 => 0.5f64..6.0, 1 => Just(f64::INFINITY)],
         no_cutting in any::<bool>(),
     ) {
-        let cells: Vec<_> = free.indexed_iter().filter(|c| *c.1).map(|c| c.0).collect();
-        prop_assume!(cells.len() > picks.len());
-        let mut chosen: Vec<(usize, usize)> = Vec::new();
-        for p in &picks {
-            let c = cells[p.index(cells.len())];
-            if !chosen.contains(&c) {
-                chosen.push(c);
-            }
-        }
-        prop_assume!(chosen.len() >= 2);
-        let goal = chosen.pop().unwrap();
+        let Some((chosen, goal)) = robots_and_goal(&free, &picks) else {
+            return Err(TestCaseError::reject("too few free cells"));
+        };
         let make = || -> Box<dyn Behaviour> {
             let shape = match formation % 4 {
                 0 => Formation::Chain,
