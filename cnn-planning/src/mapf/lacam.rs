@@ -27,6 +27,15 @@ struct Node {
     depth: usize,
 }
 
+/// What a search did: the configurations it kept (and how many of them lie below the depth
+/// limit, so that they may have successors) and the low-level nodes (constraints) it made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub(crate) struct Work {
+    pub configurations: usize,
+    pub below_limit: usize,
+    pub constraints: usize,
+}
+
 /// How a search ended.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) enum Found {
@@ -57,6 +66,12 @@ pub(crate) fn order_of(priorities: &[f64]) -> Vec<u32> {
 /// Runs the search from `starts` to `goals` (flat cells). `max_depth` bounds the length of a
 /// solution in ticks; `max_nodes` the configurations kept. `progress` is called with the
 /// number of configurations every 4 096 of them.
+///
+/// A configuration at the depth limit has no successor to keep, so it is a dead end: its
+/// low-level nodes are never made. (They were, once: each visit of such a configuration
+/// queued up to 9 more constraints and kept none, so a small depth limit let the low-level
+/// tree, up to 9^N constraints for N agents, fill the memory while the node budget, which
+/// counts configurations only, never ran out.)
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn search(
     graph: &Graph,
@@ -68,6 +83,7 @@ pub(crate) fn search(
     max_depth: usize,
     max_nodes: usize,
     progress: &mut dyn FnMut(usize),
+    work: &mut Work,
 ) -> Found {
     let n = starts.len();
     let mut pibt = Pibt::new(graph.cells(), n, seed);
@@ -83,11 +99,19 @@ pub(crate) fn search(
         depth: 0,
     });
     seen.insert(starts.to_vec(), 0);
+    work.configurations = 1;
+    work.below_limit = usize::from(max_depth > 0);
+    work.constraints = 1;
     let mut open = vec![0usize];
     let mut calls: u64 = 0;
     while let Some(&top) = open.last() {
         if nodes[top].config == goals {
             return Found::Solution(path_to(&nodes, top));
+        }
+        if nodes[top].depth >= max_depth {
+            nodes[top].pending = VecDeque::new();
+            open.pop();
+            continue;
         }
         let Some(low) = nodes[top].pending.pop_front() else {
             open.pop();
@@ -101,14 +125,12 @@ pub(crate) fn search(
             let mut cells: Vec<u32> = graph.neighbours(here).to_vec();
             cells.push(here);
             cells.sort_by_key(|&c| mix(seed ^ calls, u64::from(c)));
+            work.constraints += cells.len();
             for c in cells {
                 let mut pairs = low.pairs.clone();
                 pairs.push((agent, c));
                 nodes[top].pending.push_back(Constraint { pairs });
             }
-        }
-        if nodes[top].depth >= max_depth {
-            continue;
         }
         calls += 1;
         let node = &nodes[top];
@@ -128,6 +150,8 @@ pub(crate) fn search(
         let depth = node.depth + 1;
         let id = nodes.len();
         seen.insert(config.clone(), id);
+        work.configurations += 1;
+        work.below_limit += usize::from(depth < max_depth);
         nodes.push(Node {
             config,
             parent: Some(top),

@@ -261,6 +261,7 @@ impl Mapf {
                     config.max_ticks,
                     config.max_nodes,
                     &mut progress,
+                    &mut lacam::Work::default(),
                 ) {
                     Found::Solution(path) => (path, MapfOutcome::Solved),
                     Found::Exhausted => (vec![self.starts.clone()], MapfOutcome::TickLimit),
@@ -383,5 +384,56 @@ impl MapfPlan {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::lacam::{self, Found, Work};
+    use super::*;
+
+    /// A depth limit too small for a solution bounds the low-level search by the configurations
+    /// below the limit: the low-level tree of a configuration at the limit, up to 5^N
+    /// constraints for N agents, is never built (it was, and with a hundred agents a small
+    /// `max_ticks` filled the memory).
+    #[test]
+    fn a_depth_limit_bounds_the_low_level_search() {
+        // Four robots in a row on open ground, each going to the far end of the row: at least
+        // five ticks, so a limit of one or two ticks cannot be met.
+        let map = GridMap::new(ndarray::Array2::from_elem((3, 7), true)).unwrap();
+        let starts: Vec<Coord> = (0..4).map(|k| (1, k)).collect();
+        let goals: Vec<Coord> = (0..4).map(|k| (1, 6 - k)).collect();
+        let mapf = Mapf::new(&map, &starts, &goals, Moves::Four, Execution::Serial).unwrap();
+        for depth in [1, 2] {
+            let mut work = Work::default();
+            let found = lacam::search(
+                &mapf.graph,
+                &mapf.table,
+                &mapf.starts,
+                &mapf.goals,
+                vec![0.5; 4],
+                1,
+                depth,
+                100_000,
+                &mut |_| {},
+                &mut work,
+            );
+            assert!(
+                matches!(found, Found::Exhausted | Found::Budget),
+                "depth {depth}: {found:?}"
+            );
+            // Only a configuration below the limit grows a low-level tree: each of its nodes
+            // constrains one more agent to one of 5 cells (four moves and a wait), so a tree
+            // holds at most 1 + 5 + … + 5^4 constraints.
+            let tree: usize = (0..=4).map(|k| 5usize.pow(k)).sum();
+            assert!(
+                work.below_limit < work.configurations,
+                "depth {depth}: {work:?}"
+            );
+            assert!(
+                work.constraints <= tree * work.below_limit,
+                "depth {depth}: {work:?}"
+            );
+        }
     }
 }
