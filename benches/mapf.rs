@@ -51,8 +51,8 @@ fn ours(i: &Instance, search: Search) -> (bool, usize, usize, usize) {
     );
     (
         plan.outcome == MapfOutcome::Solved,
-        plan.sum_of_costs(),
-        plan.makespan(),
+        plan.sum_of_costs().unwrap_or(0),
+        plan.makespan().unwrap_or(0),
         mapf.lower_bound(),
     )
 }

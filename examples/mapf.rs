@@ -9,14 +9,19 @@
 //! engine; PIBT moves the robots on those fields, inside LaCAM's search over configurations
 //! (`--search local` runs PIBT alone). The CSV holds `tick,robot,row,col` for every robot at
 //! every tick, tick 0 the scen file's starts. The last stdout line is exactly
-//! `agents N, solved S/N, makespan M, sum of costs C`. Bad arguments or files give one line
-//! on stderr and exit code 2; no output file is left half-written.
+//! `agents N, solved S/N, makespan M, sum of costs C`, with `-` for the makespan and the sum of
+//! costs when not every agent reached its goal; the line before says what ended the run.
+//!
+//! Exit codes: 0 when every agent reached its goal, 1 when not (the search ran out of its
+//! budget or its ticks, or proved that no plan exists), 2 for bad arguments or files (one line
+//! on stderr; no output file is left half-written). A scen file made for another map (another
+//! name or size) is a bad file.
 
 mod common;
 
 use clap::Parser;
 use cnn::planning::mapf::{Mapf, MapfConfig, MapfOutcome, MapfPlan, Moves, Search};
-use cnn::planning::{Coord, GridMap, read_scenarios};
+use cnn::planning::{Coord, GridMap, check_scenario_map, read_scenarios};
 use cnn::render;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -87,7 +92,8 @@ fn main() -> ExitCode {
         Err(code) => return code,
     };
     match run(&args) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
         Err(e) => {
             eprintln!("mapf: {e}");
             ExitCode::from(2)
@@ -95,7 +101,8 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(args: &Args) -> Result<(), String> {
+/// Runs the planner; whether every agent reached its goal.
+fn run(args: &Args) -> Result<bool, String> {
     common::check_outputs(&[("--csv", &args.csv), ("--gif", &args.gif)])?;
     let map = GridMap::from_file(&args.map).map_err(|e| e.to_string())?;
     let rows = read_scenarios(&args.scen).map_err(|e| e.to_string())?;
@@ -108,20 +115,8 @@ fn run(args: &Args) -> Result<(), String> {
         ));
     }
     let rows = &rows[..args.agents];
-    if let Some(r) = rows
-        .iter()
-        .find(|r| (r.height, r.width) != (map.rows(), map.cols()))
-    {
-        return Err(format!(
-            "{} is for a {} × {} map, but {} is {} × {}",
-            args.scen.display(),
-            r.height,
-            r.width,
-            args.map.display(),
-            map.rows(),
-            map.cols()
-        ));
-    }
+    check_scenario_map(rows, &args.map, &map)
+        .map_err(|e| format!("{}: {e}", args.scen.display()))?;
     let starts: Vec<Coord> = rows.iter().map(|r| r.start).collect();
     let goals: Vec<Coord> = rows.iter().map(|r| r.goal).collect();
     let started = Instant::now();
@@ -157,7 +152,13 @@ fn run(args: &Args) -> Result<(), String> {
     let outcome = match plan.outcome {
         MapfOutcome::Solved => "solved".to_string(),
         MapfOutcome::TickLimit => format!("no plan within {} ticks", args.max_ticks),
-        MapfOutcome::NodeBudget => "the search ran out of configurations".to_string(),
+        MapfOutcome::NodeBudget => format!(
+            "the search ran out of configurations ({}) without a plan",
+            config.max_nodes
+        ),
+        MapfOutcome::Impossible => {
+            "the search tried every reachable configuration: no plan exists".to_string()
+        }
         _ => "stopped".to_string(),
     };
     println!(
@@ -171,15 +172,16 @@ fn run(args: &Args) -> Result<(), String> {
     if let Some(path) = &args.gif {
         animate(&map, &plan, path)?;
     }
+    let figure = |f: Option<usize>| f.map_or("-".to_string(), |v| v.to_string());
     println!(
         "agents {}, solved {}/{}, makespan {}, sum of costs {}",
         args.agents,
         plan.solved(),
         args.agents,
-        plan.makespan(),
-        plan.sum_of_costs()
+        figure(plan.makespan()),
+        figure(plan.sum_of_costs())
     );
-    Ok(())
+    Ok(plan.solved() == args.agents)
 }
 
 fn animate(map: &GridMap, plan: &MapfPlan, path: &std::path::Path) -> Result<(), String> {

@@ -24,7 +24,7 @@ use clap::Parser;
 use cnn::planning::{
     Behaviour, CommonGoal, Coord, Diffusion, FollowerFate, Formation, GoalMotion, GridMap,
     InFormation, Outcome, RobotReport, RunReport, SimConfig, Simulator, Surround, Swarm,
-    count_collisions, random_starts, read_scenarios, scenario_starts,
+    check_scenario_map, count_collisions, random_starts, read_scenarios, scenario_starts,
 };
 use cnn::render;
 use cnn::templates::{CellSize, DistanceTemplate, Metric};
@@ -139,6 +139,9 @@ fn run(args: &Args) -> Result<bool, String> {
     let robots = match &args.scen {
         Some(path) => {
             let rows = read_scenarios(path).map_err(|e| e.to_string())?;
+            let n = args.robots.min(rows.len());
+            check_scenario_map(&rows[..n], &args.map, &map)
+                .map_err(|e| format!("{}: {e}", path.display()))?;
             scenario_starts(&rows, args.robots).map_err(|e| format!("{}: {e}", path.display()))?
         }
         None => random_starts(&map, args.robots, args.seed, |c| {

@@ -200,6 +200,36 @@ fn every_benchmark_instance_is_solved_validly_and_no_worse_than_plain_pibt() {
     eprintln!("plain PIBT did not finish within 2000 ticks on: {peer_failed:?}");
 }
 
+/// A run that does not bring every agent to its goal exits 1, says what ended it, and gives
+/// no makespan or sum of costs.
+#[test]
+fn a_failed_run_exits_1_with_no_figures() {
+    let out = example("mapf")
+        .args([
+            &data("random-32-32-10.map"),
+            &data("random-32-32-10-random-1.scen"),
+            "--agents",
+            "50",
+            "--max-ticks",
+            "2",
+            "--search",
+            "local",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert!(
+        lines[lines.len() - 2].starts_with("no plan within 2 ticks"),
+        "{stdout}"
+    );
+    let last = lines[lines.len() - 1];
+    assert!(last.starts_with("agents 50, solved "), "{last}");
+    assert!(last.ends_with(", makespan -, sum of costs -"), "{last}");
+    assert!(!last.contains("solved 50/50"), "{last}");
+}
+
 #[test]
 fn help_and_bad_arguments() {
     let out = example("mapf").arg("--help").output().unwrap();
@@ -250,6 +280,19 @@ fn help_and_bad_arguments() {
             .output()
             .unwrap(),
         "map",
+    );
+    // A scen file of another map of the same size: its rows name that map.
+    refused(
+        &example("mapf")
+            .args([
+                &map,
+                &data("random-32-32-20-random-1.scen"),
+                "--agents",
+                "5",
+            ])
+            .output()
+            .unwrap(),
+        "is for random-32-32-20.map (32 × 32), not for",
     );
     refused(
         &example("mapf")

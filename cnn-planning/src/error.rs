@@ -67,6 +67,26 @@ pub enum MapError {
         /// The largest number of cells accepted.
         limit: usize,
     },
+    /// A scenario row made for another map: another file name or another size.
+    #[error(
+        "scenario row {row} is for {scen_map} ({scen_cols} × {scen_rows}), not for {map} ({cols} × {rows})"
+    )]
+    OtherMap {
+        /// The row (0 for the first after the version line).
+        row: usize,
+        /// The map the row names.
+        scen_map: String,
+        /// The height the row names.
+        scen_rows: usize,
+        /// The width the row names.
+        scen_cols: usize,
+        /// The map it was checked against.
+        map: String,
+        /// That map's height.
+        rows: usize,
+        /// That map's width.
+        cols: usize,
+    },
     /// A scenario line with the wrong fields.
     #[error("line {line}: {problem}")]
     Scenario {

@@ -27,7 +27,8 @@ pub use field::{
 pub use formation::{Formation, assignment_error, check_epsilon};
 pub use layer::LayerUpdate;
 pub use map::{
-    AsciiMap, GridMap, MAX_CELLS, MapOrigin, ScenarioRow, parse_scenarios, read_scenarios,
+    AsciiMap, GridMap, MAX_CELLS, MapOrigin, ScenarioRow, check_scenario_map, parse_scenarios,
+    read_scenarios,
 };
 pub use sim::{Outcome, RobotReport, RunReport, SimConfig, Simulator, TickStats, count_collisions};
 pub use trajectory::{random_starts, scenario_starts, write_trajectories};

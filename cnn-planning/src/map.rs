@@ -380,6 +380,37 @@ pub struct ScenarioRow {
     pub optimal: f64,
 }
 
+/// Checks that every row of a scenario was made for the map read from `path`: the same file
+/// name (the last part of the row's map path, whatever its separators) and the same size.
+///
+/// # Errors
+/// [`MapError::OtherMap`] for the first row that names another map or size, with both maps'
+/// names and sizes.
+pub fn check_scenario_map(
+    rows: &[ScenarioRow],
+    path: impl AsRef<std::path::Path>,
+    map: &GridMap,
+) -> Result<(), MapError> {
+    let path = path.as_ref();
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    let file = |p: &str| p.rsplit(['/', '\\']).next().unwrap_or(p).to_string();
+    for (row, r) in rows.iter().enumerate() {
+        let same_name = name.as_deref().is_none_or(|n| file(&r.map) == n);
+        if !same_name || (r.height, r.width) != (map.rows(), map.cols()) {
+            return Err(MapError::OtherMap {
+                row,
+                scen_map: r.map.clone(),
+                scen_rows: r.height,
+                scen_cols: r.width,
+                map: path.display().to_string(),
+                rows: map.rows(),
+                cols: map.cols(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Reads the text of a file, with any I/O error as a [`MapError::Io`] naming the file.
 pub(crate) fn read_text(path: &std::path::Path) -> Result<String, MapError> {
     std::fs::read_to_string(path).map_err(|e| MapError::Io {

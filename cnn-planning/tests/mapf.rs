@@ -102,7 +102,7 @@ proptest! {
         }
         if plan.outcome == MapfOutcome::Solved {
             prop_assert_eq!(plan.solved(), 6);
-            prop_assert!(plan.sum_of_costs() >= mapf.lower_bound());
+            prop_assert!(plan.sum_of_costs().unwrap() >= mapf.lower_bound());
             prop_assert_eq!(plan.positions(plan.ticks()).unwrap(), goals);
         }
     }
@@ -124,7 +124,7 @@ fn robots_pass_each_other_in_a_corridor() {
     assert!(plan.path(0).contains(&(1, 4)) || plan.path(1).contains(&(1, 4)));
     assert_eq!(mapf.lower_bound(), 16);
     assert!(
-        plan.sum_of_costs() >= 18,
+        plan.sum_of_costs().unwrap() >= 18,
         "one of them must step aside and back"
     );
     // PIBT alone pushes the other robot to the corridor's end and cycles there: a reached
@@ -137,6 +137,24 @@ fn robots_pass_each_other_in_a_corridor() {
     assert_eq!(local.ticks(), 200);
     assert_eq!(local.outcome, MapfOutcome::TickLimit);
     assert!(local.solved() < 2);
+    // A plan that failed has no figures that look like results.
+    assert_eq!((local.makespan(), local.sum_of_costs()), (None, None));
+}
+
+/// Two robots that must swap places in a corridor with no room to pass: the search tries every
+/// configuration they can reach and says that no plan exists; with a tick limit too small to
+/// try them all, it says the limit was reached instead.
+#[test]
+fn an_impossible_instance_is_proved_so() {
+    let map = GridMap::new(Array2::from_elem((1, 5), true)).unwrap();
+    let (starts, goals) = ([(0, 1), (0, 3)], [(0, 3), (0, 1)]);
+    let mapf = Mapf::new(&map, &starts, &goals, Moves::Four, Execution::Serial).unwrap();
+    let plan = mapf.solve(&MapfConfig::default(), |_| {});
+    assert_eq!(plan.outcome, MapfOutcome::Impossible);
+    assert_eq!(plan.ticks(), 0);
+    assert_eq!((plan.makespan(), plan.sum_of_costs()), (None, None));
+    let short = mapf.solve(&MapfConfig::default().with_max_ticks(1), |_| {});
+    assert_eq!(short.outcome, MapfOutcome::TickLimit);
 }
 
 /// A robot that passes over its goal and comes back costs the tick of its last arrival.
@@ -167,8 +185,8 @@ fn a_cost_is_the_tick_after_which_the_robot_stays_on_its_goal() {
         .unwrap();
     assert_eq!(costs[0], stays_from);
     assert!(costs[0] > 0, "robot 0 had to leave its goal: {path:?}");
-    assert_eq!(plan.sum_of_costs(), costs.iter().sum::<usize>());
-    assert_eq!(plan.makespan(), *costs.iter().max().unwrap());
+    assert_eq!(plan.sum_of_costs(), Some(costs.iter().sum::<usize>()));
+    assert_eq!(plan.makespan(), Some(*costs.iter().max().unwrap()));
     let mut csv = Vec::new();
     plan.write_csv(&mut csv).unwrap();
     let text = String::from_utf8(csv).unwrap();

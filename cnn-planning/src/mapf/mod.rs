@@ -34,7 +34,7 @@
 //! let mapf = Mapf::new(&map, &[(0, 0), (0, 6)], &[(0, 6), (0, 0)], Moves::Four, Execution::Serial)?;
 //! let plan = mapf.solve(&MapfConfig::default(), |_| {});
 //! assert_eq!(plan.solved(), 2);
-//! assert!(plan.sum_of_costs() >= mapf.lower_bound());
+//! assert!(plan.sum_of_costs().is_some_and(|c| c >= mapf.lower_bound()));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
@@ -132,6 +132,10 @@ pub enum MapfOutcome {
     TickLimit,
     /// LaCAM kept `max_nodes` configurations without a plan.
     NodeBudget,
+    /// LaCAM tried every configuration the robots can reach, none deeper than the tick limit,
+    /// and none is the goals': no plan exists (two robots that must swap in a corridor, for
+    /// one).
+    Impossible,
 }
 
 /// A MAPF instance on a map: starts, goals and one distance table per distinct goal.
@@ -248,6 +252,7 @@ impl Mapf {
         let priorities: Vec<f64> = (0..n)
             .map(|k| (mix(config.seed, k as u64) >> 11) as f64 / (1u64 << 53) as f64)
             .collect();
+        let mut work = lacam::Work::default();
         let (configs, outcome) = match config.search {
             Search::Local => self.local(config, priorities, &mut progress),
             Search::Lacam => {
@@ -261,9 +266,14 @@ impl Mapf {
                     config.max_ticks,
                     config.max_nodes,
                     &mut progress,
-                    &mut lacam::Work::default(),
+                    &mut work,
                 ) {
                     Found::Solution(path) => (path, MapfOutcome::Solved),
+                    // Exhausted with no configuration at the limit: every reachable one was
+                    // tried, so the tick limit did not decide it.
+                    Found::Exhausted if work.below_limit == work.configurations => {
+                        (vec![self.starts.clone()], MapfOutcome::Impossible)
+                    }
                     Found::Exhausted => (vec![self.starts.clone()], MapfOutcome::TickLimit),
                     Found::Budget => (vec![self.starts.clone()], MapfOutcome::NodeBudget),
                 }
@@ -362,14 +372,21 @@ impl MapfPlan {
         })
     }
 
-    /// The largest cost.
-    pub fn makespan(&self) -> usize {
-        self.costs().into_iter().max().unwrap_or(0)
+    /// The largest cost, for a plan that brings every robot to its goal; `None` otherwise
+    /// (a plan that failed has no makespan).
+    pub fn makespan(&self) -> Option<usize> {
+        self.complete()
+            .then(|| self.costs().into_iter().max().unwrap_or(0))
     }
 
-    /// The sum of the costs.
-    pub fn sum_of_costs(&self) -> usize {
-        self.costs().into_iter().sum()
+    /// The sum of the costs, for a plan that brings every robot to its goal; `None` otherwise.
+    pub fn sum_of_costs(&self) -> Option<usize> {
+        self.complete().then(|| self.costs().into_iter().sum())
+    }
+
+    /// Whether every robot ends on its goal.
+    fn complete(&self) -> bool {
+        self.solved() == self.goals.len()
     }
 
     /// Writes `tick,robot,row,col` for every robot at every tick.
