@@ -256,9 +256,7 @@ fn program(args: &Args) -> Result<(String, Job), String> {
                     "--threshold is for the THRESHOLD template; a file carries its own z".into(),
                 );
             }
-            let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-            let (file, warnings) = TemFile::parse_lenient(&TemFile::text(&bytes))
-                .map_err(|e| format!("{}: {e}", path.display()))?;
+            let (file, warnings) = TemFile::from_file_lenient(path).map_err(|e| e.to_string())?;
             for w in warnings {
                 eprintln!("apply: warning: {}: {w}", path.display());
             }

@@ -71,4 +71,29 @@ pub enum TemplateError {
     /// A run did not settle.
     #[error(transparent)]
     Run(#[from] cnn_core::RunError),
+    /// A program's run reached its step limit before the residual fell to the tolerance.
+    #[error(
+        "{template} did not settle within {} steps: residual {} > tolerance {tolerance}; \
+         a template whose output never stops changing is run for a set time \
+         (Program::run_to, apply --time T), or its state taken where it stopped \
+         (Program::run_partial)",
+        report.steps,
+        report.residual
+    )]
+    NotSettled {
+        /// The program's name ([`crate::Program::with_name`]).
+        template: String,
+        /// Where the run stopped.
+        report: cnn_core::Report,
+        /// The tolerance that was not met.
+        tolerance: f64,
+    },
+    /// A `.tem` file that could not be read from disk, or whose text is not a `.tem` file.
+    #[error("{}: {reason}", path.display())]
+    TemFile {
+        /// The file.
+        path: std::path::PathBuf,
+        /// Why.
+        reason: String,
+    },
 }

@@ -473,7 +473,7 @@ impl Program {
     ///
     /// # Errors
     /// [`TemplateError::MissingSecondImage`], shape mismatches, bad options, or a run that
-    /// does not settle ([`TemplateError::Run`] carrying the report).
+    /// does not settle ([`TemplateError::NotSettled`], naming the program and carrying the report).
     pub fn run(
         &self,
         input: ArrayView2<'_, f64>,
@@ -517,7 +517,14 @@ impl Program {
         let stop = Stop::new(tolerance, self.step_limit(rows, cols, options))?;
         let settled = |r: Result<Report, cnn_core::RunError>| match r {
             Err(cnn_core::RunError::NotSettled { report, .. }) if partial => Ok(report),
-            other => other,
+            Err(cnn_core::RunError::NotSettled { report, tolerance }) => {
+                Err(TemplateError::NotSettled {
+                    template: self.name.clone(),
+                    report,
+                    tolerance,
+                })
+            }
+            other => other.map_err(TemplateError::from),
         };
         if self.discrete {
             let mut sim = network.discrete();

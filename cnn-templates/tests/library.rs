@@ -395,8 +395,8 @@ fn diffus_spreads_heat_symmetrically_and_loses_it_at_the_border() {
     let options = RunOptions::default().with_max_steps(20).with_tolerance(0.0);
     let err = r.run_with(img.view(), None, &options).unwrap_err();
     assert!(
-        matches!(err, TemplateError::Run(_)),
-        "20 steps do not settle the heat equation"
+        matches!(&err, TemplateError::NotSettled { template, .. } if template == "DIFFUS"),
+        "20 steps do not settle the heat equation: {err}"
     );
     let out = r.run(img.view(), None).unwrap();
     // Settled: the heat has flowed out through the cold border.

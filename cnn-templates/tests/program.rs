@@ -60,8 +60,20 @@ fn the_step_limit_follows_the_radius_and_the_options() {
     assert_eq!(dilation(3).step_limit(10, 10, &fixed), 7);
     // A limit that is reached is an error carrying the report, not an outcome.
     let image = Array2::from_elem((8, 8), -1.0);
-    match dilation(1).run(image.view(), None, &fixed) {
-        Err(TemplateError::Run(cnn_core::RunError::NotSettled { report, .. })) => {
+    match dilation(1)
+        .with_name("DILATION")
+        .run(image.view(), None, &fixed)
+    {
+        Err(e @ TemplateError::NotSettled { .. }) => {
+            let text = e.to_string();
+            assert!(
+                text.starts_with("DILATION did not settle within 7 steps"),
+                "{text}"
+            );
+            assert!(text.contains("apply --time T"), "{text}");
+            let TemplateError::NotSettled { report, .. } = e else {
+                unreachable!()
+            };
             assert_eq!((report.steps, report.ended), (7, Ended::StepLimit));
         }
         other => panic!("{other:?}"),

@@ -189,3 +189,37 @@ fn file_defects_are_invalid_and_name_themselves() {
         );
     }
 }
+
+/// `TemFile::from_file` names the file in every error, once, with the line where parsing
+/// failed; the name a file gives itself (`%TemLibName:`) is its programs' name.
+#[test]
+fn files_are_read_by_path_and_named_by_their_lib_name() {
+    let dir = std::env::temp_dir().join(format!("cnn-tem-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = dir.join("good.tem");
+    std::fs::write(
+        &good,
+        "%TemLibName:\tMyDilation\nNeighborhood: 1\nControl:\n1 1 1\n1 1 1\n1 1 1\nCurrent: 8\n",
+    )
+    .unwrap();
+    let file = TemFile::from_file(&good).unwrap();
+    assert_eq!(file.name(), Some("MyDilation"));
+    assert_eq!(file.program().unwrap().name(), "MyDilation");
+    let unnamed = TemFile::parse("%TemLibName:\t- ?\nNeighborhood: 1\n").unwrap();
+    assert_eq!(unnamed.name(), None);
+
+    let bad = dir.join("bad.tem");
+    std::fs::write(&bad, "Neighborhood: 1\nFeedback:\n0 0 0\n0 x 0\n").unwrap();
+    let text = TemFile::from_file(&bad).unwrap_err().to_string();
+    let shown = bad.display().to_string();
+    assert!(text.starts_with(&format!("{shown}: line ")), "{text}");
+    assert_eq!(text.matches(&shown).count(), 1, "{text}");
+
+    let missing = dir.join("missing.tem");
+    let text = TemFile::from_file_lenient(&missing)
+        .unwrap_err()
+        .to_string();
+    assert!(text.starts_with(&missing.display().to_string()), "{text}");
+    assert_eq!(text.matches("missing.tem").count(), 1, "{text}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

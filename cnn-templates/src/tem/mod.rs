@@ -111,6 +111,24 @@ pub fn parse_boundary(text: &str) -> Option<Boundary<f64>> {
     }
 }
 
+/// The text of the file at `path` ([`TemFile::text`]).
+fn read_file(path: &std::path::Path) -> Result<String, TemplateError> {
+    std::fs::read(path)
+        .map(|bytes| TemFile::text(&bytes))
+        .map_err(|e| TemplateError::TemFile {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })
+}
+
+/// A parse error of the file at `path`.
+fn in_file(path: &std::path::Path, e: &TemError) -> TemplateError {
+    TemplateError::TemFile {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    }
+}
+
 /// A parsed `.tem` file.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TemFile {
@@ -182,6 +200,48 @@ impl TemFile {
     /// [`TemError`] with the line number and what was expected there.
     pub fn parse(text: &str) -> Result<TemFile, TemError> {
         Self::read(text, false).map(|(file, _)| file)
+    }
+
+    /// Reads and parses the `.tem` file at `path` ([`TemFile::text`], then
+    /// [`TemFile::parse`]).
+    ///
+    /// # Errors
+    /// [`TemplateError::TemFile`] naming the path: the I/O error, or the line and what was
+    /// expected there.
+    pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<TemFile, TemplateError> {
+        let path = path.as_ref();
+        let text = read_file(path)?;
+        TemFile::parse(&text).map_err(|e| in_file(path, &e))
+    }
+
+    /// Reads the `.tem` file at `path` as [`TemFile::parse_lenient`] does: the file, and the
+    /// lines read leniently.
+    ///
+    /// # Errors
+    /// [`TemplateError::TemFile`] naming the path.
+    pub fn from_file_lenient(
+        path: impl AsRef<std::path::Path>,
+    ) -> Result<(TemFile, Vec<TemError>), TemplateError> {
+        let path = path.as_ref();
+        let text = read_file(path)?;
+        TemFile::parse_lenient(&text).map_err(|e| in_file(path, &e))
+    }
+
+    /// The name the file gives itself: its `%TemLibName:` comment (CANDY's), when that holds
+    /// a name. Programs from the file carry it ([`crate::Program::name`]), so that their
+    /// errors say which template failed.
+    ///
+    /// ```
+    /// let t = cnn_templates::TemFile::parse("%TemLibName:\tMedianFilter\nNeighborhood: 1\n")?;
+    /// assert_eq!(t.name(), Some("MedianFilter"));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn name(&self) -> Option<&str> {
+        self.comments.iter().find_map(|c| {
+            let rest = c.trim_start().strip_prefix("TemLibName")?;
+            let name = rest.trim_start().strip_prefix(':').unwrap_or(rest).trim();
+            name.chars().any(char::is_alphanumeric).then_some(name)
+        })
     }
 
     /// The text of a `.tem` file's bytes: UTF-8, or else Latin-1 (every byte one character),

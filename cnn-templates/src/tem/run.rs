@@ -341,7 +341,7 @@ impl TemFile {
             .and_then(Setting::boundary)
             .unwrap_or(Boundary::Fixed(0.0));
         let mut program = Program::from_layers(layers)?
-            .with_name(".tem file")
+            .with_name(self.name().unwrap_or(".tem file"))
             .with_boundaries(Boundaries::both(boundary))
             .with_output(output)
             .discrete(discrete);
