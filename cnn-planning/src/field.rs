@@ -32,7 +32,11 @@ pub enum FieldMode {
     /// ([`crate::Inputs::reach`]), only down to the reach's level
     /// ([`cnn_core::Ordered::solve_above`]), and not at all while every change lies below the
     /// level. What the robots read is exact either way: the runs equal
-    /// [`FieldMode::FromScratch`]'s.
+    /// [`FieldMode::FromScratch`]'s. A field read elsewhere (beyond the robots' cells and the
+    /// behaviour's watched cells, as a formation places its slots where layer 0 reaches) is
+    /// exact after every tick in which its sources stayed put and at most four of its cells
+    /// opened or closed (robots that stop working); in a tick where more did, it is exact
+    /// only where the robots read it.
     #[default]
     Converge,
     /// Every field solved from nothing before every move: the slow reference that the

@@ -6,6 +6,10 @@ use crate::field::{Diffusion, Field, FieldMode};
 use cnn_core::{ActiveSet, MaxPlusRule, Ordered, Repair, Stepper};
 use ndarray::Ix2;
 
+/// At most this many cells opening or closing in a tick are repaired rather than solved
+/// afresh as far as they are read.
+const FEW_CLOSED: usize = 4;
+
 /// Which input an override sets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Kind {
@@ -47,8 +51,10 @@ pub(crate) struct Layer {
     settled: Vec<usize>,
     /// `settled` as coordinates, for the engine.
     settle_at: Vec<Coord>,
-    /// Floors edited, or cells opened or closed, since the last update.
+    /// Floors or held cells edited since the last update.
     sources_moved: bool,
+    /// Cells opened or closed since the last update.
+    closed: usize,
     /// No update yet.
     first: bool,
     cols: usize,
@@ -88,6 +94,7 @@ impl Layer {
             settled: Vec::new(),
             settle_at: Vec::new(),
             sources_moved: false,
+            closed: 0,
             first: true,
             cols: diffusion.map().cols(),
             gain: Vec::new(),
@@ -153,11 +160,17 @@ impl Layer {
             diff(old, new, base, &mut edits);
             std::mem::swap(old, new);
             self.dirty |= !edits.is_empty();
-            // Moved sources, and cells that open or close (a robot as an obstacle), change
-            // the field wherever their shadow falls; a −1 that moves only flips signs.
-            self.sources_moved |= edits
-                .iter()
-                .any(|&(_, was, now)| kind != Kind::Gain || was == 0.0 || now == 0.0);
+            // Moved sources change the field wherever they reach; cells that open or close (a
+            // robot as an obstacle) wherever their shadow falls. A −1 that moves only flips
+            // signs.
+            if kind == Kind::Gain {
+                self.closed += edits
+                    .iter()
+                    .filter(|&&(_, was, now)| was == 0.0 || now == 0.0)
+                    .count();
+            } else {
+                self.sources_moved |= !edits.is_empty();
+            }
             for &(q, _, v) in &edits {
                 self.edit(q, v, kind)?;
                 self.touched.push(q);
@@ -240,7 +253,11 @@ impl Layer {
     /// Engine errors, which cells of the map never cause.
     pub(crate) fn update(&mut self, settle: &[usize]) -> Result<LayerUpdate, PlanningError> {
         let dirty = std::mem::take(&mut self.dirty);
-        let sources_moved = std::mem::take(&mut self.sources_moved);
+        let closed = std::mem::take(&mut self.closed);
+        // A few cells that close or open (a robot that stops working) are repaired, so that
+        // the field stays exact everywhere; many (robots as obstacles, every tick) are solved
+        // afresh as far as they are read.
+        let sources_moved = std::mem::take(&mut self.sources_moved) || closed > FEW_CLOSED;
         let level_moved = std::mem::take(&mut self.level_moved);
         match &mut self.solver {
             Solver::Exact(_) => {
@@ -283,6 +300,7 @@ impl Layer {
                         Err(e) => {
                             (self.dirty, self.sources_moved, self.level_moved) =
                                 (dirty, sources_moved, level_moved);
+                            self.closed = closed;
                             return Err(e.into());
                         }
                     };
@@ -305,6 +323,7 @@ impl Layer {
                 })
             }
             Solver::Continual { sim, steps } => {
+                self.touched.clear();
                 let mut changed = false;
                 for _ in 0..*steps {
                     changed |= sim.step() != 0.0;

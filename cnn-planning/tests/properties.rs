@@ -109,7 +109,8 @@ proptest! {
 
     /// A field with a reach, solved only down to its level (and not at all while nothing near
     /// it changes), gives the very run that solving every field from nothing gives, and the
-    /// same value at every cell at or above the level, tick by tick.
+    /// same value at every cell at or above the level, tick by tick, also when a robot stops
+    /// working on the way.
     #[test]
     fn fields_with_a_reach_give_the_runs_of_solving_from_scratch(
         free in common::arbitrary_map(16, 16),
@@ -118,6 +119,7 @@ proptest! {
         formation in any::<u8>(),
         reach in prop_oneof![3 => 0.5f64..6.0, 1 => Just(f64::INFINITY)],
         no_cutting in any::<bool>(),
+        failure in prop::option::of((any::<prop::sample::Index>(), 0usize..12)),
     ) {
         let Some((chosen, goal)) = robots_and_goal(&free, &picks) else {
             return Err(TestCaseError::reject("too few free cells"));
@@ -143,6 +145,12 @@ proptest! {
             Simulator::new(&map, &chosen, make(), config).unwrap()
         };
         let (mut fast, mut exact) = (sim(FieldMode::Converge), sim(FieldMode::FromScratch));
+        // A robot that stops working becomes an obstacle in every field.
+        if let Some((who, at)) = failure {
+            let who = who.index(chosen.len());
+            fast.fail(who, at).unwrap();
+            exact.fail(who, at).unwrap();
+        }
         for tick in 1..=60 {
             fast.step().unwrap();
             exact.step().unwrap();

@@ -257,9 +257,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// [`Ordered::solve_above`] with no level.
     ///
     /// # Complexity
-    /// O(N / 64) for the bookkeeping, a scan of the floors and held cells for the sources,
-    /// then the cells whose value is at least the smallest final value in `settle`, as in a
-    /// step.
+    /// O(N / 64) for the bookkeeping the first time (and a scan of the floors and held cells
+    /// for the sources, which are then kept as a list that the cell editors update), then
+    /// the cells whose value is at least the smallest final value in `settle`, as in a
+    /// step, and the cells the previous bounded solve wrote.
     ///
     /// # Errors
     /// [`CoreError::OutOfBounds`] naming the first index outside the lattice (or
@@ -831,10 +832,16 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         }
     }
 
-    /// Keeps the list of possible sources, once there is one, a superset after an edit.
+    /// Keeps the list of possible sources, once there is one, a superset after an edit. A
+    /// list grown past an eighth of the lattice (edits without bounded solves, which trim it)
+    /// is dropped, and the next bounded solve scans again.
     fn note_source(&mut self, cell: usize) {
+        let limit = self.lat.state.len() / 8 + 1024;
         if let Some(sources) = &mut self.repair.sources {
             sources.push(cell as u32);
+            if sources.len() > limit {
+                self.repair.sources = None;
+            }
         }
     }
 

@@ -145,7 +145,7 @@ fn regroupings(missing: &[usize]) -> Vec<Regrouping> {
 /// formation. That is what makes a tick cheap on a large map: the slots move with the leader
 /// every tick, and their field is solved each tick only down to the reach, not out to the
 /// farthest follower. Within the reach the field is eq. 15's, exact. The default reach is
-/// 32 steps plus twice the largest slot distance; [`InFormation::with_reach`] sets it, and
+/// 32 steps (of the smallest cost) from the lowest slot's floor; [`InFormation::with_reach`] sets it, and
 /// `f64::INFINITY` turns gathering off (the paper's rule everywhere, and a solve out to the
 /// farthest follower every tick while the leader moves).
 ///
@@ -230,14 +230,24 @@ impl InFormation {
         // A slot that cannot stay on its cell moves at most this far (Chebyshev).
         let search = (extent + 2).min(SLOT_SEARCH);
         // Lines of sight from the leader, each looked along once: 0 not yet, 1 seen, 2 hidden,
-        // over the square of every cell a slot may be given.
+        // over the cells of the map a slot may be given (at most the map, whatever the
+        // formation's extent).
         let window = extent + search;
-        let side = (2 * window + 1) as usize;
-        let sight: Vec<std::cell::Cell<u8>> = vec![std::cell::Cell::new(0); side * side];
+        let (top, left) = (
+            (at.0 as isize - window).max(0) as usize,
+            (at.1 as isize - window).max(0) as usize,
+        );
+        let bottom = (at.0 as isize + window + 1).min(map.rows() as isize) as usize;
+        let right = (at.1 as isize + window + 1).min(map.cols() as isize) as usize;
+        let side = right - left;
+        let sight: Vec<std::cell::Cell<u8>> = vec![std::cell::Cell::new(0); (bottom - top) * side];
         let seen = |cell: Coord| {
-            let di = (cell.0 as isize - at.0 as isize + window) as usize;
-            let dj = (cell.1 as isize - at.1 as isize + window) as usize;
-            let memo = &sight[di * side + dj];
+            let Some(memo) = (cell.0 >= top && cell.1 >= left && cell.1 < right)
+                .then(|| sight.get((cell.0 - top) * side + cell.1 - left))
+                .flatten()
+            else {
+                return in_sight(world, at, cell);
+            };
             if memo.get() == 0 {
                 memo.set(if in_sight(world, at, cell) { 1 } else { 2 });
             }

@@ -255,7 +255,9 @@ impl Behaviour for Surround {
     }
 
     fn watched(&self, layer: usize) -> Vec<Coord> {
-        if layer < self.main() && self.evades {
+        // The evading goal reads its field beside it; the next tick's anchor check reads the
+        // gathering field at the goal.
+        if (layer < self.main() && self.evades) || layer == self.gather() {
             vec![self.goal]
         } else {
             Vec::new()

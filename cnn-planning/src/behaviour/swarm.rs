@@ -23,8 +23,9 @@ use crate::sim::RunReport;
 /// # Cost of a tick
 /// The leader's field is repaired where robots moved, about the robots' moves. While the
 /// leader moves, the followers' field is solved down to the reach: O(reach²) cells on open
-/// ground, whatever the map's size; after that it is repaired, and a follower's move only
-/// flips the sign of two cells (eq. 9). So a tick grows with the team, not with the map.
+/// ground, whatever the map's size; after that it is solved again only in a tick where a
+/// robot moves within the reach (a follower's move flips the sign of two cells, eq. 9), and
+/// not at all otherwise. So a tick grows with the team and the reach, not with the map.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Swarm {
     goal: Coord,

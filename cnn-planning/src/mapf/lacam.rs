@@ -71,7 +71,9 @@ pub(crate) fn order_of(priorities: &[f64]) -> Vec<u32> {
 /// low-level nodes are never made. (They were, once: each visit of such a configuration
 /// queued up to 9 more constraints and kept none, so a small depth limit let the low-level
 /// tree, up to 9^N constraints for N agents, fill the memory while the node budget, which
-/// counts configurations only, never ran out.)
+/// counts configurations only, never ran out.) The low-level trees of the configurations
+/// below the limit are not budgeted yet: on an instance with no plan and many agents in a
+/// small space they can still grow large before the search ends.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn search(
     graph: &Graph,
