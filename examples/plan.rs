@@ -41,7 +41,8 @@ use std::time::{Duration, Instant};
     name = "plan",
     override_usage = "plan MAP.map [--robots N] [--seed S] \
 [--behaviour goal|swarm|surround|chain|triangle|diamond|line] [--goal ROW,COL] \
-[--rule moving-ai|paper] [--csv OUT.csv] [--gif OUT.gif] [--max-ticks T] [--scen FILE.scen]"
+[--rule moving-ai|paper] [--csv OUT.csv] [--gif OUT.gif] [--max-ticks T] [--scen FILE.scen] \
+[--reach STEPS]"
 )]
 struct Args {
     /// The map (Moving AI format).

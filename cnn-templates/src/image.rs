@@ -177,7 +177,7 @@ pub fn write_png(
 ) -> Result<(), ImageError> {
     let (h, w) = lattice.dim();
     let pixels: Vec<u8> = lattice.iter().map(|&v| gray_level(v, mode)).collect();
-    write_atomically(path, |out| {
+    replace(path, |out| {
         let mut encoder = png::Encoder::new(out, w as u32, h as u32);
         encoder.set_color(png::ColorType::Grayscale);
         encoder.set_depth(png::BitDepth::Eight);
@@ -199,9 +199,18 @@ pub fn write_atomically(
     path: &Path,
     write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
 ) -> std::io::Result<()> {
+    replace(path, write)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", path.display())))
+}
+
+/// [`write_atomically`] with the bare I/O error, for callers that name the path themselves.
+fn replace(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let name = path
         .file_name()
-        .ok_or_else(|| std::io::Error::other(format!("{} is not a file path", path.display())))?;
+        .ok_or_else(|| std::io::Error::other("not a file path"))?;
     let tmp = path.with_file_name(format!(".{}.tmp", name.to_string_lossy()));
     let result = (|| {
         let mut out = BufWriter::new(File::create(&tmp)?);
@@ -213,10 +222,7 @@ pub fn write_atomically(
         Ok(()) => std::fs::rename(&tmp, path),
         Err(e) => {
             let _ = std::fs::remove_file(&tmp);
-            Err(std::io::Error::new(
-                e.kind(),
-                format!("{}: {e}", path.display()),
-            ))
+            Err(e)
         }
     }
 }

@@ -158,6 +158,10 @@ fn bad_files_name_themselves_and_leave_nothing_behind() {
     ));
     assert!(cnn_templates::read_png_limited(&big, 16).is_ok());
     let nowhere = temp("no-dir").join("out.png");
-    assert!(write_png(&nowhere, Array2::zeros((2, 2)).view(), PixelMode::Gray).is_err());
+    let e = write_png(&nowhere, Array2::zeros((2, 2)).view(), PixelMode::Gray).unwrap_err();
+    // The path once, then the system's reason.
+    let shown = nowhere.display().to_string();
+    assert_eq!(e.to_string().matches(&shown).count(), 1, "{e}");
+    assert!(e.to_string().starts_with(&format!("{shown}: ")), "{e}");
     assert!(!nowhere.exists());
 }
