@@ -23,8 +23,8 @@ mod common;
 use clap::Parser;
 use cnn::planning::{
     Behaviour, CommonGoal, Coord, Diffusion, FollowerFate, Formation, GoalMotion, GridMap,
-    InFormation, Outcome, RobotReport, RunReport, SimConfig, Simulator, Surround, Swarm,
-    check_scenario_map, count_collisions, random_starts, read_scenarios, scenario_starts,
+    InFormation, Outcome, RunReport, SimConfig, Simulator, Surround, Swarm, check_scenario_map,
+    count_collisions, random_starts, read_scenarios, scenario_starts,
 };
 use cnn::render;
 use cnn::templates::{CellSize, DistanceTemplate, Metric};
@@ -266,22 +266,30 @@ fn run(args: &Args) -> Result<bool, String> {
 /// What became of the robots, on stderr: how many reached their aim and why the others did
 /// not; for a formation, the slots and every follower's fate.
 fn print_fates(report: &RunReport) {
-    let count = |f: &dyn Fn(&RobotReport) -> bool| report.robots.iter().filter(|r| f(r)).count();
-    let missed = |r: &RobotReport| !r.reached;
+    // Why each robot that did not reach its aim did not, in this order: unreachable, walled
+    // off, failed, or still waiting (stuck, or timed out); and of those waiting, how many
+    // were beyond the reach.
+    let (mut unreachable, mut walled, mut failed, mut waiting, mut beyond) = (0, 0, 0, 0, 0);
+    for r in report.robots.iter().filter(|r| !r.reached) {
+        if r.unreachable {
+            unreachable += 1;
+        } else if r.walled_off {
+            walled += 1;
+        } else if r.failed {
+            failed += 1;
+        } else {
+            waiting += 1;
+            beyond += usize::from(r.beyond_reach);
+        }
+    }
     let timed_out = report.outcome == Outcome::TickLimit;
-    let other = |r: &RobotReport| missed(r) && !r.unreachable && !r.walled_off && !r.failed;
     eprintln!(
-        "plan: robots: {} reached; not reached: {} unreachable, {} walled off by other robots, \
-         {} failed, {} {} ({} of them beyond the reach)",
+        "plan: robots: {} reached; not reached: {unreachable} unreachable, {walled} walled off \
+         by other robots, {failed} failed, {waiting} {} ({beyond} of them beyond the reach)",
         report.reached(),
-        count(&|r| missed(r) && r.unreachable),
-        count(&|r| missed(r) && !r.unreachable && r.walled_off),
-        count(&|r| missed(r) && !r.unreachable && !r.walled_off && r.failed),
-        count(&other),
         if timed_out { "timed out" } else { "stuck" },
-        count(&|r| other(r) && r.beyond_reach),
     );
-    if count(&|r| other(r) && r.beyond_reach) > 0 {
+    if beyond > 0 {
         eprintln!(
             "plan: robots beyond the reach gather on a static field and may wait behind others; \
              a larger --reach (inf: the paper's rule everywhere) lets them find the way round"

@@ -269,7 +269,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         self.repair.open_valid = true;
         self.lat.steps += 1;
         let top = self.first_step();
-        self.run_queue::<FULL>(top);
+        self.run_queue::<FULL>(top, T::infinity());
         // Back from y to x: robots (u = −1) hold −y, cells with u = 0 hold 0, and fixed cells
         // keep their value; in the same pass, the largest change.
         let rule = &self.lat.rule;
@@ -355,7 +355,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         // The open cells asked for (at least one): the others keep their key, which no link
         // raises.
         self.mark_settle(cells);
-        self.run_queue::<QUERY>(top);
+        self.run_queue::<QUERY>(top, T::infinity());
         self.clear_settle();
         let rule = &self.lat.rule;
         let (fixed, gain) = (rule.fixed.as_deref(), rule.gain.as_deref());
@@ -450,14 +450,16 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
 
     /// Propagates from `self.seeds` in order of value, with a bucket queue when the costs
     /// allow one and a binary heap otherwise; `top` is the largest seed value.
-    fn run_queue<const MODE: u8>(&mut self, top: T) {
+    /// Runs the queue from `self.seeds` (see [`Ordered::run_buckets`]); with [`BOUNDED`], also
+    /// until every cell at or above `level` is final.
+    fn run_queue<const MODE: u8>(&mut self, top: T, level: T) {
         let rule = &self.lat.rule;
         let (min_cost, max_cost) = *self.repair.costs.get_or_insert_with(|| cost_range(rule));
         if min_cost > 0.0 && max_cost.is_finite() && max_cost / min_cost <= MAX_BUCKETS {
             let count = (max_cost / min_cost).ceil() as usize + 2;
-            self.run_buckets::<MODE>(top, count, min_cost);
+            self.run_buckets::<MODE>(top, level, count, min_cost);
         } else {
-            self.run_heap::<MODE>();
+            self.run_heap::<MODE>(level);
         }
     }
 
@@ -549,7 +551,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// can still appear. Stopping at the count itself would not be: a zero-cost link, or a
     /// cost that rounding puts within one bucket, can still raise the cell from its own
     /// bucket.
-    fn run_buckets<const MODE: u8>(&mut self, top: T, count: usize, width: f64) {
+    fn run_buckets<const MODE: u8>(&mut self, top: T, level: T, count: usize, width: f64) {
         // A power of two, so that the circular index is a mask.
         let count = count.next_power_of_two();
         let mask = count as u64 - 1;
@@ -587,7 +589,6 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             written,
             settle,
             remaining,
-            level,
         } = repair.bounds();
         // A bounded solve with a level also drains every bucket that can hold a value at or
         // above it (the index is monotone in the value).
@@ -740,7 +741,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     }
 
     /// Runs the binary heap from `self.seeds`; `MODE` as for [`Ordered::run_buckets`].
-    fn run_heap<const MODE: u8>(&mut self) {
+    fn run_heap<const MODE: u8>(&mut self, level: T) {
         self.heap.clear();
         for &c in &self.seeds {
             self.heap.push(Entry(self.lat.state[c as usize], c));
@@ -758,7 +759,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             // candidate exceeds it.
             if (MODE == BOUNDED || MODE == QUERY)
                 && self.repair.settled(c)
-                && (MODE == QUERY || self.lat.state[c] < self.repair.level)
+                && (MODE == QUERY || self.lat.state[c] < level)
             {
                 break;
             }

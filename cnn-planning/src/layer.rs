@@ -10,6 +10,15 @@ use ndarray::Ix2;
 /// afresh as far as they are read.
 const FEW_CLOSED: usize = 4;
 
+/// How an exact field follows a tick ([`Layer::exact_step`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Step {
+    FromScratch,
+    Bounded(f64),
+    Keep,
+    Repair,
+}
+
 /// Which input an override sets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Kind {
@@ -259,63 +268,43 @@ impl Layer {
         // afresh as far as they are read.
         let sources_moved = std::mem::take(&mut self.sources_moved) || closed > FEW_CLOSED;
         let level_moved = std::mem::take(&mut self.level_moved);
+        let step = self.exact_step(settle, dirty, sources_moved, level_moved);
         match &mut self.solver {
-            Solver::Exact(_) => {
-                // What to do: solve from nothing, solve down to a level (the reach's, or +∞ for
-                // the settle cells only), keep the state, or repair it.
-                let level = self.reach.map(|r| r.level).filter(|_| !self.first);
-                let same_reads = self.bounded && self.settled == settle;
-                let bound = match level {
-                    _ if self.from_scratch => None,
-                    // A field with a reach: solved down to its level, and only when an edit
-                    // comes near what is read.
-                    Some(level) => {
-                        let keep = same_reads
-                            && !level_moved
-                            && settle.is_empty()
-                            && self.edits_below(level);
-                        (!keep).then_some(level)
+            Solver::Exact(o) => {
+                let repair = match step {
+                    Step::FromScratch => {
+                        o.rule_mut();
+                        o.repair()
                     }
-                    None if sources_moved && !self.first => Some(f64::INFINITY),
-                    None => None,
-                };
-                let keep = !self.from_scratch
-                    && bound.is_none()
-                    && same_reads
-                    && (level.is_some() || !dirty);
-                let Solver::Exact(o) = &mut self.solver else {
-                    return Ok(LayerUpdate::default());
-                };
-                let repair = if self.from_scratch {
-                    o.rule_mut();
-                    o.repair()
-                } else if let Some(level) = bound {
-                    let cols = self.cols;
-                    self.settle_at.clear();
-                    self.settle_at
-                        .extend(settle.iter().map(|&q| (q / cols, q % cols)));
-                    // Solved first, so that an error leaves the records as they were.
-                    let repair = match o.solve_above(level, &self.settle_at) {
-                        Ok(repair) => repair,
-                        Err(e) => {
-                            (self.dirty, self.sources_moved, self.level_moved) =
-                                (dirty, sources_moved, level_moved);
-                            self.closed = closed;
-                            return Err(e.into());
-                        }
-                    };
-                    self.bounded = true;
-                    self.settled.clear();
-                    self.settled.extend_from_slice(settle);
-                    repair
-                } else if keep {
-                    Repair::default()
-                } else {
-                    // After a bounded solve this solves once from scratch, then repairs.
-                    self.bounded = false;
-                    o.repair()
+                    Step::Bounded(level) => {
+                        let cols = self.cols;
+                        self.settle_at.clear();
+                        self.settle_at
+                            .extend(settle.iter().map(|&q| (q / cols, q % cols)));
+                        // Solved first, so that an error leaves the records as they were.
+                        let repair = match o.solve_above(level, &self.settle_at) {
+                            Ok(repair) => repair,
+                            Err(e) => {
+                                (self.dirty, self.sources_moved, self.level_moved) =
+                                    (dirty, sources_moved, level_moved);
+                                self.closed = closed;
+                                return Err(e.into());
+                            }
+                        };
+                        self.bounded = true;
+                        self.settled.clear();
+                        self.settled.extend_from_slice(settle);
+                        repair
+                    }
+                    Step::Keep => Repair::default(),
+                    Step::Repair => {
+                        // After a bounded solve this solves once from scratch, then repairs.
+                        self.bounded = false;
+                        o.repair()
+                    }
                 };
                 self.first = false;
+                // Kept until a solve succeeds: a failed one leaves the records as they were.
                 self.touched.clear();
                 Ok(LayerUpdate {
                     repair,
@@ -333,6 +322,35 @@ impl Layer {
                     changed: changed || dirty,
                 })
             }
+        }
+    }
+
+    /// How the exact field follows this tick's edits: solved from nothing (the reference),
+    /// solved down to a level (the reach's, or +∞ for the settle cells only), kept as it is,
+    /// or repaired.
+    fn exact_step(
+        &self,
+        settle: &[usize],
+        dirty: bool,
+        sources_moved: bool,
+        level_moved: bool,
+    ) -> Step {
+        if self.from_scratch {
+            return Step::FromScratch;
+        }
+        let same_reads = self.bounded && self.settled == settle;
+        match self.reach.map(|r| r.level).filter(|_| !self.first) {
+            // A field with a reach: solved down to its level, and only when an edit comes near
+            // what is read.
+            Some(level)
+                if same_reads && !level_moved && settle.is_empty() && self.edits_below(level) =>
+            {
+                Step::Keep
+            }
+            Some(level) => Step::Bounded(level),
+            None if sources_moved && !self.first => Step::Bounded(f64::INFINITY),
+            None if same_reads && !dirty => Step::Keep,
+            None => Step::Repair,
         }
     }
 

@@ -81,8 +81,6 @@ pub(in crate::ordered) struct Book<T> {
     /// The settle set's C-order positions, reused by every bounded solve and query.
     settle_cells: Vec<usize>,
     remaining: usize,
-    /// A bounded solve's level: it also runs until every cell at or above it is final.
-    pub(in crate::ordered) level: T,
     /// Every cell that may hold a floor above 0 or be held (a superset, with repeats), so
     /// that a bounded solve finds its sources without a scan of the lattice; `None` until
     /// the first scan, and after [`Ordered::rule_mut`].
@@ -92,12 +90,11 @@ pub(in crate::ordered) struct Book<T> {
 }
 
 /// The parts of the book a queue run writes.
-pub(in crate::ordered) struct Bounds<'a, T> {
+pub(in crate::ordered) struct Bounds<'a> {
     pub touched: &'a mut Vec<u32>,
     pub written: &'a mut Vec<u32>,
     pub settle: &'a mut [u64],
     pub remaining: &'a mut usize,
-    pub level: T,
 }
 
 impl<T: Real> Book<T> {
@@ -121,19 +118,17 @@ impl<T: Real> Book<T> {
             settle_list: Vec::new(),
             settle_cells: Vec::new(),
             remaining: 0,
-            level: T::infinity(),
             sources: None,
             open_valid: false,
         }
     }
 
-    pub(in crate::ordered) fn bounds(&mut self) -> Bounds<'_, T> {
+    pub(in crate::ordered) fn bounds(&mut self) -> Bounds<'_> {
         Bounds {
             touched: &mut self.touched,
             written: &mut self.written,
             settle: &mut self.settle,
             remaining: &mut self.remaining,
-            level: self.level,
         }
     }
 
@@ -429,9 +424,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             .map(|&c| self.lat.state[c as usize])
             .fold(T::neg_infinity(), |m, v| if v > m { v } else { m });
         if (remaining > 0 || level <= top) && !self.seeds.is_empty() {
-            self.repair.level = level;
-            self.run_queue::<{ super::BOUNDED }>(top);
-            self.repair.level = T::infinity();
+            self.run_queue::<{ super::BOUNDED }>(top, level);
         }
         // 5. The halo, the signs and the marks, on the written cells only.
         let written = std::mem::take(&mut self.repair.written);
@@ -557,7 +550,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         let before = self.repair.touched.len();
         if !self.seeds.is_empty() {
             self.repair.scale = self.repair.scale.max(top.to_f64().abs());
-            self.run_queue::<{ super::TRACK }>(top);
+            self.run_queue::<{ super::TRACK }>(top, T::infinity());
         }
         let expanded = self.repair.touched.len() - before;
         self.finish(&edits, abs);

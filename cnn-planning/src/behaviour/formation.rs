@@ -197,11 +197,6 @@ impl InFormation {
         self
     }
 
-    /// The reach, `step` being the smallest step's cost.
-    fn reach_for(&self, step: f64) -> f64 {
-        self.reach.unwrap_or(step * super::GATHER_STEPS)
-    }
-
     fn followers(&self, world: &World<'_>) -> Vec<usize> {
         (0..world.robots().len())
             .filter(|&i| Some(i) != self.leader && world.working(i))
@@ -458,7 +453,7 @@ impl Behaviour for InFormation {
                 lowest = lowest.min(v);
             }
         }
-        let reach = self.reach_for(world.diffusion().distances().min_step());
+        let reach = super::reach_or_default(self.reach, world);
         if reach.is_finite() {
             inputs.reach(lowest - reach, 0)?;
         }
@@ -518,13 +513,7 @@ impl Behaviour for InFormation {
             .filter_map(|(_, s)| s.cell)
             .collect();
         let free_slot = !free_cells.is_empty();
-        let n = world.robots().len();
-        // The solve can fail only on shapes that differ from the map's, which these are not.
-        let walled = if free_slot {
-            super::walled_off(world, &free_cells).unwrap_or_else(|_| vec![false; n])
-        } else {
-            vec![false; n]
-        };
+        let walled = super::walled_off(world, &free_cells);
         let followers: Vec<(usize, FollowerFate)> = (0..world.robots().len())
             .filter(|&i| Some(i) != self.leader)
             .map(|i| {

@@ -296,8 +296,9 @@ impl Inputs {
     /// What it buys is speed. A field whose sources move every tick (a formation's slots, a
     /// moving goal) is then solved each tick only down to `level`
     /// ([`cnn_core::Ordered::solve_above`]): the cells near its sources, not the whole
-    /// region out to the farthest robot. Every value at or above `level` is exact, every
-    /// value below it a lower bound, and a robot's own value is at or above `level` in the
+    /// region out to the farthest robot, and not at all in a tick whose edits all lie below
+    /// `level` with no neighbour above it. Every value at or above `level` is exact, every
+    /// value below it stays below it, and a robot's own value is at or above `level` in the
     /// bounded field exactly when it is in the exact one, so the runs are identical to
     /// [`crate::FieldMode::FromScratch`]'s.
     ///
@@ -526,7 +527,12 @@ impl<B: Behaviour + ?Sized> Behaviour for Box<B> {
 
 /// The default reach of a field whose sources move, in steps beyond its sources (see
 /// [`Inputs::reach`]).
-pub(crate) const GATHER_STEPS: f64 = 32.0;
+const GATHER_STEPS: f64 = 32.0;
+
+/// A behaviour's reach: the one set, or [`GATHER_STEPS`] of the world's smallest step.
+pub(crate) fn reach_or_default(reach: Option<f64>, world: &World<'_>) -> f64 {
+    reach.unwrap_or_else(|| world.diffusion().distances().min_step() * GATHER_STEPS)
+}
 
 /// Checks a behaviour's reach setting: > 0, or +∞ for none.
 pub(crate) fn check_reach(reach: Option<f64>) -> Result<(), PlanningError> {
@@ -557,7 +563,10 @@ pub(crate) fn elect(world: &World<'_>, layer: usize) -> Option<usize> {
 /// an aim is not walled off. One solve of eq. 10 over the whole map, with v = G on the free
 /// aims and u = 0 on every robot: a robot is walled off when none of its moves reaches a
 /// cell the field reached.
-pub(crate) fn walled_off(world: &World<'_>, aims: &[Coord]) -> Result<Vec<bool>, PlanningError> {
+///
+/// The solve can fail only on arrays of another shape than the map's, which these are not;
+/// should it fail, no robot is said to be walled off.
+pub(crate) fn walled_off(world: &World<'_>, aims: &[Coord]) -> Vec<bool> {
     let map = world.map();
     let mut u = map.free().mapv(|f| if f { 1.0 } else { 0.0 });
     let mut v = Array2::zeros(u.raw_dim());
@@ -571,12 +580,11 @@ pub(crate) fn walled_off(world: &World<'_>, aims: &[Coord]) -> Result<Vec<bool>,
             open = true;
         }
     }
-    let n = world.robots().len();
-    if !open {
-        return Ok(vec![false; n]);
-    }
-    let field = world.diffusion().solve(&u, &v)?;
-    Ok(world
+    let none = vec![false; world.robots().len()];
+    let Some(field) = open.then(|| world.diffusion().solve(&u, &v).ok()).flatten() else {
+        return none;
+    };
+    world
         .robots()
         .iter()
         .map(|&p| {
@@ -586,7 +594,7 @@ pub(crate) fn walled_off(world: &World<'_>, aims: &[Coord]) -> Result<Vec<bool>,
                     .moves(p)
                     .all(|(to, _)| field.value(to).abs() <= 0.0)
         })
-        .collect())
+        .collect()
 }
 
 /// Checks that `cell` is inside the map and free.

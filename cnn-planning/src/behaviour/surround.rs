@@ -98,9 +98,20 @@ impl Surround {
         self.layers() - 1
     }
 
-    fn reach_of(&self, world: &World<'_>) -> f64 {
-        let step = world.diffusion().distances().min_step();
-        self.reach.unwrap_or(step * super::GATHER_STEPS)
+    /// The cells of N_r(centre) but the centre, from the engine's [`Moore`] offsets (cells off
+    /// the map wrap to indices no map holds).
+    fn ring_cells(&self, centre: Coord) -> Result<Vec<Coord>, PlanningError> {
+        let offsets = Moore(self.radius).offsets(2)?;
+        Ok(offsets
+            .iter()
+            .filter(|o| *o != [0, 0])
+            .map(|o| {
+                (
+                    centre.0.wrapping_add_signed(o[0]),
+                    centre.1.wrapping_add_signed(o[1]),
+                )
+            })
+            .collect())
     }
 
     /// v = G on the free cells of N_r(centre) but the centre (eq. 13).
@@ -110,14 +121,8 @@ impl Surround {
         centre: Coord,
         inputs: &mut Inputs,
     ) -> Result<(), PlanningError> {
-        let map = world.map();
-        let offsets = Moore(self.radius).offsets(2)?;
-        for o in offsets.iter() {
-            let cell = (
-                centre.0.wrapping_add_signed(o[0]),
-                centre.1.wrapping_add_signed(o[1]),
-            );
-            if o != [0, 0] && map.is_free(cell) {
+        for cell in self.ring_cells(centre)? {
+            if world.map().is_free(cell) {
                 inputs.floor(cell, world.g())?;
             }
         }
@@ -235,7 +240,7 @@ impl Behaviour for Surround {
             }
             return Ok(());
         }
-        let reach = self.reach_of(world);
+        let reach = super::reach_or_default(self.reach, world);
         if layer == self.main() {
             self.step_goal(world);
             inputs.robots_as_obstacles(world)?;
@@ -283,21 +288,11 @@ impl Behaviour for Surround {
         if reached.iter().all(|&r| r) {
             return;
         }
-        let g = self.goal;
-        let ring: Vec<Coord> = Moore(self.radius)
-            .offsets(2)
-            .map(|o| {
-                o.iter()
-                    .filter(|o| *o != [0, 0])
-                    .map(|o| (g.0.wrapping_add_signed(o[0]), g.1.wrapping_add_signed(o[1])))
-                    .collect()
-            })
-            .unwrap_or_default();
-        // The solve can fail only on shapes that differ from the map's, which these are not.
-        if let Ok(walled) = super::walled_off(world, &ring) {
-            for (i, r) in report.robots.iter_mut().enumerate() {
-                r.walled_off = walled[i] && !reached[i] && world.working(i);
-            }
+        // The radius was checked with the behaviour, so its offsets exist.
+        let ring = self.ring_cells(self.goal).unwrap_or_default();
+        let walled = super::walled_off(world, &ring);
+        for (i, r) in report.robots.iter_mut().enumerate() {
+            r.walled_off = walled[i] && !reached[i] && world.working(i);
         }
     }
 

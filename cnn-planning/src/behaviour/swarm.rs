@@ -92,8 +92,7 @@ impl Behaviour for Swarm {
         for &cell in world.ascent(0, at, self.ahead).iter().skip(1) {
             inputs.occupy(cell, Occupancy::Obstacle)?;
         }
-        let step = world.diffusion().distances().min_step();
-        let reach = self.reach.unwrap_or(step * super::GATHER_STEPS);
+        let reach = super::reach_or_default(self.reach, world);
         if reach.is_finite() {
             inputs.reach(world.g() - reach, 0)?;
         }
