@@ -17,9 +17,9 @@ mod common;
 use clap::Parser;
 use cnn::templates::{
     Initial, LIBRARY, Outcome, PixelMode, Program, Recipe, RunOptions, Sequence, TemFile,
-    TemplateError, read_png, side_by_side, tem::parse_boundary, write_png,
+    TemplateError, Until, read_png, side_by_side, tem::parse_boundary, write_png,
 };
-use cnn::{Boundaries, Boundary, Integrator};
+use cnn::{Boundaries, Boundary, Ended, Integrator};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -70,9 +70,16 @@ struct Cli {
     /// Stop when max |dx/dt| <= TOL (default 1e-4).
     #[arg(long, value_name = "TOL", value_parser = positive, conflicts_with = "time")]
     tolerance: Option<f64>,
-    /// Write the state at time T instead of running until stable.
+    /// Write the state at time T instead of running until stable (with --until output:W,
+    /// at time T or once the output holds for W, whichever comes first).
     #[arg(long, value_name = "T", value_parser = positive)]
     time: Option<f64>,
+    /// The stop rule: settled (max |dx/dt| <= TOL), or output:W (settled, or no pixel's
+    /// black-or-white output changed for W time units). By default the template's own:
+    /// output:5 for templates whose state chatters for ever (MEDIAN), settled for the
+    /// others; --show prints it.
+    #[arg(long, value_name = "RULE", value_parser = until)]
+    until: Option<Until>,
     /// The step limit; a run that reaches it writes the state then.
     #[arg(long, value_name = "N", value_parser = steps, conflicts_with = "time")]
     max_steps: Option<usize>,
@@ -113,6 +120,7 @@ struct Args {
     integrator: Option<Integrator>,
     tolerance: Option<f64>,
     time: Option<f64>,
+    until: Option<Until>,
     max_steps: Option<usize>,
     threshold: Option<f64>,
     layer: Option<usize>,
@@ -140,6 +148,7 @@ impl From<Cli> for Args {
             integrator: c.integrator,
             tolerance: c.tolerance,
             time: c.time,
+            until: c.until,
             max_steps: c.max_steps,
             threshold: c.threshold,
             layer: c.layer,
@@ -166,6 +175,17 @@ fn integrator(v: &str) -> Result<Integrator, String> {
         "rk4" => Ok(Integrator::Rk4),
         "dopri5" => Ok(Integrator::Dopri5),
         _ => Err(format!("expected euler, rk4 or dopri5, not {v:?}")),
+    }
+}
+
+fn until(v: &str) -> Result<Until, String> {
+    match v.split_once(':') {
+        None if v == "settled" => Ok(Until::Settled),
+        Some(("output", w)) => Ok(Until::OutputStable {
+            window: positive(w)?,
+            by: None,
+        }),
+        _ => Err(format!("expected settled or output:W, not {v:?}")),
     }
 }
 
@@ -327,11 +347,9 @@ fn show(job: &Job, options: &RunOptions, size: Option<(usize, usize)>) {
         "  dt = {} ({:?}), tolerance {}",
         options.dt, options.integrator, options.tolerance
     );
-    if let Some((rows, cols)) = size {
-        println!(
-            "  step limit {} on this {cols} × {rows} image",
-            program.step_limit(rows, cols, options)
-        );
+    match size.map(|(rows, cols)| (rows, cols, program.stop(rows, cols, options))) {
+        Some((rows, cols, Ok(stop))) => println!("  stop: {stop} on this {cols} × {rows} image"),
+        _ => println!("  stop: {}", program.until(options.until)),
     }
 }
 
@@ -375,6 +393,9 @@ fn run(args: Args) -> Result<(), String> {
     }
     if let Some(n) = args.max_steps {
         options = options.with_max_steps(n);
+    }
+    if let Some(until) = args.until {
+        options = options.with_until(until);
     }
     if let Some(b) = boundaries {
         options = options.with_boundaries(b);
@@ -448,15 +469,21 @@ fn run(args: Args) -> Result<(), String> {
         )
         .map_err(|e| e.to_string())?;
     }
-    let how = match (args.time, outcome.report.converged) {
-        (Some(t), _) => format!("the state at time {t}"),
-        (None, false) if matches!(job, Job::Sequence(_)) => {
+    let report = &outcome.report;
+    let how = match report.ended {
+        _ if matches!(job, Job::Sequence(_)) => {
             "the state after the sequence's last template".to_string()
         }
-        (None, true) => "settled".to_string(),
-        (None, false) => format!(
+        Ended::Tolerance => "settled".to_string(),
+        Ended::OutputStable => format!(
+            "output stable since time {:.2} (the state still moves: residual {:.2e})",
+            report.output_changed.unwrap_or(0.0),
+            report.residual
+        ),
+        Ended::Time => format!("the state at time {:.2}", report.time),
+        _ => format!(
             "not settled (residual {:.2e}), the state after the step limit",
-            outcome.report.residual
+            report.residual
         ),
     };
     println!(

@@ -277,3 +277,93 @@ fn nonlinear_sequenced_and_multi_layer_files() {
     );
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+/// MEDIAN with no options at all: the state chatters for ever, so the run ends when the
+/// picture holds, and the picture is the median of each pixel's 8 neighbours (zero flux
+/// beyond the edge), computed here by sorting.
+#[test]
+fn median_writes_the_filtered_image_by_default() {
+    let d = dir("median");
+    let mut rng = cnn_testkit::Rng::new(5);
+    let noisy = ndarray::Array2::from_shape_fn((20, 24), |(r, c)| match rng.unit() {
+        p if p < 0.08 => 1.0,
+        p if p < 0.16 => -1.0,
+        _ => (r as f64 - c as f64) / 30.0,
+    });
+    let (input, output) = (d.join("noisy.png"), d.join("median.png"));
+    cnn::templates::write_png(&input, noisy.view(), cnn::templates::PixelMode::Gray).unwrap();
+    // The image as the PNG holds it (8 bits a pixel).
+    let noisy = cnn::templates::read_png(&input).unwrap();
+    let out = example("apply")
+        .arg("--tem")
+        .arg(candy("MEDIAN.tem"))
+        .args([&input, &output])
+        .arg("--gray")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("output stable since time"),
+        "{}",
+        text(&out.stdout)
+    );
+    // --show names the rule the file needs; asked to settle, it cannot, and says how.
+    let shown = example("apply")
+        .arg("--tem")
+        .arg(candy("MEDIAN.tem"))
+        .arg("--show")
+        .output()
+        .unwrap();
+    assert!(
+        text(&shown.stdout).contains("stop: settled, or the output unchanged for 5 time units"),
+        "{}",
+        text(&shown.stdout)
+    );
+    let settled = example("apply")
+        .arg("--tem")
+        .arg(candy("MEDIAN.tem"))
+        .args([&input, &d.join("none.png")])
+        .args(["--until", "settled", "--max-steps", "50"])
+        .output()
+        .unwrap();
+    assert!(settled.status.success(), "{}", text(&settled.stderr));
+    assert!(
+        text(&settled.stdout).contains("not settled"),
+        "{}",
+        text(&settled.stdout)
+    );
+    refused(
+        &example("apply")
+            .args(["--template", "EDGE", "--until", "output:x"])
+            .output()
+            .unwrap(),
+        "expected a positive number",
+    );
+    let y = cnn::templates::read_png(&output).unwrap();
+    let (h, w) = noisy.dim();
+    let at = |r: isize, c: isize| {
+        noisy[(
+            r.clamp(0, h as isize - 1) as usize,
+            c.clamp(0, w as isize - 1) as usize,
+        )]
+    };
+    // The chatter of dt = 0.02 (about twice the step) and the 8-bit output.
+    let slack = 2.5 * 0.02 + 2.0 / 255.0;
+    for r in 0..h as isize {
+        for c in 0..w as isize {
+            let mut n: Vec<f64> = (-1..=1)
+                .flat_map(|dr| (-1..=1).map(move |dc| (dr, dc)))
+                .filter(|&d| d != (0, 0))
+                .map(|(dr, dc)| at(r + dr, c + dc))
+                .collect();
+            n.sort_by(f64::total_cmp);
+            let v = y[(r as usize, c as usize)];
+            assert!(
+                v >= n[3] - slack && v <= n[4] + slack,
+                "({r}, {c}) = {v}, not within [{}, {}]",
+                n[3],
+                n[4]
+            );
+        }
+    }
+}

@@ -213,16 +213,12 @@ pub enum RunError {
     /// A setting of the run itself is invalid (for example a time that is not finite).
     #[error(transparent)]
     Setting(#[from] CoreError),
-    /// The step limit was reached before the residual fell to the tolerance.
-    #[error(
-        "did not settle within {} steps: residual {} > tolerance {tolerance}",
-        report.steps,
-        report.residual
-    )]
+    /// The step limit was reached before any rule of the [`crate::Stop`] held.
+    #[error("did not settle within {} steps: {}", report.steps, report.unmet(stop))]
     NotSettled {
         /// Where the run stopped.
         report: Report,
-        /// The tolerance that was not met.
-        tolerance: f64,
+        /// The rule that did not hold.
+        stop: crate::Stop,
     },
 }

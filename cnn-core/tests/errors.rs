@@ -307,13 +307,33 @@ fn not_settling_carries_the_report() {
     board[(2, 3)] = true;
     let mut sim = Synchronous::new(life, board, Boundary::Fixed(false), Execution::Serial).unwrap();
     match sim.run_until_stable(&Stop::new(0.0, 7).unwrap()) {
-        Err(RunError::NotSettled { report, tolerance }) => {
-            assert_eq!((report.steps, report.converged, tolerance), (7, false, 0.0));
+        Err(RunError::NotSettled { report, stop }) => {
+            assert_eq!(
+                (report.steps, report.converged, stop.tolerance()),
+                (7, false, 0.0)
+            );
             assert_eq!(report.residual, 1.0);
         }
         other => panic!("expected NotSettled, got {other:?}"),
     }
     assert_eq!(sim.steps(), 7);
+    // A blinker's picture changes every generation: it is never output-stable either, and
+    // the error says when it last changed.
+    let stop = Stop::new(0.0, 7).unwrap().with_output_stable(2.0).unwrap();
+    match sim.run_until_stable(&stop) {
+        Err(e @ RunError::NotSettled { .. }) => {
+            let RunError::NotSettled { report, .. } = &e else {
+                unreachable!()
+            };
+            assert_eq!((report.time, report.output_changed), (14.0, Some(14.0)));
+            assert!(
+                e.to_string()
+                    .ends_with("the output changed at time 14 of 14 (window 2)"),
+                "{e}"
+            );
+        }
+        other => panic!("expected NotSettled, got {other:?}"),
+    }
 }
 
 #[test]

@@ -501,3 +501,92 @@ fn the_settle_report_says_which_criterion_ended_the_run() {
         other => panic!("{other:?}"),
     }
 }
+
+/// One cell `x' = −x + z` from `x(0) = −1` with `z = 2` (a 1 × 1 lattice, no feedback):
+/// `x(t) = 2 − 3e^(−t)`, whose output `sat(x)` rises until x reaches 1 at `t = ln 3`.
+fn relaxing_cell() -> cnn_core::Continuous<f64, ndarray::Ix2> {
+    let mut b = NetworkBuilder::new(ndarray::Ix2(1, 1), Execution::Serial).unwrap();
+    let l = b
+        .layer(
+            Array2::from_elem((1, 1), -1.0),
+            Output::Saturation,
+            Boundary::Fixed(0.0),
+        )
+        .unwrap();
+    b.bias(l, 2.0).unwrap();
+    b.build().unwrap().continuous(Integrator::Rk4, 0.1).unwrap()
+}
+
+#[test]
+fn an_output_stable_rule_ends_a_window_after_the_output_saturates() {
+    let mut sim = relaxing_cell();
+    let stop = Stop::new(1e-9, 10_000)
+        .unwrap()
+        .with_output_stable(1.5)
+        .unwrap();
+    let r = sim.run_until_stable(&stop).unwrap();
+    // The last step that moves the output is the first at or after ln 3 = 1.0986.
+    let crossing = (3f64.ln() / 0.1).ceil() * 0.1;
+    assert_eq!((r.ended, r.converged), (Ended::OutputStable, false));
+    let changed = r.output_changed.unwrap();
+    assert!(
+        (changed - crossing).abs() < 1e-9,
+        "{changed} against {crossing}"
+    );
+    assert!((r.time - (crossing + 1.5)).abs() < 1e-9, "{}", r.time);
+    // The state is the analytic one then: the residual, the last step's change over dt, is
+    // 3e^(−t)·(e^dt − 1)/dt.
+    let secant = 3.0 * (-r.time).exp() * (0.1f64.exp() - 1.0) / 0.1;
+    assert!((r.residual - secant).abs() < 1e-6, "{}", r.residual);
+    // A band as wide as the output range: no change counts, and the window runs from 0.
+    let mut sim = relaxing_cell();
+    let stop = Stop::new(1e-9, 10_000)
+        .unwrap()
+        .with_output_stable(1.5)
+        .unwrap()
+        .with_output_band(2.0)
+        .unwrap();
+    let r = sim.run_until_stable(&stop).unwrap();
+    assert_eq!(
+        (r.ended, r.output_changed, r.steps),
+        (Ended::OutputStable, Some(0.0), 15)
+    );
+    // A window longer than the run reports when the output last changed.
+    let mut sim = relaxing_cell();
+    let stop = Stop::new(1e-9, 20)
+        .unwrap()
+        .with_output_stable(5.0)
+        .unwrap();
+    match sim.run_until_stable(&stop) {
+        Err(RunError::NotSettled { report, .. }) => {
+            assert_eq!(report.ended, Ended::StepLimit);
+            assert!((report.output_changed.unwrap() - crossing).abs() < 1e-9);
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_timed_rule_ends_at_its_time_with_the_analytic_state() {
+    let mut sim = relaxing_cell();
+    let stop = Stop::new(0.0, 10_000).unwrap().with_time(2.5).unwrap();
+    let r = sim.run_until_stable(&stop).unwrap();
+    assert_eq!((r.ended, r.steps, r.converged), (Ended::Time, 25, false));
+    assert!((r.time - 2.5).abs() < 1e-12);
+    let x = sim.state(0).unwrap()[(0, 0)];
+    assert!((x - (2.0 - 3.0 * (-2.5f64).exp())).abs() < 1e-6, "{x}");
+    // Either rule may come first: a time before the output's window ends the run by time.
+    let mut sim = relaxing_cell();
+    let stop = Stop::new(0.0, 10_000)
+        .unwrap()
+        .with_output_stable(10.0)
+        .unwrap()
+        .with_time(3.0)
+        .unwrap();
+    assert_eq!(sim.run_until_stable(&stop).unwrap().ended, Ended::Time);
+    for bad in [f64::NAN, -1.0, f64::INFINITY] {
+        assert!(Stop::new(0.0, 1).unwrap().with_time(bad).is_err());
+        assert!(Stop::new(0.0, 1).unwrap().with_output_stable(bad).is_err());
+    }
+    assert!(Stop::new(0.0, 1).unwrap().with_output_stable(0.0).is_err());
+}

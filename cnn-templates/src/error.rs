@@ -71,22 +71,23 @@ pub enum TemplateError {
     /// A run did not settle.
     #[error(transparent)]
     Run(#[from] cnn_core::RunError),
-    /// A program's run reached its step limit before the residual fell to the tolerance.
+    /// A program's run reached its step limit before its stop rule held.
     #[error(
-        "{template} did not settle within {} steps: residual {} > tolerance {tolerance}; \
-         a template whose output never stops changing is run for a set time \
-         (Program::run_to, apply --time T), or its state taken where it stopped \
-         (Program::run_partial)",
+        "{template} did not settle within {} steps ({} time units): {}; a template whose \
+         state never settles is run until its output holds (Until::OutputStable, apply \
+         --until output:W) or for a set time (Program::run_to, apply --time T), or its \
+         state taken where it stopped (Program::run_partial, apply --max-steps N)",
         report.steps,
-        report.residual
+        report.time,
+        report.unmet(stop)
     )]
     NotSettled {
         /// The program's name ([`crate::Program::with_name`]).
         template: String,
         /// Where the run stopped.
         report: cnn_core::Report,
-        /// The tolerance that was not met.
-        tolerance: f64,
+        /// The rule that did not hold.
+        stop: cnn_core::Stop,
     },
     /// A `.tem` file that could not be read from disk, or whose text is not a `.tem` file.
     #[error("{}: {reason}", path.display())]

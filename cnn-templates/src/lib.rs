@@ -20,7 +20,7 @@ pub use error::TemplateError;
 pub use image::{ImageError, MAX_PIXELS, PixelMode, gray_level, side_by_side, write_atomically};
 #[cfg(feature = "png")]
 pub use image::{read_png, read_png_limited, write_png};
-pub use library::{Initial, LIBRARY, Recipe, RunOptions};
-pub use program::{Delay, Image, Layer, Outcome, Program};
+pub use library::{Initial, LIBRARY, Recipe, RunOptions, Until};
+pub use program::{CHATTER_DT, CHATTER_WINDOW, Delay, Image, Layer, OUTPUT_BAND, Outcome, Program};
 pub use rle::{MAX_PATTERN_CELLS, Pattern, RleError, Topology};
 pub use tem::{Sequence, TemError, TemFile, run_file};

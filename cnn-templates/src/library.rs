@@ -343,6 +343,49 @@ pub struct RunOptions {
     pub boundaries: Option<Boundaries<f64>>,
     /// Serial or parallel.
     pub execution: Execution,
+    /// The rule that ends a run before its step limit: by default the one the program
+    /// needs ([`Program::until`]).
+    pub until: Until,
+}
+
+/// The rule that ends a run before its step limit (the step limit and a set time aside).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Until {
+    /// The rule the program needs ([`Program::until`]).
+    #[default]
+    Auto,
+    /// The state settles: `max |dx/dt|` falls to the tolerance (in discrete time, a step
+    /// changes nothing).
+    Settled,
+    /// The state settles, or no cell's output has moved by more than
+    /// [`crate::OUTPUT_BAND`] for `window` time units (steps in discrete time): done when
+    /// the picture is; or, when `by` is given, the simulated time reaches it, as CANDY runs
+    /// a template for a set time.
+    OutputStable {
+        /// How long the binary output must hold.
+        window: f64,
+        /// The time by which the run ends in any case.
+        by: Option<f64>,
+    },
+}
+
+impl std::fmt::Display for Until {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Until::Auto => f.write_str("the program's own rule"),
+            Until::Settled => f.write_str("settled"),
+            Until::OutputStable { window, by } => {
+                write!(
+                    f,
+                    "settled, or the output unchanged for {window} time units"
+                )?;
+                match by {
+                    Some(t) => write!(f, ", or time {t}"),
+                    None => Ok(()),
+                }
+            }
+        }
+    }
 }
 
 impl RunOptions {
@@ -381,6 +424,13 @@ impl RunOptions {
         self.execution = execution;
         self
     }
+
+    /// The rule that ends a run (checked when a run starts: a window must be finite and
+    /// > 0).
+    pub fn with_until(mut self, until: Until) -> Self {
+        self.until = until;
+        self
+    }
 }
 
 impl Default for RunOptions {
@@ -392,6 +442,7 @@ impl Default for RunOptions {
             max_steps: None,
             boundaries: None,
             execution: Execution::Parallel,
+            until: Until::Auto,
         }
     }
 }

@@ -4,7 +4,7 @@
 use crate::error::TemplateError;
 #[cfg(feature = "png")]
 use crate::image::{ImageError, PixelMode, write_png};
-use crate::library::{Initial, RunOptions};
+use crate::library::{Initial, RunOptions, Until};
 use cnn_core::{
     Boundaries, Boundary, ChuaYang, CloningTemplate, Interaction, Network, NetworkBuilder, Output,
     Report, Stepper, StepperExt, Stop,
@@ -335,7 +335,9 @@ impl Program {
     /// for a difference, which moves with both cells); ρ is the largest over the layers. A
     /// template with strong feedback switches its cells fast, and a fixed step of 0.1 can then
     /// flip a pixel that a smaller step keeps (CANDY's CONCCONT: ρ = 6.5, step 0.046). For
-    /// EDGE-like templates (a₀₀ = 1, no other feedback) it is 0.1.
+    /// EDGE-like templates (a₀₀ = 1, no other feedback) it is 0.1. A program whose state
+    /// chatters ([`Program::until`]) takes at most [`CHATTER_DT`]: the chatter's size is
+    /// about twice the step (MEDIAN: ±0.19 at 0.1, ±0.04 at 0.02, ±0.02 at 0.01).
     pub fn suggested_dt(&self) -> f64 {
         use cnn_core::Template;
         let rate = |(k, l): (usize, &Layer)| -> f64 {
@@ -372,7 +374,12 @@ impl Program {
             linear + nonlinear
         };
         let rho = self.layers.iter().enumerate().map(rate).fold(0.0, f64::max);
-        if rho > 0.0 { (0.3 / rho).min(0.1) } else { 0.1 }
+        let dt = if rho > 0.0 { (0.3 / rho).min(0.1) } else { 0.1 };
+        if self.chatters() {
+            dt.min(CHATTER_DT)
+        } else {
+            dt
+        }
     }
 
     /// The step limit of a run on a `rows × cols` image when `options.max_steps` is `None`.
@@ -498,8 +505,9 @@ impl Program {
         self.settle(input, second, options, true)
     }
 
-    /// Runs until stable or the step limit: the one run function of recipes, programs and
-    /// `.tem` files. With `partial`, a reached limit is an outcome instead of an error.
+    /// Runs until the stop rule or the step limit: the one run function of recipes,
+    /// programs and `.tem` files. With `partial`, a reached limit is an outcome instead of an
+    /// error.
     fn settle(
         &self,
         input: ArrayView2<'_, f64>,
@@ -509,38 +517,128 @@ impl Program {
     ) -> Result<Outcome, TemplateError> {
         let (rows, cols) = input.dim();
         let network = self.network(input, second, options)?;
+        let stop = self.stop(rows, cols, options)?;
+        self.drive(network, options, &stop, partial)
+    }
+
+    /// The stop rule of a run on a `rows × cols` image: the residual tolerance (0 in
+    /// discrete time: a step that changes nothing), the output window of
+    /// [`Program::until`], and [`Program::step_limit`].
+    ///
+    /// # Errors
+    /// [`TemplateError::Core`] for a tolerance or window out of range.
+    pub fn stop(
+        &self,
+        rows: usize,
+        cols: usize,
+        options: &RunOptions,
+    ) -> Result<Stop, TemplateError> {
         let tolerance = if self.discrete {
             0.0
         } else {
             options.tolerance
         };
         let stop = Stop::new(tolerance, self.step_limit(rows, cols, options))?;
+        Ok(match self.until(options.until) {
+            Until::OutputStable { window, by } => {
+                let stop = stop
+                    .with_output_stable(window)?
+                    .with_output_band(OUTPUT_BAND)?;
+                match by {
+                    Some(t) => stop.with_time(t)?,
+                    None => stop,
+                }
+            }
+            Until::Auto | Until::Settled => stop,
+        })
+    }
+
+    /// The rule a run of this program stops by: `requested`, or for [`Until::Auto`] the
+    /// rule the program needs.
+    ///
+    /// - A continuous-time program whose cells' rates jump towards a breakpoint of their
+    ///   own value from both sides (a staircase that steps down, of the cell's own state
+    ///   or output: CANDY's MEDIAN, D_MEDIAN, PARITY) never settles in fixed steps: the
+    ///   state chatters about the breakpoint by about `dt` times the jump for ever. It runs
+    ///   [`Until::OutputStable`] with a window of [`CHATTER_WINDOW`] time units: until no
+    ///   cell's output has moved by more than [`OUTPUT_BAND`] for 5 time units.
+    /// - Every other program runs until its state settles ([`Until::Settled`]).
+    pub fn until(&self, requested: Until) -> Until {
+        match requested {
+            Until::Auto if self.chatters() => Until::OutputStable {
+                window: CHATTER_WINDOW,
+                by: None,
+            },
+            Until::Auto => Until::Settled,
+            other => other,
+        }
+    }
+
+    /// Whether a cell's rate jumps towards a breakpoint of its own value from both sides,
+    /// which holds it there chattering: a continuous-time program with a staircase that
+    /// reads the cell's own state or output (as the centre of a difference, or as the value
+    /// at the centre tap) and steps down somewhere, so that the rate falls as the value
+    /// rises past that point. A staircase that only steps up (MAJVOT2) pushes cells away
+    /// from its breakpoints instead, and they settle.
+    fn chatters(&self) -> bool {
+        use cnn_core::{Argument, Operand};
+        let own =
+            |k: usize, op: Operand| matches!(op, Operand::State(j) | Operand::Output(j) if j == k);
+        let steps_down = |f: &cnn_core::Piecewise<f64>| {
+            f.interpolation() == cnn_core::Interpolation::Step
+                && f.points()
+                    .zip(f.points().skip(1))
+                    .any(|((_, a), (_, b))| b < a)
+        };
+        !self.discrete
+            && self.layers.iter().enumerate().any(|(k, l)| {
+                l.interactions.iter().any(|i| {
+                    i.taps().iter().any(|(offset, f)| {
+                        let reads_own = match i.argument() {
+                            Argument::Difference { centre, .. } => own(k, centre),
+                            Argument::Value(op) => own(k, op) && offset.iter().all(|&d| d == 0),
+                        };
+                        reads_own && steps_down(f)
+                    })
+                })
+            })
+    }
+
+    /// Steps `network` under `stop`: in discrete time, or integrated as `options` say.
+    fn drive(
+        &self,
+        network: Network<f64, Ix2>,
+        options: &RunOptions,
+        stop: &Stop,
+        partial: bool,
+    ) -> Result<Outcome, TemplateError> {
         let settled = |r: Result<Report, cnn_core::RunError>| match r {
             Err(cnn_core::RunError::NotSettled { report, .. }) if partial => Ok(report),
-            Err(cnn_core::RunError::NotSettled { report, tolerance }) => {
+            Err(cnn_core::RunError::NotSettled { report, stop }) => {
                 Err(TemplateError::NotSettled {
                     template: self.name.clone(),
                     report,
-                    tolerance,
+                    stop,
                 })
             }
             other => other.map_err(TemplateError::from),
         };
         if self.discrete {
             let mut sim = network.discrete();
-            let report = settled(sim.run_until_stable(&stop))?;
-            let time = report.steps as f64;
-            self.outcome(sim.view(), report, time)
+            let report = settled(sim.run_until_stable(stop))?;
+            self.outcome(sim.view(), report)
         } else {
             let mut sim = network.continuous(options.integrator, options.dt)?;
-            let report = settled(sim.run_until_stable(&stop))?;
-            let time = sim.time();
-            self.outcome(sim.view(), report, time)
+            let report = settled(sim.run_until_stable(stop))?;
+            self.outcome(sim.view(), report)
         }
     }
 
     /// The state at time `t` (in discrete time, after `t` steps, rounded up), settled or not:
-    /// for templates read "after a certain time" and for oscillating ones.
+    /// for templates read "after a certain time" and for oscillating ones. With
+    /// [`Until::OutputStable`] in `options` the run ends earlier when the output holds for
+    /// the window (and at an exact fixed point); [`Until::Auto`] and [`Until::Settled`] run
+    /// to `t`.
     ///
     /// # Errors
     /// As for [`Program::network`], bad options, a `t` that is negative or not finite, or a
@@ -559,22 +657,34 @@ impl Program {
             });
         }
         let network = self.network(input, second, options)?;
-        let report = |steps, residual| Report {
+        if let Until::OutputStable { window, by } = options.until {
+            let t = by.map_or(t, |by| by.min(t));
+            // Enough steps to reach t in either time.
+            let steps = if self.discrete { t } else { t / options.dt };
+            let stop = Stop::new(0.0, steps.ceil() as usize + 1)?
+                .with_time(t)?
+                .with_output_stable(window)?
+                .with_output_band(OUTPUT_BAND)?;
+            return self.drive(network, options, &stop, true);
+        }
+        let report = |steps, residual, time| Report {
             steps,
             residual,
             converged: false,
-            ended: cnn_core::Ended::StepLimit,
+            ended: cnn_core::Ended::Time,
+            time,
+            output_changed: None,
         };
         if self.discrete {
             let mut sim = network.discrete();
             let steps = t.ceil() as usize;
             let residual = sim.run_for(steps, |_, _| {})?;
-            self.outcome(sim.view(), report(steps, residual), steps as f64)
+            self.outcome(sim.view(), report(steps, residual, steps as f64))
         } else {
             let mut sim = network.continuous(options.integrator, options.dt)?;
             let residual = sim.advance_to(t)?;
             let steps = sim.steps();
-            self.outcome(sim.view(), report(steps, residual), sim.time())
+            self.outcome(sim.view(), report(steps, residual, sim.time()))
         }
     }
 
@@ -583,7 +693,6 @@ impl Program {
         &self,
         states: ndarray::ArrayViewD<'_, f64>,
         report: Report,
-        time: f64,
     ) -> Result<Outcome, TemplateError> {
         let states = states.into_dimensionality::<ndarray::Ix3>().map_err(|_| {
             cnn_core::CoreError::DimensionMismatch {
@@ -603,11 +712,23 @@ impl Program {
             state,
             layers,
             steps: report.steps,
-            time,
+            time: report.time,
             report,
         })
     }
 }
+
+/// The largest time step [`Program::suggested_dt`] gives a program whose state chatters.
+pub const CHATTER_DT: f64 = 0.02;
+
+/// How long the output of a chattering program must hold ([`Program::until`]).
+pub const CHATTER_WINDOW: f64 = 5.0;
+
+/// The band of the output-stable rule ([`cnn_core::Stop::with_output_band`]): a cell's
+/// output counts as changed when it has moved by more than 0.1 (a twentieth of the output
+/// range) since it last changed. The chatter of a staircase template (MEDIAN at `dt` =
+/// 0.1) stays inside it.
+pub const OUTPUT_BAND: f64 = 0.1;
 
 /// Whether an operand changes during a run (a state or an output, not an image).
 fn is_dynamic(op: cnn_core::Operand) -> bool {

@@ -11,20 +11,23 @@
 //! and is left out of the published package (`exclude` in Cargo.toml); the format's own
 //! tests, which need no files, are in tem.rs and ship with the crate.
 
-use cnn_core::{Boundaries, Boundary, Execution, Integrator, Output, Stepper};
+use cnn_core::{Boundaries, Boundary, Ended, Execution, Integrator, Output, Stepper};
 use cnn_templates::tem::{Block, Entry};
-use cnn_templates::{Initial, Program, Recipe, RunOptions, TemFile};
+use cnn_templates::{Initial, Program, Recipe, RunOptions, TemFile, Until, run_file};
 use cnn_testkit::{Edge, Rng};
 use ndarray::{Array2, ArrayView2};
 use proptest::prelude::*;
 use std::path::Path;
 
-fn read(name: &str) -> TemFile {
-    let path = Path::new(concat!(
+fn candy_dir() -> &'static Path {
+    Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../shared/data/candy"
     ))
-    .join(name);
+}
+
+fn read(name: &str) -> TemFile {
+    let path = candy_dir().join(name);
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     TemFile::parse_lenient(&TemFile::text(&bytes))
         .unwrap_or_else(|e| panic!("{name}: {e}"))
@@ -114,20 +117,43 @@ fn every_file_of_the_library_runs() {
     assert_eq!((nonlinear, delayed, multi, sequences), (25, 2, 11, 1));
 }
 
-/// MEDIAN and D_MEDIAN: `d(x_ij − u_kl)` over the 8 neighbours, +½ below 0.01 and −½ above.
-/// A cell settles where as many neighbours lie above it as below: within a step's chatter of
-/// the interval between the 4th and the 5th smallest of its 8 neighbours (plus the 0.01 the
-/// function's breakpoint shifts it by).
-#[test]
-fn median_files_settle_between_the_middle_order_statistics() {
-    let mut rng = Rng::new(11);
-    let (h, w) = (14, 16);
+/// A ramp with 6 % white and 6 % black impulses.
+fn noisy_ramp(seed: u64, h: usize, w: usize) -> (Array2<f64>, Array2<f64>) {
+    let mut rng = Rng::new(seed);
     let clean = Array2::from_shape_fn((h, w), |(r, c)| ((r + 2 * c) as f64 / 40.0) - 0.6);
     let noisy = clean.mapv(|v| match rng.unit() {
         p if p < 0.06 => 1.0,
         p if p < 0.12 => -1.0,
         _ => v,
     });
+    (clean, noisy)
+}
+
+/// How far each cell of `state` lies outside the interval between the 4th and the 5th
+/// smallest of its 8 neighbours in `input` (zero-flux beyond the edge), at worst.
+fn beyond_middle_order_statistics(input: ArrayView2<'_, f64>, state: ArrayView2<'_, f64>) -> f64 {
+    let (h, w) = input.dim();
+    let mut worst: f64 = 0.0;
+    for r in 0..h {
+        for c in 0..w {
+            let mut n: Vec<f64> = ring()
+                .map(|(dr, dc)| at(input, r as isize + dr, c as isize + dc, Boundary::ZeroFlux))
+                .collect();
+            n.sort_by(f64::total_cmp);
+            let v = state[(r, c)];
+            worst = worst.max(n[3] - v).max(v - n[4]);
+        }
+    }
+    worst
+}
+
+/// MEDIAN and D_MEDIAN: `d(x_ij − u_kl)` over the 8 neighbours, +½ below 0.01 and −½ above.
+/// A cell settles where as many neighbours lie above it as below: within a step's chatter of
+/// the interval between the 4th and the 5th smallest of its 8 neighbours (plus the 0.01 the
+/// function's breakpoint shifts it by).
+#[test]
+fn median_files_settle_between_the_middle_order_statistics() {
+    let (clean, noisy) = noisy_ramp(11, 14, 16);
     for name in ["MEDIAN.tem", "D_MEDIAN.tem"] {
         let p = program(name);
         assert!(!p.is_linear());
@@ -137,29 +163,8 @@ fn median_files_settle_between_the_middle_order_statistics() {
             .with_integrator(cnn_core::Integrator::Euler)
             .with_execution(Execution::Serial);
         let out = p.run_to(noisy.view(), None, &options, 5.0).unwrap();
-        let slack = 4.0 * dt + 0.01 + 1e-9;
-        for r in 0..h {
-            for c in 0..w {
-                let mut n: Vec<f64> = ring()
-                    .map(|(dr, dc)| {
-                        at(
-                            noisy.view(),
-                            r as isize + dr,
-                            c as isize + dc,
-                            Boundary::ZeroFlux,
-                        )
-                    })
-                    .collect();
-                n.sort_by(f64::total_cmp);
-                let v = out.state[(r, c)];
-                assert!(
-                    v >= n[3] - slack && v <= n[4] + slack,
-                    "{name} ({r}, {c}) = {v}, not within [{}, {}]",
-                    n[3],
-                    n[4]
-                );
-            }
-        }
+        let beyond = beyond_middle_order_statistics(noisy.view(), out.state.view());
+        assert!(beyond <= 4.0 * dt + 0.01 + 1e-9, "{name}: {beyond}");
         // The impulses are gone: no output is further from the clean ramp than its
         // neighbourhood's spread.
         let worst = out
@@ -169,6 +174,45 @@ fn median_files_settle_between_the_middle_order_statistics() {
             .map(|(a, b)| (a - b).abs())
             .fold(0.0, f64::max);
         assert!(worst < 0.2, "{name}: an impulse survived ({worst})");
+    }
+}
+
+/// The call a user makes first, with the default options, ends by the output-stable rule
+/// with the filtered image, not with "did not settle": the state chatters about the median
+/// for ever, and the picture holds.
+#[test]
+fn median_files_give_their_output_by_default() {
+    let (_, noisy) = noisy_ramp(12, 30, 34);
+    for name in ["MEDIAN.tem", "D_MEDIAN.tem"] {
+        let file = TemFile::from_file(candy_dir().join(name)).unwrap();
+        let p = file.program().unwrap();
+        assert!(matches!(p.until(Until::Auto), Until::OutputStable { .. }));
+        let dt = p.suggested_dt();
+        assert_eq!(dt, cnn_templates::CHATTER_DT);
+        let options = RunOptions::default().with_dt(dt);
+        let out = run_file(&file, noisy.view(), None, &options).unwrap();
+        assert_eq!(out.report.ended, Ended::OutputStable, "{name}");
+        assert!(!out.report.converged && out.report.residual > 0.1);
+        assert!(out.report.time < 20.0, "{name}: {}", out.report.time);
+        let beyond = beyond_middle_order_statistics(noisy.view(), out.state.view());
+        // Against the independent median, within the chatter (about twice the step).
+        assert!(beyond <= 2.5 * dt, "{name}: {beyond}");
+        // Asked to settle, it says it did not, names the file's program and the way out.
+        let settled = RunOptions::default()
+            .with_until(Until::Settled)
+            .with_max_steps(300);
+        let err = run_file(&file, noisy.view(), None, &settled).unwrap_err();
+        let text = err.to_string();
+        let shown = if name == "MEDIAN.tem" {
+            "MedianFilter"
+        } else {
+            name
+        };
+        assert!(
+            text.starts_with(&format!("{shown} did not settle within 300 steps")),
+            "{text}"
+        );
+        assert!(text.contains("--until output:W"), "{text}");
     }
 }
 

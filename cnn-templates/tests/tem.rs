@@ -110,6 +110,7 @@ fn arbitrary_tem() -> impl Strategy<Value = TemFile> {
                 comments,
                 blocks,
                 notes,
+                path: None,
             }
         })
 }

@@ -431,6 +431,10 @@ impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
         self.steps
     }
 
+    fn time(&self) -> f64 {
+        Continuous::time(self)
+    }
+
     fn view(&self) -> ndarray::ArrayViewD<'_, T> {
         self.net.all_layers(&self.x)
     }

@@ -8,6 +8,31 @@
 //! metadata. Nonlinear templates (`nonlin_feedback:` and the like) hold symbols such as `a-`
 //! in their matrices, defined by function lines after them (`a 0 2  0.95 0  1 0.05`); every
 //! kind is read, written back faithfully, and run (see [`TemFile::program`]).
+//!
+//! # Files that never settle
+//!
+//! Run with their defaults ([`crate::RunOptions::default`], the file's
+//! [`crate::Program::suggested_dt`]) on a random 48 × 48 image, gray and black-and-white,
+//! 155 of the 165 CANDY files settle by the state residual. The others, and why:
+//!
+//! - **MEDIAN, D_MEDIAN**: a staircase of the cell's own state against each neighbour's
+//!   input pulls the state to the median from both sides, so in fixed steps it chatters
+//!   about it for ever (by about twice the step). [`crate::Program::until`] runs them until
+//!   the output holds ([`crate::Until::OutputStable`]), at a step of at most
+//!   [`crate::CHATTER_DT`]: they give the filtered image by default.
+//! - **PARITY**: the same kind of staircase; on a gray image its output holds by t ≈ 20
+//!   under the same rule. The parity itself needs Euler steps of `dt` = 1
+//!   ([`TemFile::program`]).
+//! - **LIFE_1L, LIFE_DT**: the Game of Life, whose boards keep changing or blink: run them
+//!   for a number of generations (`Program::run_to`, `apply --time T`).
+//! - **T2_RACC3, TX_HCLC, TX_RACC3, TX_RACC5**: texture templates with non-symmetric
+//!   feedback that oscillate on these inputs (their residual stays above 1): run them to a
+//!   time.
+//! - **PEELHOR** on a gray image: it settles slowly (residual 4·10⁻⁴ at the step limit):
+//!   a larger tolerance or a time.
+//!
+//! A run that does not settle fails with [`TemplateError::NotSettled`], which names the
+//! program and these ways out.
 
 use crate::error::TemplateError;
 
@@ -139,6 +164,8 @@ pub struct TemFile {
     /// Comments at the end of a keyword line (`LAYER 1  % active layer`): the index of the
     /// block whose line it ends, and the text after the `%`.
     pub notes: Vec<(usize, String)>,
+    /// The file it was read from ([`TemFile::from_file`]); `None` for parsed text.
+    pub path: Option<std::path::PathBuf>,
 }
 
 const MATRIX_WORDS: [&str; 2] = ["feedback", "control"];
@@ -211,7 +238,14 @@ impl TemFile {
     pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<TemFile, TemplateError> {
         let path = path.as_ref();
         let text = read_file(path)?;
-        TemFile::parse(&text).map_err(|e| in_file(path, &e))
+        let file = TemFile::parse(&text).map_err(|e| in_file(path, &e))?;
+        Ok(file.read_from(path))
+    }
+
+    /// This file, as read from `path`.
+    fn read_from(mut self, path: &std::path::Path) -> Self {
+        self.path = Some(path.to_path_buf());
+        self
     }
 
     /// Reads the `.tem` file at `path` as [`TemFile::parse_lenient`] does: the file, and the
@@ -224,12 +258,14 @@ impl TemFile {
     ) -> Result<(TemFile, Vec<TemError>), TemplateError> {
         let path = path.as_ref();
         let text = read_file(path)?;
-        TemFile::parse_lenient(&text).map_err(|e| in_file(path, &e))
+        let (file, warnings) = TemFile::parse_lenient(&text).map_err(|e| in_file(path, &e))?;
+        Ok((file.read_from(path), warnings))
     }
 
     /// The name the file gives itself: its `%TemLibName:` comment (CANDY's), when that holds
-    /// a name. Programs from the file carry it ([`crate::Program::name`]), so that their
-    /// errors say which template failed.
+    /// a name, or else the name of the file it was read from (`D_MEDIAN.tem`, whose
+    /// `%TemLibName` is `- ?`). Programs from the file carry it ([`crate::Program::name`]),
+    /// so that their errors say which template failed.
     ///
     /// ```
     /// let t = cnn_templates::TemFile::parse("%TemLibName:\tMedianFilter\nNeighborhood: 1\n")?;
@@ -237,11 +273,14 @@ impl TemFile {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn name(&self) -> Option<&str> {
-        self.comments.iter().find_map(|c| {
-            let rest = c.trim_start().strip_prefix("TemLibName")?;
-            let name = rest.trim_start().strip_prefix(':').unwrap_or(rest).trim();
-            name.chars().any(char::is_alphanumeric).then_some(name)
-        })
+        self.comments
+            .iter()
+            .find_map(|c| {
+                let rest = c.trim_start().strip_prefix("TemLibName")?;
+                let name = rest.trim_start().strip_prefix(':').unwrap_or(rest).trim();
+                name.chars().any(char::is_alphanumeric).then_some(name)
+            })
+            .or_else(|| self.path.as_ref()?.file_name()?.to_str())
     }
 
     /// The text of a `.tem` file's bytes: UTF-8, or else Latin-1 (every byte one character),
@@ -505,6 +544,7 @@ impl TemFile {
                 comments,
                 blocks,
                 notes,
+                path: None,
             },
             warnings,
         ))
