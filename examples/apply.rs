@@ -1,13 +1,14 @@
-//! Runs a CNN template on a PNG image: until stable, or to a time.
+//! Runs a CNN template on an image (PNG, JPEG, TIFF, BMP or PGM): until stable, or to a time.
 //!
 //! ```text
-//! cargo run --release --example apply -- --template NAME INPUT.png OUTPUT.png
-//! cargo run --release --example apply -- --tem FILE.tem INPUT.png OUTPUT.png
+//! cargo run --release --example apply -- --template NAME INPUT.png OUTPUT.tif
+//! cargo run --release --example apply -- --tem FILE.tem INPUT.jpg OUTPUT.png
 //! cargo run --release --example apply -- --list
 //! cargo run --release --example apply -- --template EDGE --show
 //! ```
 //!
-//! `--help` lists every option. Images: black = +1, white = −1, grays linear in between. It
+//! `--help` lists every option. Images: black = +1, white = −1, grays (luminance, 16 bits
+//! kept) linear in between; the output's format follows its extension. It
 //! prints the steps and the simulated time, and exits with code 2 and a one-line message on
 //! any error; a run that does not settle writes nothing unless `--time` or `--max-steps`
 //! asked for the state at a time.
@@ -17,18 +18,18 @@ mod common;
 use clap::Parser;
 use cnn::templates::{
     Initial, LIBRARY, Outcome, PixelMode, Program, Recipe, RunOptions, Sequence, TemFile,
-    TemplateError, Until, read_png, side_by_side, tem::parse_boundary, write_png,
+    TemplateError, Until, read_image, side_by_side, tem::parse_boundary, write_image,
 };
 use cnn::{Boundaries, Boundary, Ended, Integrator};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Runs a Cellular Neural Network template on a PNG image: until stable, or to a time.
-/// Images: black = +1, white = −1, grays linear in between.
+/// Runs a Cellular Neural Network template on an image (PNG, JPEG, TIFF, BMP or PGM): until
+/// stable, or to a time. Images: black = +1, white = −1, grays linear in between.
 #[derive(Parser)]
 #[command(
     name = "apply",
-    override_usage = "apply (--template NAME | --tem FILE.tem) [INPUT.png OUTPUT.png] [OPTIONS] | --list"
+    override_usage = "apply (--template NAME | --tem FILE.tem) [INPUT OUTPUT] [OPTIONS] | --list"
 )]
 #[command(group(clap::ArgGroup::new("source").args(["template", "tem"])))]
 struct Cli {
@@ -39,16 +40,17 @@ struct Cli {
     /// or a sequence of templates.
     #[arg(long, value_name = "FILE.tem")]
     tem: Option<PathBuf>,
-    /// The input image.
-    #[arg(value_name = "INPUT.png")]
+    /// The input image: PNG, JPEG, TIFF, BMP or PGM, found from its content.
+    #[arg(value_name = "INPUT")]
     input: Option<PathBuf>,
-    /// Where the output goes.
-    #[arg(value_name = "OUTPUT.png", requires = "input")]
+    /// Where the output goes, in the format its extension names (.png, .jpg, .tif, .bmp,
+    /// .pgm).
+    #[arg(value_name = "OUTPUT", requires = "input")]
     output: Option<PathBuf>,
     /// The initial state x(0): the second image of the logic operations, the marker of
     /// CONNECTIVITY and FIGREC; for any other template it replaces the template's own x(0)
     /// (a note says so).
-    #[arg(long, value_name = "FILE.png")]
+    #[arg(long, value_name = "IMAGE")]
     initial: Option<PathBuf>,
     /// The boundary of state and input: fixed:V, zero-flux or periodic.
     #[arg(long, value_name = "B", value_parser = boundary, conflicts_with_all = ["state_boundary", "input_boundary"])]
@@ -94,8 +96,11 @@ struct Cli {
     #[arg(long)]
     gray: bool,
     /// Also write input | output side by side.
-    #[arg(long, value_name = "FILE.png")]
+    #[arg(long, value_name = "IMAGE")]
     compare: Option<PathBuf>,
+    /// Clamp input values outside [-1, 1] into it instead of refusing them.
+    #[arg(long)]
+    clamp: bool,
     /// Print A, B, z, x(0), the boundaries and the time step used.
     #[arg(long)]
     show: bool,
@@ -126,6 +131,7 @@ struct Args {
     layer: Option<usize>,
     gray: bool,
     compare: Option<PathBuf>,
+    clamp: bool,
     show: bool,
     list: bool,
 }
@@ -154,6 +160,7 @@ impl From<Cli> for Args {
             layer: c.layer,
             gray: c.gray,
             compare: c.compare,
+            clamp: c.clamp,
             show: c.show,
             list: c.list,
         }
@@ -291,7 +298,7 @@ fn program(args: &Args) -> Result<(String, Job), String> {
             });
             if no_input && control {
                 eprintln!(
-                    "apply: note: {} says Input:- but has a control template; it reads INPUT.png as its input",
+                    "apply: note: {} says Input:- but has a control template; it reads INPUT as its input",
                     path.display()
                 );
             }
@@ -397,23 +404,24 @@ fn run(args: Args) -> Result<(), String> {
     if let Some(until) = args.until {
         options = options.with_until(until);
     }
+    options = options.with_clamp(args.clamp);
     if let Some(b) = boundaries {
         options = options.with_boundaries(b);
     }
     let paths = match args.positional.as_slice() {
         [] if args.show => None,
         [input, output] => Some((input.clone(), output.clone())),
-        _ => return Err("expected INPUT.png and OUTPUT.png (--help lists the options)".into()),
+        _ => return Err("expected INPUT and OUTPUT (--help lists the options)".into()),
     };
     let Some((input_path, output_path)) = paths else {
         show(&job, &options, None);
         return Ok(());
     };
-    let input = read_png(&input_path).map_err(|e| e.to_string())?;
+    let input = read_image(&input_path).map_err(|e| e.to_string())?;
     let initial = args
         .initial
         .as_ref()
-        .map(|p| read_png(p))
+        .map(|p| read_image(p))
         .transpose()
         .map_err(|e| e.to_string())?;
     if let Some(init) = &initial {
@@ -460,9 +468,9 @@ fn run(args: Args) -> Result<(), String> {
     } else {
         PixelMode::Threshold
     };
-    write_png(&output_path, outcome.output.view(), mode).map_err(|e| e.to_string())?;
+    write_image(&output_path, outcome.output.view(), mode).map_err(|e| e.to_string())?;
     if let Some(path) = &args.compare {
-        write_png(
+        write_image(
             path,
             side_by_side(input.view(), outcome.output.view(), 4).view(),
             mode,

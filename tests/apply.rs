@@ -367,3 +367,48 @@ fn median_writes_the_filtered_image_by_default() {
         }
     }
 }
+
+/// A JPEG goes in and a TIFF comes out; values outside [−1, 1] given as a lattice are refused
+/// by name unless clamped.
+#[test]
+fn a_jpeg_in_a_tiff_out_and_raw_values_refused() {
+    let d = dir("formats");
+    let mut img = ndarray::Array2::from_elem((12, 12), -1.0);
+    img.slice_mut(ndarray::s![3..8, 3..8]).fill(1.0);
+    let jpeg = d.join("in.jpg");
+    cnn::templates::write_image(&jpeg, img.view(), cnn::templates::PixelMode::Threshold).unwrap();
+    let tiff = d.join("out.tif");
+    let out = example("apply")
+        .args(["--template", "EDGE"])
+        .args([&jpeg, &tiff])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let edge = cnn::templates::read_image(&tiff).unwrap();
+    // EDGE keeps the square's outline black and clears its inside and the background.
+    assert!(
+        edge[(3, 5)] > 0.0 && edge[(5, 5)] < 0.0 && edge[(0, 0)] < 0.0,
+        "{edge}"
+    );
+    refused(
+        &example("apply")
+            .args(["--template", "EDGE"])
+            .args([&jpeg, &d.join("out.xyz")])
+            .output()
+            .unwrap(),
+        "unknown image format",
+    );
+    // A lattice of raw values.
+    let recipe = cnn::templates::Recipe::lookup("EDGE").unwrap();
+    let raw = ndarray::Array2::from_elem((4, 4), 1e6);
+    let e = recipe.run(raw.view(), None).unwrap_err();
+    assert!(
+        e.to_string()
+            .starts_with("EDGE: the input holds 1000000 at row 0, column 0, outside [-1, 1]"),
+        "{e}"
+    );
+    let clamped = cnn::templates::RunOptions::default().with_clamp(true);
+    let y = recipe.run_with(raw.view(), None, &clamped).unwrap();
+    let ones = ndarray::Array2::from_elem((4, 4), 1.0);
+    assert_eq!(y.output, recipe.run(ones.view(), None).unwrap().output);
+}

@@ -62,10 +62,10 @@ impl Peer<'_> {
             if self.occ_next[u] != NONE {
                 continue;
             }
-            if let Some(j) = parent {
-                if u == self.now[j] {
-                    continue;
-                }
+            if let Some(j) = parent
+                && u == self.now[j]
+            {
+                continue;
             }
             self.next[i] = u;
             self.occ_next[u] = i;

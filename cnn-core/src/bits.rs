@@ -115,14 +115,12 @@ fn wraps(boundary: Boundary<u8>, axes: &[(usize, usize)]) -> Result<bool, CoreEr
             });
         }
     };
-    if torus {
-        if let Some(&(axis, extent)) = axes.iter().find(|&&(_, extent)| extent < 3) {
-            return Err(CoreError::NeighbourhoodTooWide {
-                axis,
-                width: 3,
-                extent,
-            });
-        }
+    if torus && let Some(&(axis, extent)) = axes.iter().find(|&&(_, extent)| extent < 3) {
+        return Err(CoreError::NeighbourhoodTooWide {
+            axis,
+            width: 3,
+            extent,
+        });
     }
     Ok(torus)
 }
@@ -160,7 +158,8 @@ impl BitLife {
     /// or with dead cells outside (`Boundary::Fixed(0)`).
     ///
     /// # Errors
-    /// [`CoreError::EmptyLattice`]; [`CoreError::NeighbourhoodTooWide`] for a torus narrower
+    /// [`CoreError::InvalidState`] for a cell that is not 0 or 1; [`CoreError::EmptyLattice`];
+    /// [`CoreError::NeighbourhoodTooWide`] for a torus narrower
     /// than 3 cells; [`CoreError::UnsupportedBoundary`] for any other boundary.
     pub fn new(
         cells: ArrayView2<'_, u8>,
@@ -169,6 +168,7 @@ impl BitLife {
         boundary: Boundary<u8>,
         exec: Execution,
     ) -> Result<Self, CoreError> {
+        check_states(cells, 1)?;
         let grid = BitGrid::from_cells(cells)?;
         let torus = wraps(boundary, &[(0, grid.rows), (1, grid.cols)])?;
         let n = grid.data.len();
@@ -419,12 +419,32 @@ pub struct BitElementary {
     generation: usize,
 }
 
+/// Every cell of `cells` is at most `top`: 0 or 1 for Life and the elementary rules.
+///
+/// # Errors
+/// [`CoreError::InvalidState`] naming the first cell that is not.
+fn check_states(cells: ArrayView2<'_, u8>, top: u8) -> Result<(), CoreError> {
+    match cells.indexed_iter().find(|&(_, &c)| c > top) {
+        Some(((i, j), &c)) => Err(CoreError::InvalidState {
+            cell: vec![i, j],
+            value: f64::from(c),
+            rule: if top == 1 {
+                "0 or 1".to_string()
+            } else {
+                format!("0 to {top}")
+            },
+        }),
+        None => Ok(()),
+    }
+}
+
 impl BitElementary {
-    /// Rule `number` on `cells` (non-zero is alive), on a ring (`Boundary::Periodic`) or with
+    /// Rule `number` on `cells` (each 0 or 1), on a ring (`Boundary::Periodic`) or with
     /// dead cells outside (`Boundary::Fixed(0)`).
     ///
     /// # Errors
-    /// [`CoreError::EmptyLattice`]; [`CoreError::NeighbourhoodTooWide`] for a ring of fewer
+    /// [`CoreError::InvalidState`] for a cell that is not 0 or 1; [`CoreError::EmptyLattice`];
+    /// [`CoreError::NeighbourhoodTooWide`] for a ring of fewer
     /// than 3 cells; [`CoreError::UnsupportedBoundary`] for any other boundary.
     pub fn new(
         cells: ndarray::ArrayView1<'_, u8>,
@@ -432,6 +452,7 @@ impl BitElementary {
         boundary: Boundary<u8>,
         exec: Execution,
     ) -> Result<Self, CoreError> {
+        check_states(cells.insert_axis(ndarray::Axis(0)), 1)?;
         let grid = BitGrid::from_cells(cells.insert_axis(ndarray::Axis(0)))?;
         let torus = wraps(boundary, &[(0, grid.cols)])?;
         let n = grid.data.len();
@@ -513,11 +534,12 @@ pub struct BitGenerations {
 }
 
 impl BitGenerations {
-    /// The rule `birth`/`survive` with `states` states (2–255) on `cells` (values ≥ `states`
-    /// are read as `states − 1`), on a torus or with dead cells outside.
+    /// The rule `birth`/`survive` with `states` states (2–255) on `cells` (each below
+    /// `states`), on a torus or with dead cells outside.
     ///
     /// # Errors
-    /// As for [`BitLife::new`], and [`CoreError::InvalidCount`] for fewer than 2 states.
+    /// As for [`BitLife::new`] ([`CoreError::InvalidState`] for a cell of `states` or more),
+    /// and [`CoreError::InvalidCount`] for fewer than 2 states.
     pub fn new(
         cells: ArrayView2<'_, u8>,
         birth: u16,
@@ -533,12 +555,12 @@ impl BitGenerations {
                 rule: "at least 2",
             });
         }
+        check_states(cells, states - 1)?;
         let bits = (u32::from(states) - 1).max(1).ilog2() as usize + 1;
-        let clamped = cells.mapv(|c| c.min(states - 1));
         let planes = (0..bits)
-            .map(|p| BitGrid::from_cells(clamped.mapv(|c| (c >> p) & 1).view()))
+            .map(|p| BitGrid::from_cells(cells.mapv(|c| (c >> p) & 1).view()))
             .collect::<Result<Vec<_>, _>>()?;
-        let alive = BitGrid::from_cells(clamped.mapv(|c| u8::from(c == 1)).view())?;
+        let alive = BitGrid::from_cells(cells.mapv(|c| u8::from(c == 1)).view())?;
         let torus = wraps(boundary, &[(0, alive.rows), (1, alive.cols)])?;
         let n = alive.data.len();
         Ok(BitGenerations {

@@ -169,6 +169,16 @@ pub enum CoreError {
         /// What the schedule supports.
         reason: &'static str,
     },
+    /// A cell value that is not a state of the rule (a 2 on a Life board).
+    #[error("cell {cell:?} is {value}, which is not a state of the rule: it must be {rule}")]
+    InvalidState {
+        /// The first such cell's coordinates.
+        cell: Vec<usize>,
+        /// Its value.
+        value: f64,
+        /// The states the rule has ("0 or 1", "0 to 2").
+        rule: String,
+    },
     /// A cell index outside the lattice.
     #[error("cell {cell:?} is outside the lattice of shape {shape:?}")]
     OutOfBounds {

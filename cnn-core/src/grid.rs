@@ -390,13 +390,13 @@ impl<T: crate::Cell> Halo<T> {
         fill: T,
     ) -> Result<Self, CoreError> {
         // −∞ is the (max, +) semiring's zero, "nothing outside"; NaN and +∞ are never values.
-        if let Boundary::Fixed(v) = boundary {
-            if v.to_f64().is_nan() || v.to_f64() == f64::INFINITY {
-                return Err(CoreError::NonFiniteSetting {
-                    what: "fixed boundary value",
-                    value: v.to_f64(),
-                });
-            }
+        if let Boundary::Fixed(v) = boundary
+            && (v.to_f64().is_nan() || v.to_f64() == f64::INFINITY)
+        {
+            return Err(CoreError::NonFiniteSetting {
+                what: "fixed boundary value",
+                value: v.to_f64(),
+            });
         }
         let geom = Geometry::new(shape, radius)?;
         if matches!(boundary, Boundary::Periodic) {

@@ -246,7 +246,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// [`CoreError::NonFiniteValue`] for a NaN or infinite value.
     pub fn set_cell(&mut self, index: D::Pattern, value: T) -> Result<(), CoreError> {
         let cell = self.flat(index)?;
-        crate::schedule::check_cell(cell, value, &self.lat.halo.geom)?;
+        crate::schedule::check_cell(cell, value, &self.lat.halo.geom, &self.lat.rule)?;
         self.fresh_halo();
         self.lat.state[cell] = value;
         let src = self.lat.rule.source(value);

@@ -54,6 +54,17 @@ pub trait LocalRule<T: Cell>: Sync {
         false
     }
 
+    /// Checks that `cell` is a state of the rule; by default every value is. The simulators
+    /// call it on every cell of the initial state and on every `set_cell`, and report a
+    /// refusal as [`CoreError::InvalidState`] naming the cell.
+    ///
+    /// # Errors
+    /// The states the rule has, in words ("0 or 1").
+    fn check_state(&self, cell: T) -> Result<(), String> {
+        let _ = cell;
+        Ok(())
+    }
+
     /// Checks that the rule's per-cell data fits a lattice of this shape.
     ///
     /// # Errors
@@ -87,6 +98,9 @@ impl<T: Cell, R: LocalRule<T> + ?Sized> LocalRule<T> for &R {
     }
     fn check_shape(&self, shape: &[usize]) -> Result<(), CoreError> {
         (**self).check_shape(shape)
+    }
+    fn check_state(&self, cell: T) -> Result<(), String> {
+        (**self).check_state(cell)
     }
 }
 

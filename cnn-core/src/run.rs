@@ -382,10 +382,10 @@ pub trait StepperExt: Stepper {
                 return Err(self.divergence());
             }
             let time = self.time();
-            if let (Some(levels), Some(changed)) = (&mut levels, &mut output_changed) {
-                if levels.update(&self.view()) > 0 {
-                    *changed = time;
-                }
+            if let (Some(levels), Some(changed)) = (&mut levels, &mut output_changed)
+                && levels.update(&self.view()) > 0
+            {
+                *changed = time;
             }
             let flow = observer(self, residual);
             let stable = match (stop.output_window(), output_changed) {

@@ -8,7 +8,7 @@ use crate::grid::{Geometry, Halo, Scratch};
 use crate::rule::LocalRule;
 use crate::run::Stepper;
 use crate::window::{RowWindow, Window};
-use ndarray::{Array, ArrayView, ArrayViewD, Axis, Dimension, ShapeBuilder};
+use ndarray::{Array, ArrayView, ArrayViewD, Axis, Dimension, IntoDimension, ShapeBuilder};
 #[cfg(feature = "rayon")]
 use rayon::prelude::*;
 
@@ -33,6 +33,7 @@ fn start<T: Cell, D: Dimension, R: LocalRule<T>>(
     }
     rule.check_shape(&shape)?;
     crate::grid::cell_count(&shape)?;
+    check_states(rule, initial.view())?;
     let state = crate::rule::per_cell("initial state", &shape, initial.view())?;
     let mut halo = Halo::new(&shape, &offsets.radius(), boundary, state[0])?;
     let taps = offsets.iter().map(|o| halo.geom.tap_offset(o)).collect();
@@ -45,9 +46,30 @@ fn start<T: Cell, D: Dimension, R: LocalRule<T>>(
     Ok((state, halo, taps))
 }
 
+/// Every cell of `cells` is a state of `rule` ([`LocalRule::check_state`]).
+pub(crate) fn check_states<T: Cell, D: Dimension, R: LocalRule<T>>(
+    rule: &R,
+    cells: ArrayView<'_, T, D>,
+) -> Result<(), CoreError> {
+    for (index, &c) in cells.indexed_iter() {
+        rule.check_state(c)
+            .map_err(|states| CoreError::InvalidState {
+                cell: index.into_dimension().slice().to_vec(),
+                value: c.to_f64(),
+                rule: states,
+            })?;
+    }
+    Ok(())
+}
+
 /// The check of every `set_cell` once the index is known to be inside the lattice: the value
 /// is finite.
-pub(crate) fn check_cell<T: Cell>(cell: usize, value: T, geom: &Geometry) -> Result<(), CoreError> {
+pub(crate) fn check_cell<T: Cell>(
+    cell: usize,
+    value: T,
+    geom: &Geometry,
+    rule: &impl LocalRule<T>,
+) -> Result<(), CoreError> {
     if !value.is_finite() {
         return Err(CoreError::NonFiniteValue {
             what: "the new cell value",
@@ -55,7 +77,12 @@ pub(crate) fn check_cell<T: Cell>(cell: usize, value: T, geom: &Geometry) -> Res
             value: value.to_f64(),
         });
     }
-    Ok(())
+    rule.check_state(value)
+        .map_err(|states| CoreError::InvalidState {
+            cell: crate::grid::unravel(cell, &geom.shape),
+            value: value.to_f64(),
+            rule: states,
+        })
 }
 
 /// A view of `data` as a lattice of shape `dim` laid out with `strides`, from `offset`.
@@ -139,7 +166,7 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Lattice<T, D, R> {
     }
 
     fn set_cell(&mut self, cell: usize, value: T, scratch: &mut Scratch) -> Result<(), CoreError> {
-        check_cell(cell, value, &self.halo.geom)?;
+        check_cell(cell, value, &self.halo.geom, &self.rule)?;
         self.state[cell] = value;
         let src = self.rule.source(value);
         self.halo.set(cell, src, scratch);
@@ -242,11 +269,11 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Synchronous<T, D, R> {
         let mut scratch = Scratch::default();
         match &mut self.storage {
             Storage::Resident { cur, .. } => {
-                check_cell(cell, value, &cur.geom)?;
+                check_cell(cell, value, &cur.geom, &self.rule)?;
                 cur.set(cell, value, &mut scratch);
             }
             Storage::Separate { state, halo, .. } => {
-                check_cell(cell, value, &halo.geom)?;
+                check_cell(cell, value, &halo.geom, &self.rule)?;
                 state[cell] = value;
                 halo.set(cell, self.rule.source(value), &mut scratch);
             }
@@ -429,10 +456,10 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
             frontier: (0..n).collect(),
             queued: {
                 let mut q = vec![u64::MAX; n.div_ceil(64)];
-                if n % 64 != 0 {
-                    if let Some(last) = q.last_mut() {
-                        *last = (1u64 << (n % 64)) - 1;
-                    }
+                if n % 64 != 0
+                    && let Some(last) = q.last_mut()
+                {
+                    *last = (1u64 << (n % 64)) - 1;
                 }
                 q
             },

@@ -283,10 +283,10 @@ impl Diffusion {
             if !inside || (o[0] == 0 && o[1] == 0) {
                 return None;
             }
-            if let Some(gate) = self.steady.gate(k) {
-                if !gate.as_slice().is_some_and(|g| g[flat]) {
-                    return None;
-                }
+            if let Some(gate) = self.steady.gate(k)
+                && !gate.as_slice().is_some_and(|g| g[flat])
+            {
+                return None;
             }
             let (i, j) = (from.0 as isize + o[0], from.1 as isize + o[1]);
             if i < 0 || j < 0 || i as usize >= rows || j as usize >= cols {

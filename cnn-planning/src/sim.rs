@@ -730,10 +730,11 @@ pub fn count_collisions(trajectories: &[Vec<Coord>]) -> (usize, usize) {
                 if from == to {
                     continue;
                 }
-                if let Some(&b) = at.get(&to) {
-                    if b > a && trajectories[b][t + 1] == from {
-                        swap += 1;
-                    }
+                if let Some(&b) = at.get(&to)
+                    && b > a
+                    && trajectories[b][t + 1] == from
+                {
+                    swap += 1;
                 }
             }
         }

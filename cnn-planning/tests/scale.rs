@@ -101,13 +101,13 @@ fn check(
                     "tick {t}: robot {r} cuts a corner {a:?} -> {b:?}"
                 );
             }
-            if a != b {
-                if let Some(&s) = before.get(&b) {
-                    assert!(
-                        cells[s] != a,
-                        "tick {t}: robots {r} and {s} swap {a:?} <-> {b:?}"
-                    );
-                }
+            if a != b
+                && let Some(&s) = before.get(&b)
+            {
+                assert!(
+                    cells[s] != a,
+                    "tick {t}: robots {r} and {s} swap {a:?} <-> {b:?}"
+                );
             }
         }
     }

@@ -182,6 +182,19 @@ impl LocalRule<u8> for LifeLike {
     fn source_is_identity(&self) -> bool {
         true
     }
+
+    fn check_state(&self, cell: u8) -> Result<(), String> {
+        binary(cell)
+    }
+}
+
+/// Life and the elementary rules have two states.
+fn binary(cell: u8) -> Result<(), String> {
+    if cell <= 1 {
+        Ok(())
+    } else {
+        Err("0 or 1".to_string())
+    }
 }
 
 /// A Generations rule `B…/S…/C…` (Brian's Brain is `B2/S/C3`): state 0 is dead, 1 alive, and
@@ -265,6 +278,14 @@ impl LocalRule<u8> for Generations {
     fn source_is_identity(&self) -> bool {
         true
     }
+
+    fn check_state(&self, cell: u8) -> Result<(), String> {
+        if cell < self.states {
+            Ok(())
+        } else {
+            Err(format!("0 to {}", self.states - 1))
+        }
+    }
 }
 
 /// A rule read from text: Life-like or Generations.
@@ -328,6 +349,12 @@ impl LocalRule<u8> for Rule {
     fn source_is_identity(&self) -> bool {
         true
     }
+    fn check_state(&self, cell: u8) -> Result<(), String> {
+        match self {
+            Rule::Life(l) => l.check_state(cell),
+            Rule::Generations(g) => g.check_state(cell),
+        }
+    }
 }
 
 /// Wolfram's elementary rule `number` (0–255) on a 1-D lattice of `u8` cells (0 or 1): the
@@ -366,5 +393,8 @@ impl LocalRule<u8> for Elementary {
     }
     fn source_is_identity(&self) -> bool {
         true
+    }
+    fn check_state(&self, cell: u8) -> Result<(), String> {
+        binary(cell)
     }
 }

@@ -89,6 +89,24 @@ pub enum TemplateError {
         /// The rule that did not hold.
         stop: cnn_core::Stop,
     },
+    /// An image value outside [−1, 1], where the images of a CNN lie (white −1, black +1):
+    /// a lattice of raw values (all 1e6) would otherwise run and come back saturated.
+    #[error(
+        "{template}: the {image} holds {value} at row {row}, column {col}, outside [-1, 1]; \
+         scale it, or clamp it (RunOptions::with_clamp, apply --clamp)"
+    )]
+    OutOfRange {
+        /// The program's name.
+        template: String,
+        /// Which image: "input" or "second image".
+        image: &'static str,
+        /// The first such pixel's row.
+        row: usize,
+        /// Its column.
+        col: usize,
+        /// Its value.
+        value: f64,
+    },
     /// A `.tem` file that could not be read from disk, or whose text is not a `.tem` file.
     #[error("{}: {reason}", path.display())]
     TemFile {

@@ -1,34 +1,57 @@
-//! PNG images as lattices: black = +1, white = −1, grays linear in between.
+//! Images as lattices, in every common format (PNG, JPEG, TIFF, BMP and the PNM family,
+//! through the `image` crate): black = +1, white = −1, grays linear in between.
+//!
+//! Reading converts colour to gray by luminance with the Rec. 601 weights
+//! (0.299 R + 0.587 G + 0.114 B), ignores alpha, and keeps 16-bit samples at their
+//! precision (a level `v` of `0..=M` becomes `1 − 2v/M`, `M` = 255 or 65535). Writing gives
+//! 8-bit gray, or 16-bit gray for [`PixelMode::Gray`] where the format holds it (PNG, TIFF,
+//! PNM); JPEG and BMP are 8-bit.
 
 use ndarray::{Array2, ArrayView2};
 use std::fs::File;
-#[cfg(feature = "png")]
-use std::io::BufReader;
 use std::io::{BufWriter, Write};
 use std::path::Path;
-use std::sync::Arc;
 
-/// Why an image could not be read or written. The I/O and decoder errors are kept, and
-/// [`std::error::Error::source`] returns them (an [`std::io::Error`] for [`ImageError::Io`]);
-/// they are shared (`Arc`) so that the error stays `Clone`.
-#[derive(Debug, Clone)]
+/// Why an image could not be read or written. The I/O and codec errors are kept, and
+/// [`std::error::Error::source`] returns them (an [`std::io::Error`] for [`ImageError::Io`],
+/// the codec's error for [`ImageError::Decode`] and [`ImageError::Encode`]).
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ImageError {
     /// The file could not be opened, read, created or written.
+    #[error("{path}: {source}")]
     Io {
         /// The file.
         path: String,
         /// The system's error.
-        source: Arc<std::io::Error>,
+        source: std::io::Error,
     },
-    /// The file is not a PNG the decoder can read.
+    /// The file is not an image the decoders can read.
+    #[error("{path}: not a readable image: {source}")]
     Decode {
         /// The file.
         path: String,
         /// The decoder's error.
-        source: Arc<dyn std::error::Error + Send + Sync>,
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// The encoder could not write the image in the format the path names.
+    #[error("{path}: could not be written as {format}: {source}")]
+    Encode {
+        /// The file.
+        path: String,
+        /// The format, from the path's extension.
+        format: String,
+        /// The encoder's error.
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A path whose extension names no format that is written.
+    #[error("{path}: unknown image format; use .png, .jpg, .tif, .bmp, .pgm or .pnm")]
+    UnknownFormat {
+        /// The file.
+        path: String,
     },
     /// An image larger than the limit.
+    #[error("{path}: {width} × {height} pixels is more than the {limit} allowed")]
     TooLarge {
         /// The file.
         path: String,
@@ -39,36 +62,6 @@ pub enum ImageError {
         /// The most pixels accepted.
         limit: usize,
     },
-}
-
-impl std::fmt::Display for ImageError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ImageError::Io { path, source } => write!(f, "{path}: {source}"),
-            ImageError::Decode { path, source } => {
-                write!(f, "{path}: not a readable PNG: {source}")
-            }
-            ImageError::TooLarge {
-                path,
-                width,
-                height,
-                limit,
-            } => write!(
-                f,
-                "{path}: {width} × {height} pixels is more than the {limit} allowed"
-            ),
-        }
-    }
-}
-
-impl std::error::Error for ImageError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            ImageError::Io { source, .. } => Some(source.as_ref()),
-            ImageError::Decode { source, .. } => Some(source.as_ref()),
-            ImageError::TooLarge { .. } => None,
-        }
-    }
 }
 
 /// The largest image read, in pixels (2²⁶, an 8192 × 8192 image).
@@ -84,40 +77,44 @@ pub enum PixelMode {
     Gray,
 }
 
-#[cfg(feature = "png")]
+#[cfg(feature = "image")]
 fn io(path: &Path, e: std::io::Error) -> ImageError {
     ImageError::Io {
         path: path.display().to_string(),
-        source: Arc::new(e),
+        source: e,
     }
 }
 
-/// Reads an 8- or 16-bit gray, gray-alpha, RGB, RGBA or palette PNG as a lattice: black = +1,
-/// white = −1, grays (luminance, Rec. 601 weights) linear in between; alpha is ignored.
+/// Reads an image in any format the module reads (found from its content, not its name) as
+/// a lattice: black = +1, white = −1, grays by luminance linear in between; 16-bit samples
+/// keep their precision.
 ///
 /// # Errors
 /// [`ImageError`] naming the file.
-#[cfg(feature = "png")]
-pub fn read_png(path: &Path) -> Result<Array2<f64>, ImageError> {
-    read_png_limited(path, MAX_PIXELS)
+#[cfg(feature = "image")]
+pub fn read_image(path: &Path) -> Result<Array2<f64>, ImageError> {
+    read_image_limited(path, MAX_PIXELS)
 }
 
-/// [`read_png`] with another pixel limit than [`MAX_PIXELS`], checked on the header before the
-/// image is decoded.
+/// [`read_image`] with another pixel limit than [`MAX_PIXELS`], checked on the header before
+/// the image is decoded.
 ///
 /// # Errors
-/// As for [`read_png`].
-#[cfg(feature = "png")]
-pub fn read_png_limited(path: &Path, max_pixels: usize) -> Result<Array2<f64>, ImageError> {
-    let file = File::open(path).map_err(|e| io(path, e))?;
-    let mut decoder = png::Decoder::new(BufReader::new(file));
-    decoder.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
-    let decode = |e: png::DecodingError| ImageError::Decode {
-        path: path.display().to_string(),
-        source: Arc::new(e),
+/// As for [`read_image`].
+#[cfg(feature = "image")]
+pub fn read_image_limited(path: &Path, max_pixels: usize) -> Result<Array2<f64>, ImageError> {
+    let decode = |e: ::image::ImageError| match e {
+        ::image::ImageError::IoError(e) => io(path, e),
+        e => ImageError::Decode {
+            path: path.display().to_string(),
+            source: Box::new(e),
+        },
     };
-    let header = decoder.read_header_info().map_err(decode)?;
-    let (width, height) = (header.width, header.height);
+    let reader = ::image::ImageReader::open(path)
+        .map_err(|e| io(path, e))?
+        .with_guessed_format()
+        .map_err(|e| io(path, e))?;
+    let (width, height) = reader.into_dimensions().map_err(decode)?;
     if (width as usize).saturating_mul(height as usize) > max_pixels {
         return Err(ImageError::TooLarge {
             path: path.display().to_string(),
@@ -126,28 +123,51 @@ pub fn read_png_limited(path: &Path, max_pixels: usize) -> Result<Array2<f64>, I
             limit: max_pixels,
         });
     }
-    let mut reader = decoder.read_info().map_err(decode)?;
-    let size = reader
-        .output_buffer_size()
-        .ok_or_else(|| ImageError::TooLarge {
-            path: path.display().to_string(),
-            width,
-            height,
-            limit: max_pixels,
-        })?;
-    let mut buf = vec![0; size];
-    let info = reader.next_frame(&mut buf).map_err(decode)?;
-    let channels = info.color_type.samples();
-    let (w, h) = (info.width as usize, info.height as usize);
-    let line = info.line_size;
-    Ok(Array2::from_shape_fn((h, w), |(i, j)| {
-        let p = &buf[i * line + j * channels..];
-        let luminance = match channels {
-            1 | 2 => f64::from(p[0]),
-            _ => 0.299 * f64::from(p[0]) + 0.587 * f64::from(p[1]) + 0.114 * f64::from(p[2]),
-        };
-        1.0 - 2.0 * luminance / 255.0
-    }))
+    let mut reader = ::image::ImageReader::open(path)
+        .map_err(|e| io(path, e))?
+        .with_guessed_format()
+        .map_err(|e| io(path, e))?;
+    // The header's size is checked above; the decoder's own limits would refuse large
+    // images that the caller allowed.
+    reader.no_limits();
+    let picture = reader.decode().map_err(decode)?;
+    let (w, h) = (picture.width() as usize, picture.height() as usize);
+    let wide = picture.color().bytes_per_pixel() / picture.color().channel_count() > 1;
+    let to_lattice = |samples: &[f64], max: f64| {
+        Array2::from_shape_fn((h, w), |(i, j)| {
+            let p = &samples[(i * w + j) * 3..];
+            // The weights in thousandths, so that a gray pixel (r = g = b) is exact.
+            let luminance = (299.0 * p[0] + 587.0 * p[1] + 114.0 * p[2]) / 1000.0;
+            1.0 - 2.0 * luminance / max
+        })
+    };
+    Ok(if wide {
+        let rgb = picture.into_rgb16();
+        let samples: Vec<f64> = rgb.as_raw().iter().map(|&v| f64::from(v)).collect();
+        to_lattice(&samples, 65535.0)
+    } else {
+        let rgb = picture.into_rgb8();
+        let samples: Vec<f64> = rgb.as_raw().iter().map(|&v| f64::from(v)).collect();
+        to_lattice(&samples, 255.0)
+    })
+}
+
+/// [`read_image`], under the name the crate first had: any format is read.
+///
+/// # Errors
+/// As for [`read_image`].
+#[cfg(feature = "image")]
+pub fn read_png(path: &Path) -> Result<Array2<f64>, ImageError> {
+    read_image(path)
+}
+
+/// [`read_image_limited`], under the name the crate first had.
+///
+/// # Errors
+/// As for [`read_image`].
+#[cfg(feature = "image")]
+pub fn read_png_limited(path: &Path, max_pixels: usize) -> Result<Array2<f64>, ImageError> {
+    read_image_limited(path, max_pixels)
 }
 
 /// The 8-bit gray level of a lattice value.
@@ -164,30 +184,106 @@ pub fn gray_level(v: f64, mode: PixelMode) -> u8 {
     }
 }
 
-/// Writes a lattice as an 8-bit gray PNG, whole or not at all (a temporary file beside it,
-/// then renamed).
+/// The 16-bit gray level of a lattice value ([`gray_level`] at 16 bits).
+pub fn gray_level16(v: f64, mode: PixelMode) -> u16 {
+    match mode {
+        PixelMode::Threshold => u16::from(gray_level(v, mode)) * 257,
+        PixelMode::Gray => ((1.0 - v.clamp(-1.0, 1.0)) / 2.0 * 65535.0).round() as u16,
+    }
+}
+
+/// Writes a lattice as a gray image in the format the path's extension names (`.png`,
+/// `.jpg`/`.jpeg`, `.tif`/`.tiff`, `.bmp`, `.pgm`/`.pnm`), whole or not at all (a temporary
+/// file beside it, then renamed): 16-bit gray for [`PixelMode::Gray`] in PNG, TIFF and PNM,
+/// 8-bit otherwise.
 ///
 /// # Errors
-/// [`ImageError::Io`] naming the file.
-#[cfg(feature = "png")]
+/// [`ImageError::UnknownFormat`] for another extension, [`ImageError::Io`] or
+/// [`ImageError::Encode`] naming the file.
+#[cfg(feature = "image")]
+pub fn write_image(
+    path: &Path,
+    lattice: ArrayView2<'_, f64>,
+    mode: PixelMode,
+) -> Result<(), ImageError> {
+    let extension = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let format = match extension.as_deref() {
+        Some("png") => ::image::ImageFormat::Png,
+        Some("jpg" | "jpeg") => ::image::ImageFormat::Jpeg,
+        Some("tif" | "tiff") => ::image::ImageFormat::Tiff,
+        Some("bmp") => ::image::ImageFormat::Bmp,
+        Some("pgm" | "pnm") => ::image::ImageFormat::Pnm,
+        _ => {
+            return Err(ImageError::UnknownFormat {
+                path: path.display().to_string(),
+            });
+        }
+    };
+    write_as(path, lattice, mode, format)
+}
+
+/// Writes a lattice as a gray PNG, whatever the path's extension, whole or not at all:
+/// [`write_image`] in PNG.
+///
+/// # Errors
+/// [`ImageError::Io`] or [`ImageError::Encode`] naming the file.
+#[cfg(feature = "image")]
 pub fn write_png(
     path: &Path,
     lattice: ArrayView2<'_, f64>,
     mode: PixelMode,
 ) -> Result<(), ImageError> {
+    write_as(path, lattice, mode, ::image::ImageFormat::Png)
+}
+
+#[cfg(feature = "image")]
+fn write_as(
+    path: &Path,
+    lattice: ArrayView2<'_, f64>,
+    mode: PixelMode,
+    format: ::image::ImageFormat,
+) -> Result<(), ImageError> {
     let (h, w) = lattice.dim();
-    let pixels: Vec<u8> = lattice.iter().map(|&v| gray_level(v, mode)).collect();
+    let (w, h) = (w as u32, h as u32);
+    let wide = mode == PixelMode::Gray
+        && matches!(
+            format,
+            ::image::ImageFormat::Png | ::image::ImageFormat::Tiff | ::image::ImageFormat::Pnm
+        );
+    let picture: ::image::DynamicImage = if wide {
+        let levels = lattice.iter().map(|&v| gray_level16(v, mode)).collect();
+        ::image::ImageBuffer::<::image::Luma<u16>, Vec<u16>>::from_raw(w, h, levels)
+            .map(::image::DynamicImage::ImageLuma16)
+    } else {
+        let levels = lattice.iter().map(|&v| gray_level(v, mode)).collect();
+        ::image::GrayImage::from_raw(w, h, levels).map(::image::DynamicImage::ImageLuma8)
+    }
+    .ok_or_else(|| ImageError::Encode {
+        path: path.display().to_string(),
+        format: format!("{format:?}"),
+        source: "the lattice is too large for the format".into(),
+    })?;
+    let mut failure = None;
     replace(path, |out| {
-        let mut encoder = png::Encoder::new(out, w as u32, h as u32);
-        encoder.set_color(png::ColorType::Grayscale);
-        encoder.set_depth(png::BitDepth::Eight);
-        let mut writer = encoder.write_header().map_err(std::io::Error::other)?;
-        writer
-            .write_image_data(&pixels)
-            .map_err(std::io::Error::other)?;
-        writer.finish().map_err(std::io::Error::other)
+        picture.write_to(out, format).map_err(|e| match e {
+            ::image::ImageError::IoError(e) => e,
+            e => {
+                failure = Some(e);
+                std::io::Error::other("encoder")
+            }
+        })
     })
-    .map_err(|e| io(path, e))
+    .map_err(|e| match failure.take() {
+        Some(e) => ImageError::Encode {
+            path: path.display().to_string(),
+            format: format!("{format:?}"),
+            source: Box::new(e),
+        },
+        None => io(path, e),
+    })
 }
 
 /// Runs `write` on a temporary file beside `path`, then renames it to `path`: a reader never

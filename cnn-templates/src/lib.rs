@@ -14,12 +14,16 @@ mod rle;
 pub mod strategy;
 pub mod tem;
 
+pub use crate::image::{
+    ImageError, MAX_PIXELS, PixelMode, gray_level, gray_level16, side_by_side, write_atomically,
+};
+#[cfg(feature = "image")]
+pub use crate::image::{
+    read_image, read_image_limited, read_png, read_png_limited, write_image, write_png,
+};
 pub use automata::{Elementary, Generations, LifeLike, Rule, RuleError};
 pub use distance::{CellSize, DistanceTemplate, Metric};
 pub use error::TemplateError;
-pub use image::{ImageError, MAX_PIXELS, PixelMode, gray_level, side_by_side, write_atomically};
-#[cfg(feature = "png")]
-pub use image::{read_png, read_png_limited, write_png};
 pub use library::{Initial, LIBRARY, Recipe, RunOptions, Until};
 pub use program::{CHATTER_DT, CHATTER_WINDOW, Delay, Image, Layer, OUTPUT_BAND, Outcome, Program};
 pub use rle::{MAX_PATTERN_CELLS, Pattern, RleError, Topology};

@@ -346,6 +346,9 @@ pub struct RunOptions {
     /// The rule that ends a run before its step limit: by default the one the program
     /// needs ([`Program::until`]).
     pub until: Until,
+    /// Clamp image values outside [−1, 1] into it instead of refusing them
+    /// ([`crate::TemplateError::OutOfRange`]).
+    pub clamp: bool,
 }
 
 /// The rule that ends a run before its step limit (the step limit and a set time aside).
@@ -425,6 +428,12 @@ impl RunOptions {
         self
     }
 
+    /// Clamp the images' values into [−1, 1] instead of refusing values outside it.
+    pub fn with_clamp(mut self, clamp: bool) -> Self {
+        self.clamp = clamp;
+        self
+    }
+
     /// The rule that ends a run (checked when a run starts: a window must be finite and
     /// > 0).
     pub fn with_until(mut self, until: Until) -> Self {
@@ -443,6 +452,7 @@ impl Default for RunOptions {
             boundaries: None,
             execution: Execution::Parallel,
             until: Until::Auto,
+            clamp: false,
         }
     }
 }

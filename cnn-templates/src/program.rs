@@ -2,7 +2,7 @@
 //! step limit derived from the template and the image, a settle report, PNG output.
 
 use crate::error::TemplateError;
-#[cfg(feature = "png")]
+#[cfg(feature = "image")]
 use crate::image::{ImageError, PixelMode, write_png};
 use crate::library::{Initial, RunOptions, Until};
 use cnn_core::{
@@ -10,7 +10,7 @@ use cnn_core::{
     Report, Stepper, StepperExt, Stop,
 };
 use ndarray::{Array2, ArrayView2, Ix2};
-#[cfg(feature = "png")]
+#[cfg(feature = "image")]
 use std::path::Path;
 
 /// A Chua–Yang template of any radius with everything a run needs: the initial state, the
@@ -399,9 +399,12 @@ impl Program {
     }
 
     /// The network of this program on `input` (x(0) from `second` for [`Initial::Second`]),
-    /// with `options.boundaries` in place of the program's when given.
+    /// with `options.boundaries` in place of the program's when given. The input, and the
+    /// second image where it is read as an image (not as x(0) alone), must lie in [−1, 1], or
+    /// be clamped into it by `options.clamp`.
     ///
     /// # Errors
+    /// [`TemplateError::OutOfRange`] naming the first pixel outside [−1, 1],
     /// [`TemplateError::MissingSecondImage`] or shape mismatches.
     pub fn network(
         &self,
@@ -409,6 +412,30 @@ impl Program {
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
     ) -> Result<Network<f64, Ix2>, TemplateError> {
+        // The second image as an image (a bias or fixed-state map, an operand); as x(0)
+        // alone it is a state, which may lie anywhere (a sequence's previous stage).
+        let second_is_image = self.layers.iter().any(|l| {
+            l.bias_map == Some(Image::Second)
+                || l.fixed == Some(Image::Second)
+                || l.interactions
+                    .iter()
+                    .flat_map(Interaction::operands)
+                    .any(|op| op == Image::Second.operand())
+        });
+        let clamped = |image: ArrayView2<'_, f64>| image.mapv(|v| v.clamp(-1.0, 1.0));
+        let (input_clamped, second_clamped);
+        let (input, second) = if options.clamp {
+            input_clamped = clamped(input);
+            second_clamped = second.filter(|_| second_is_image).map(clamped);
+            let second = second_clamped.as_ref().map(|s| s.view()).or(second);
+            (input_clamped.view(), second)
+        } else {
+            self.check_range("input", input)?;
+            if let (Some(s), true) = (second, second_is_image) {
+                self.check_range("second image", s)?;
+            }
+            (input, second)
+        };
         let dim = input.raw_dim();
         let second = match second {
             Some(s) if s.dim() != input.dim() => {
@@ -473,6 +500,28 @@ impl Program {
             }
         }
         Ok(b.build()?)
+    }
+
+    /// Every finite value of `image` lies in [−1, 1] (the engine names a NaN or an infinity
+    /// itself, as a non-finite input).
+    fn check_range(
+        &self,
+        image: &'static str,
+        values: ArrayView2<'_, f64>,
+    ) -> Result<(), TemplateError> {
+        match values
+            .indexed_iter()
+            .find(|(_, v)| v.is_finite() && !(-1.0..=1.0).contains(*v))
+        {
+            Some(((row, col), &value)) => Err(TemplateError::OutOfRange {
+                template: self.name.clone(),
+                image,
+                row,
+                col,
+                value,
+            }),
+            None => Ok(()),
+        }
     }
 
     /// Runs the program on `input` until stable. `second` is the image that
@@ -782,9 +831,19 @@ impl Outcome {
     ///
     /// # Errors
     /// [`ImageError::Io`] naming the file.
-    #[cfg(feature = "png")]
+    #[cfg(feature = "image")]
     pub fn write_png(&self, path: &Path, mode: PixelMode) -> Result<(), ImageError> {
         write_png(path, self.output.view(), mode)
+    }
+
+    /// Writes the output in the format the path's extension names
+    /// ([`crate::write_image`]).
+    ///
+    /// # Errors
+    /// As for [`crate::write_image`].
+    #[cfg(feature = "image")]
+    pub fn write_image(&self, path: &Path, mode: PixelMode) -> Result<(), ImageError> {
+        crate::write_image(path, self.output.view(), mode)
     }
 }
 

@@ -174,3 +174,101 @@ proptest! {
         prop_assert_eq!(Pattern::parse(&text).unwrap(), p);
     }
 }
+
+/// A cell that is not a state of the rule (a 2 on a Life board, a 3 under C3) is refused by
+/// every engine, naming the first such cell, instead of blinking under one and dying under
+/// another.
+#[test]
+fn every_engine_refuses_cells_that_are_not_states_of_its_rule() {
+    use cnn_core::{BitElementary, BitGenerations, BitLife, CoreError};
+    let mut board = Array2::<u8>::zeros((6, 7));
+    board[(2, 2)] = 1;
+    board[(2, 3)] = 1;
+    board[(3, 4)] = 2;
+    let named = |r: Result<(), CoreError>, cell: Vec<usize>, value: f64, rule: &str| match r {
+        Err(e @ CoreError::InvalidState { .. }) => {
+            let CoreError::InvalidState {
+                cell: c,
+                value: v,
+                rule: states,
+            } = &e
+            else {
+                unreachable!()
+            };
+            assert_eq!((c, *v, states.as_str()), (&cell, value, rule), "{e}");
+            assert!(e.to_string().contains(&format!("it must be {rule}")), "{e}");
+        }
+        other => panic!("expected InvalidState, got {other:?}"),
+    };
+    let life = LifeLike::conway();
+    let fixed = Boundary::Fixed(0);
+    let serial = Execution::Serial;
+    named(
+        Synchronous::new(life.clone(), board.clone(), fixed, serial).map(drop),
+        vec![3, 4],
+        2.0,
+        "0 or 1",
+    );
+    named(
+        ActiveSet::new(life.clone(), board.clone(), fixed).map(drop),
+        vec![3, 4],
+        2.0,
+        "0 or 1",
+    );
+    named(
+        Synchronous::new(Rule::Life(life.clone()), board.clone(), fixed, serial).map(drop),
+        vec![3, 4],
+        2.0,
+        "0 or 1",
+    );
+    named(
+        BitLife::new(board.view(), 1 << 3, (1 << 2) | (1 << 3), fixed, serial).map(drop),
+        vec![3, 4],
+        2.0,
+        "0 or 1",
+    );
+    // The same board is fine for Brian's Brain (three states), a 3 is not.
+    let brain = Generations::parse("B2/S/C3").unwrap();
+    assert!(Synchronous::new(brain.clone(), board.clone(), fixed, serial).is_ok());
+    assert!(BitGenerations::new(board.view(), 1 << 2, 0, 3, fixed, serial).is_ok());
+    board[(5, 6)] = 3;
+    named(
+        Synchronous::new(brain, board.clone(), fixed, serial).map(drop),
+        vec![5, 6],
+        3.0,
+        "0 to 2",
+    );
+    named(
+        BitGenerations::new(board.view(), 1 << 2, 0, 3, fixed, serial).map(drop),
+        vec![5, 6],
+        3.0,
+        "0 to 2",
+    );
+    // One dimension: the elementary rules.
+    let mut row = Array1::<u8>::zeros(9);
+    row[4] = 1;
+    row[7] = 5;
+    named(
+        Synchronous::new(Elementary::new(90).unwrap(), row.clone(), fixed, serial).map(drop),
+        vec![7],
+        5.0,
+        "0 or 1",
+    );
+    named(
+        BitElementary::new(row.view(), 90, fixed, serial).map(drop),
+        vec![0, 7],
+        5.0,
+        "0 or 1",
+    );
+    // set_cell is checked the same way, and leaves the state as it was.
+    row[7] = 0;
+    let mut sim = Synchronous::new(
+        LifeLike::conway(),
+        Array2::<u8>::zeros((4, 4)),
+        fixed,
+        serial,
+    )
+    .unwrap();
+    named(sim.set_cell((1, 2), 7), vec![1, 2], 7.0, "0 or 1");
+    assert_eq!(sim.view().sum(), 0);
+}

@@ -117,10 +117,10 @@ fn every_file_of_the_library_runs() {
     assert_eq!((nonlinear, delayed, multi, sequences), (25, 2, 11, 1));
 }
 
-/// A ramp with 6 % white and 6 % black impulses.
+/// A ramp (black from column 40 on) with 6 % white and 6 % black impulses.
 fn noisy_ramp(seed: u64, h: usize, w: usize) -> (Array2<f64>, Array2<f64>) {
     let mut rng = Rng::new(seed);
-    let clean = Array2::from_shape_fn((h, w), |(r, c)| ((r + 2 * c) as f64 / 40.0) - 0.6);
+    let clean = Array2::from_shape_fn((h, w), |(r, c)| ((r + 2 * c) as f64 / 40.0 - 0.6).min(1.0));
     let noisy = clean.mapv(|v| match rng.unit() {
         p if p < 0.06 => 1.0,
         p if p < 0.12 => -1.0,

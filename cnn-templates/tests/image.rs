@@ -165,3 +165,81 @@ fn bad_files_name_themselves_and_leave_nothing_behind() {
     assert!(e.to_string().starts_with(&format!("{shown}: ")), "{e}");
     assert!(!nowhere.exists());
 }
+
+/// Every format in and out: a lattice written as PNG, JPEG, TIFF, BMP and PGM reads back
+/// (JPEG within its loss), and a path with no known extension is refused by name.
+#[test]
+fn every_common_format_goes_in_and_out() {
+    use cnn_templates::{read_image, write_image};
+    let lattice =
+        Array2::from_shape_fn(
+            (16, 24),
+            |(i, j)| {
+                if (i / 4 + j / 4) % 2 == 0 { 1.0 } else { -1.0 }
+            },
+        );
+    let ramp = Array2::from_shape_fn((9, 11), |(i, j)| (i as f64 - j as f64) / 12.0);
+    for ext in ["png", "jpg", "jpeg", "tif", "tiff", "bmp", "pgm", "pnm"] {
+        let p = temp(&format!("board.{ext}"));
+        write_image(&p, lattice.view(), PixelMode::Threshold).unwrap();
+        let back = read_image(&p).unwrap();
+        let lossy = matches!(ext, "jpg" | "jpeg");
+        let worst = back
+            .iter()
+            .zip(&lattice)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst <= if lossy { 0.3 } else { 0.0 }, "{ext}: {worst}");
+        // Grays: 16 bits where the format holds them, 8 in JPEG and BMP.
+        let p = temp(&format!("ramp.{ext}"));
+        write_image(&p, ramp.view(), PixelMode::Gray).unwrap();
+        let back = read_image(&p).unwrap();
+        let step = match ext {
+            "png" | "tif" | "tiff" | "pgm" | "pnm" => 1.0 / 65535.0,
+            "bmp" => 1.0 / 255.0,
+            _ => 0.05,
+        };
+        let worst = back
+            .iter()
+            .zip(&ramp)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst <= step + 1e-12, "{ext}: {worst} > {step}");
+    }
+    let p = temp("board.xyz");
+    let e = write_image(&p, lattice.view(), PixelMode::Threshold).unwrap_err();
+    assert!(matches!(e, ImageError::UnknownFormat { .. }), "{e}");
+    assert!(e.to_string().starts_with(&p.display().to_string()), "{e}");
+}
+
+/// A JPEG made by another encoder goes in; a TIFF comes out; 16-bit samples keep their
+/// precision (two levels one apart are two lattice values 2/65535 apart).
+#[test]
+fn a_jpeg_goes_in_a_tiff_comes_out_and_16_bits_are_kept() {
+    use cnn_templates::{read_image, write_image};
+    let rgb = image::RgbImage::from_fn(8, 8, |x, _| {
+        if x < 4 {
+            image::Rgb([0, 0, 0])
+        } else {
+            image::Rgb([255, 255, 255])
+        }
+    });
+    let jpeg = temp("halves.jpg");
+    rgb.save_with_format(&jpeg, image::ImageFormat::Jpeg)
+        .unwrap();
+    let x = read_image(&jpeg).unwrap();
+    assert_eq!(x.dim(), (8, 8));
+    assert!(x.column(0).iter().all(|&v| v > 0.9) && x.column(7).iter().all(|&v| v < -0.9));
+    let tiff = temp("halves.tif");
+    write_image(&tiff, x.view(), PixelMode::Threshold).unwrap();
+    let back = image::open(&tiff).unwrap().into_luma8();
+    assert_eq!(back.get_pixel(0, 0).0, [0]);
+    assert_eq!(back.get_pixel(7, 7).0, [255]);
+    let wide = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(2, 1, vec![30000, 30001])
+        .unwrap();
+    let p = temp("levels16.png");
+    wide.save(&p).unwrap();
+    let x = read_image(&p).unwrap();
+    assert!((x[(0, 0)] - (1.0 - 2.0 * 30000.0 / 65535.0)).abs() < 1e-12);
+    assert!(((x[(0, 0)] - x[(0, 1)]) - 2.0 / 65535.0).abs() < 1e-12);
+}

@@ -205,7 +205,7 @@ fn packed(len: usize, k: usize) -> Vec<bool> {
     (0..len)
         .map(|p| {
             let from_end = len - 1 - p;
-            from_end % 2 == 0 && from_end / 2 < k
+            from_end.is_multiple_of(2) && from_end / 2 < k
         })
         .collect()
 }

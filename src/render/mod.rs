@@ -221,11 +221,9 @@ pub fn snapshot(sim: &Simulator, tick: usize, title: &str, cell: i64, heatmap: b
     let map = sim.diffusion().map();
     let (mut canvas, layout) = frame(map, cell, title, 0);
     draw_map(&mut canvas, &layout, map);
-    if heatmap {
-        if let Some(field) = &sim.goal_field() {
-            let (lo, hi) = field_range(field);
-            draw_heatmap(&mut canvas, &layout, map, field.values(), lo, hi);
-        }
+    if heatmap && let Some(field) = &sim.goal_field() {
+        let (lo, hi) = field_range(field);
+        draw_heatmap(&mut canvas, &layout, map, field.values(), lo, hi);
     }
     draw_trails(&mut canvas, &layout, sim.trajectories(), tick);
     if tick == sim.tick() {

@@ -114,20 +114,19 @@ impl<T: Real> MonotoneWatch<T> {
         }
         let view = sim.view();
         let y: Vec<T> = view.iter().map(|&x| self.bound.output.apply(x)).collect();
-        if let Some(last) = &self.last {
-            if let Some(i) =
+        if let Some(last) = &self.last
+            && let Some(i) =
                 (0..y.len()).find(|&i| y[i].partial_cmp(&last[i]).is_none_or(|o| o.is_lt()))
-            {
-                let mut cell = crate::grid::unravel(i, view.shape());
-                cell.remove(0); // the layer axis
-                self.broken = Some(NoGuarantee::Fell {
-                    step,
-                    cell,
-                    before: Cell::to_f64(last[i]),
-                    after: Cell::to_f64(y[i]),
-                });
-                return ControlFlow::Break(());
-            }
+        {
+            let mut cell = crate::grid::unravel(i, view.shape());
+            cell.remove(0); // the layer axis
+            self.broken = Some(NoGuarantee::Fell {
+                step,
+                cell,
+                before: Cell::to_f64(last[i]),
+                after: Cell::to_f64(y[i]),
+            });
+            return ControlFlow::Break(());
         }
         self.last = Some(y);
         ControlFlow::Continue(())

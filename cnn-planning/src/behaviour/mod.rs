@@ -114,11 +114,12 @@ impl<'a> World<'a> {
             for dr in -1isize..=1 {
                 for dc in -1isize..=1 {
                     let cell = (r.wrapping_add_signed(dr), c.wrapping_add_signed(dc));
-                    if let Some(j) = self.robot_at(cell) {
-                        if !seen[j] && self.working(j) {
-                            seen[j] = true;
-                            stack.push(j);
-                        }
+                    if let Some(j) = self.robot_at(cell)
+                        && !seen[j]
+                        && self.working(j)
+                    {
+                        seen[j] = true;
+                        stack.push(j);
                     }
                 }
             }

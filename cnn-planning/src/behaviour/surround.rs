@@ -135,18 +135,18 @@ impl Surround {
         let t = world.tick();
         match &self.motion {
             GoalMotion::Scripted { path, every } => {
-                if t > 0 && t % every == 0 {
-                    if let Some(&next) = path.get(self.script) {
-                        if world.robot_at(next).is_none() {
-                            self.goal = next;
-                            self.script += 1;
-                            self.moved = true;
-                        }
-                    }
+                if t > 0
+                    && t.is_multiple_of(*every)
+                    && let Some(&next) = path.get(self.script)
+                    && world.robot_at(next).is_none()
+                {
+                    self.goal = next;
+                    self.script += 1;
+                    self.moved = true;
                 }
             }
             GoalMotion::Evading { every } => {
-                if t > 0 && t % every == 0 {
+                if t > 0 && t.is_multiple_of(*every) {
                     let danger = |c: Coord| world.value(0, c);
                     let here = self.goal;
                     let mut best = (here, danger(here));
@@ -230,7 +230,7 @@ impl Behaviour for Surround {
                 GoalMotion::Evading { every } => every,
                 GoalMotion::Scripted { .. } => return Ok(()),
             };
-            self.evades = t > 0 && t % every == 0;
+            self.evades = t > 0 && t.is_multiple_of(every);
             if !self.evades {
                 // Not read this tick: no sources, and nothing to solve.
                 return Ok(());

@@ -163,7 +163,7 @@ pub(crate) fn search(
             depth,
         });
         open.push(id);
-        if nodes.len() % 4096 == 0 {
+        if nodes.len().is_multiple_of(4096) {
             progress(nodes.len());
         }
     }

@@ -453,14 +453,15 @@ impl TemFile {
                         {
                             return Err(err(l, &expected, r));
                         }
-                        if tokens.len() == side + 1 {
-                            if let Some(i) = split_decimal(&tokens) {
-                                // EDGEA's `0.0  0 0  0.15 0.0  0.0`: a decimal point typed as
-                                // a space. Joining the pair keeps every other entry in its
-                                // column, and gives EDGEA the symmetric control its rows and
-                                // its feedback have.
-                                let joined = format!("{}.{}", tokens[i], tokens[i + 1]);
-                                warnings.push(err(
+                        if tokens.len() == side + 1
+                            && let Some(i) = split_decimal(&tokens)
+                        {
+                            // EDGEA's `0.0  0 0  0.15 0.0  0.0`: a decimal point typed as
+                            // a space. Joining the pair keeps every other entry in its
+                            // column, and gives EDGEA the symmetric control its rows and
+                            // its feedback have.
+                            let joined = format!("{}.{}", tokens[i], tokens[i + 1]);
+                            warnings.push(err(
                                     l,
                                     &format!(
                                         "{expected}; read \"{} {}\" as the decimal {joined} split by a stray space",
@@ -469,8 +470,7 @@ impl TemFile {
                                     ),
                                     r,
                                 ));
-                                tokens.splice(i..i + 2, [joined]);
-                            }
+                            tokens.splice(i..i + 2, [joined]);
                         }
                         if tokens.len() > side {
                             warnings.push(err(

@@ -652,10 +652,10 @@ pub fn run_file(
     options: &RunOptions,
 ) -> Result<Outcome, TemplateError> {
     let mut sequence = file.sequence()?;
-    if initial.is_some() {
-        if let Some((first, _)) = sequence.stages.first_mut() {
-            *first = first.clone().with_initial(Initial::Second);
-        }
+    if initial.is_some()
+        && let Some((first, _)) = sequence.stages.first_mut()
+    {
+        *first = first.clone().with_initial(Initial::Second);
     }
     sequence.run(input, initial, options)
 }
