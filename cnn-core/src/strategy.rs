@@ -1,6 +1,6 @@
 //! [proptest](https://docs.rs/proptest) strategies for the engine's inputs (the `proptest`
 //! feature): templates (random, symmetric, sign-symmetric, of any radius), lattices of a
-//! given shape, boundaries, output functions, obstacle masks, and the non-finite numbers that
+//! given shape, boundaries (all of them, or those Chua and Yang's theorem covers), output functions, obstacle masks, and the non-finite numbers that
 //! every entry point must refuse.
 //!
 //! Like proptest's own, the template strategies panic on parameters that describe nothing
@@ -179,6 +179,15 @@ pub fn boundary(values: RangeInclusive<f64>) -> impl Strategy<Value = Boundary<f
         Just(Boundary::ZeroFlux),
         Just(Boundary::Periodic),
     ]
+}
+
+/// A boundary under which Chua and Yang's theorem covers every symmetric template: a fixed
+/// value drawn from `values`, or the torus. A zero-flux edge folds taps onto the edge cells,
+/// and the coupling it makes stays symmetric only for some templates
+/// ([`crate::verify::Energy::symmetric`] tells which), so a property that rests on the
+/// theorem draws from here rather than from [`boundary`].
+pub fn boundary_covered(values: RangeInclusive<f64>) -> impl Strategy<Value = Boundary<f64>> {
+    prop_oneof![values.prop_map(Boundary::Fixed), Just(Boundary::Periodic)]
 }
 
 /// Any output function, gains drawn from 0.1..=10.

@@ -3,7 +3,9 @@
 //! along runs on symmetric couplings, the stability theorem's binary outputs, the diffusion's
 //! step bound, and equilibria computed by hand.
 
-use cnn_core::strategy::{binary_grid, free_mask, grid, symmetric_template, template};
+use cnn_core::strategy::{
+    binary_grid, boundary_covered, free_mask, grid, symmetric_template, template,
+};
 use cnn_core::verify::{
     DiffusionBound, Energy, NoGuarantee, binary_outputs, check_binary, complete_stability,
     diffusion_bound, symmetric,
@@ -96,18 +98,18 @@ proptest! {
     }
 
     /// Along runs of every integrator the energy never rises on a symmetric coupling, and the
-    /// run settles, as the theorem promises.
+    /// run settles, as the theorem promises, on every boundary the theorem covers
+    /// (`boundary_covered`: for each, the coupling of a symmetric template is symmetric).
     #[test]
     fn the_energy_never_rises_and_the_run_settles(
         a in symmetric_template(2, 1..=2, -0.6..=0.6, 0.0..=3.0),
         b in template(2, 1..=1, -1.0..=1.0),
         z in -0.5..=0.5f64,
         u in grid(5..8, 5..8, -1.0..=1.0),
-        periodic in any::<bool>(),
+        state in boundary_covered(-1.0..=1.0),
         tanh in any::<bool>(),
         integrator in prop_oneof![Just(Integrator::Euler), Just(Integrator::Rk4), Just(Integrator::Dopri5)],
     ) {
-        let state = if periodic { Boundary::Periodic } else { Boundary::Fixed(-1.0) };
         let output = if tanh { Output::Tanh { gain: 2.0 } } else { Output::Saturation };
         let net = network(&a, &b, z, &u, u.clone(), state, output);
         let energy = complete_stability(&net, 0).unwrap();
