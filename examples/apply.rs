@@ -21,8 +21,10 @@ use cnn::templates::{
     TemplateError, Until, read_image, side_by_side, tem::parse_boundary, write_image,
 };
 use cnn::{Boundaries, Boundary, Ended, Integrator};
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::{Duration, Instant};
 
 /// Runs a Cellular Neural Network template on an image (PNG, JPEG, TIFF, BMP or PGM): until
 /// stable, or to a time. Images: black = +1, white = −1, grays linear in between.
@@ -456,11 +458,18 @@ fn run(args: Args) -> Result<(), String> {
         show(&job, &options, Some(input.dim()));
     }
     let second = initial.as_ref().map(|i| i.view());
+    let mut progress = Progress::new();
+    let mut observe = |p: &cnn::templates::Progress<'_>| progress.observe(p);
     let outcome: Result<Outcome, TemplateError> = match (&job, args.time, args.max_steps) {
         (Job::Sequence(s), _, _) => s.run(input.view(), second, &options),
         (Job::One(p), Some(t), _) => p.run_to(input.view(), second, &options, t),
-        (Job::One(p), None, Some(_)) => p.run_partial(input.view(), second, &options),
-        (Job::One(p), None, None) => p.run(input.view(), second, &options),
+        (Job::One(p), None, partial) => p.run_observed(
+            input.view(),
+            second,
+            &options,
+            partial.is_some(),
+            &mut observe,
+        ),
     };
     let outcome = outcome.map_err(|e| format!("{name}: {e}"))?;
     let mode = if args.gray {
@@ -503,6 +512,61 @@ fn run(args: Args) -> Result<(), String> {
         output_path.display()
     );
     Ok(())
+}
+
+/// Progress on stderr for a run longer than a second, once a second: the simulated time,
+/// the steps, the residual, how many pixels changed their black-or-white output since the
+/// last line, and the elapsed time.
+struct Progress {
+    start: Instant,
+    last: Instant,
+    /// Each pixel's output (state > 0) at the last line, bit-packed.
+    outputs: Vec<u64>,
+}
+
+impl Progress {
+    fn new() -> Self {
+        let now = Instant::now();
+        Progress {
+            start: now,
+            last: now,
+            outputs: Vec::new(),
+        }
+    }
+
+    fn observe(&mut self, p: &cnn::templates::Progress<'_>) -> ControlFlow<()> {
+        if self.last.elapsed() < Duration::from_secs(1) {
+            return ControlFlow::Continue(());
+        }
+        self.last = Instant::now();
+        let words = p.states.len().div_ceil(64);
+        let first = self.outputs.is_empty();
+        self.outputs.resize(words, 0);
+        let mut changed = 0;
+        let mut cells = p.states.iter();
+        for word in &mut self.outputs {
+            let new = cells
+                .by_ref()
+                .take(64)
+                .enumerate()
+                .fold(0u64, |w, (bit, &x)| w | u64::from(x > 0.0) << bit);
+            changed += (*word ^ new).count_ones();
+            *word = new;
+        }
+        let changed = if first {
+            String::new()
+        } else {
+            format!(", {changed} pixels changed output")
+        };
+        eprintln!(
+            "apply: time {:.2} ({} steps), residual {:.2e}{changed}, {:.1} s",
+            p.time,
+            p.steps,
+            p.residual,
+            self.start.elapsed().as_secs_f64()
+        );
+        ControlFlow::Continue(())
+    }
 }
 
 fn main() -> ExitCode {

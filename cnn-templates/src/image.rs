@@ -132,24 +132,34 @@ pub fn read_image_limited(path: &Path, max_pixels: usize) -> Result<Array2<f64>,
     reader.no_limits();
     let picture = reader.decode().map_err(decode)?;
     let (w, h) = (picture.width() as usize, picture.height() as usize);
-    let wide = picture.color().bytes_per_pixel() / picture.color().channel_count() > 1;
-    let to_lattice = |samples: &[f64], max: f64| {
-        Array2::from_shape_fn((h, w), |(i, j)| {
-            let p = &samples[(i * w + j) * 3..];
-            // The weights in thousandths, so that a gray pixel (r = g = b) is exact.
-            let luminance = (299.0 * p[0] + 587.0 * p[1] + 114.0 * p[2]) / 1000.0;
-            1.0 - 2.0 * luminance / max
+    // Black = +1, white = −1 from a level of 0..=max.
+    let lattice = |levels: &mut dyn Iterator<Item = f64>, max: f64| {
+        let values: Vec<f64> = levels.map(|v| 1.0 - 2.0 * v / max).collect();
+        Array2::from_shape_vec((h, w), values).map_err(|e| ImageError::Decode {
+            path: path.display().to_string(),
+            source: Box::new(e),
         })
     };
-    Ok(if wide {
-        let rgb = picture.into_rgb16();
-        let samples: Vec<f64> = rgb.as_raw().iter().map(|&v| f64::from(v)).collect();
-        to_lattice(&samples, 65535.0)
-    } else {
-        let rgb = picture.into_rgb8();
-        let samples: Vec<f64> = rgb.as_raw().iter().map(|&v| f64::from(v)).collect();
-        to_lattice(&samples, 255.0)
-    })
+    // Luminance with the weights in thousandths, so that a gray pixel (r = g = b) is exact.
+    let luminance = |p: [f64; 3]| (299.0 * p[0] + 587.0 * p[1] + 114.0 * p[2]) / 1000.0;
+    match picture {
+        ::image::DynamicImage::ImageLuma8(g) => {
+            lattice(&mut g.as_raw().iter().map(|&v| f64::from(v)), 255.0)
+        }
+        ::image::DynamicImage::ImageLuma16(g) => {
+            lattice(&mut g.as_raw().iter().map(|&v| f64::from(v)), 65535.0)
+        }
+        picture if picture.color().bytes_per_pixel() / picture.color().channel_count() > 1 => {
+            let rgb = picture.into_rgb16();
+            let mut levels = rgb.pixels().map(|p| luminance(p.0.map(f64::from)));
+            lattice(&mut levels, 65535.0)
+        }
+        picture => {
+            let rgb = picture.into_rgb8();
+            let mut levels = rgb.pixels().map(|p| luminance(p.0.map(f64::from)));
+            lattice(&mut levels, 255.0)
+        }
+    }
 }
 
 /// [`read_image`], under the name the crate first had: any format is read.

@@ -25,6 +25,8 @@ pub use automata::{Elementary, Generations, LifeLike, Rule, RuleError};
 pub use distance::{CellSize, DistanceTemplate, Metric};
 pub use error::TemplateError;
 pub use library::{Initial, LIBRARY, Recipe, RunOptions, Until};
-pub use program::{CHATTER_DT, CHATTER_WINDOW, Delay, Image, Layer, OUTPUT_BAND, Outcome, Program};
+pub use program::{
+    CHATTER_DT, CHATTER_WINDOW, Delay, Image, Layer, OUTPUT_BAND, Outcome, Program, Progress,
+};
 pub use rle::{MAX_PATTERN_CELLS, Pattern, RleError, Topology};
 pub use tem::{Sequence, TemError, TemFile, run_file};

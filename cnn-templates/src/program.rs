@@ -11,6 +11,7 @@ use cnn_core::{
 };
 use ndarray::{Array2, ArrayView2, Ix2};
 #[cfg(feature = "image")]
+use std::ops::ControlFlow;
 use std::path::Path;
 
 /// A Chua–Yang template of any radius with everything a run needs: the initial state, the
@@ -536,7 +537,7 @@ impl Program {
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
     ) -> Result<Outcome, TemplateError> {
-        self.settle(input, second, options, false)
+        self.settle(input, second, options, false, |_| ControlFlow::Continue(()))
     }
 
     /// Like [`Program::run`], but a run that reaches its step limit is an outcome, not an
@@ -551,7 +552,25 @@ impl Program {
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
     ) -> Result<Outcome, TemplateError> {
-        self.settle(input, second, options, true)
+        self.settle(input, second, options, true, |_| ControlFlow::Continue(()))
+    }
+
+    /// [`Program::run`] (or, with `partial`, [`Program::run_partial`]) calling `observer`
+    /// after every step with the run's [`Progress`]: to report progress on long runs, record
+    /// frames, or end the run early with `ControlFlow::Break(())` (the outcome then says
+    /// [`cnn_core::Ended::Observer`]).
+    ///
+    /// # Errors
+    /// As for [`Program::run`] and [`Program::run_partial`].
+    pub fn run_observed(
+        &self,
+        input: ArrayView2<'_, f64>,
+        second: Option<ArrayView2<'_, f64>>,
+        options: &RunOptions,
+        partial: bool,
+        observer: impl FnMut(&Progress<'_>) -> ControlFlow<()>,
+    ) -> Result<Outcome, TemplateError> {
+        self.settle(input, second, options, partial, observer)
     }
 
     /// Runs until the stop rule or the step limit: the one run function of recipes,
@@ -563,11 +582,12 @@ impl Program {
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
         partial: bool,
+        observer: impl FnMut(&Progress<'_>) -> ControlFlow<()>,
     ) -> Result<Outcome, TemplateError> {
         let (rows, cols) = input.dim();
         let network = self.network(input, second, options)?;
         let stop = self.stop(rows, cols, options)?;
-        self.drive(network, options, &stop, partial)
+        self.drive(network, options, &stop, partial, observer)
     }
 
     /// The stop rule of a run on a `rows × cols` image: the residual tolerance (0 in
@@ -660,6 +680,7 @@ impl Program {
         options: &RunOptions,
         stop: &Stop,
         partial: bool,
+        mut observer: impl FnMut(&Progress<'_>) -> ControlFlow<()>,
     ) -> Result<Outcome, TemplateError> {
         let settled = |r: Result<Report, cnn_core::RunError>| match r {
             Err(cnn_core::RunError::NotSettled { report, .. }) if partial => Ok(report),
@@ -672,15 +693,26 @@ impl Program {
             }
             other => other.map_err(TemplateError::from),
         };
-        if self.discrete {
+        fn progress<S: Stepper<Cell = f64>>(sim: &S, residual: f64) -> Progress<'_> {
+            Progress {
+                steps: sim.steps(),
+                time: sim.time(),
+                residual,
+                states: sim.view(),
+            }
+        }
+        // The final states are copied out and the simulator dropped before the outcome is
+        // formed: its buffers and the outcome's arrays are never alive together.
+        let (states, report) = if self.discrete {
             let mut sim = network.discrete();
-            let report = settled(sim.run_until_stable(stop))?;
-            self.outcome(sim.view(), report)
+            let report = settled(sim.run_observed(stop, |s, r| observer(&progress(s, r))))?;
+            (sim.view().to_owned(), report)
         } else {
             let mut sim = network.continuous(options.integrator, options.dt)?;
-            let report = settled(sim.run_until_stable(stop))?;
-            self.outcome(sim.view(), report)
-        }
+            let report = settled(sim.run_observed(stop, |s, r| observer(&progress(s, r))))?;
+            (sim.view().to_owned(), report)
+        };
+        self.outcome(states.view(), report)
     }
 
     /// The state at time `t` (in discrete time, after `t` steps, rounded up), settled or not:
@@ -714,7 +746,7 @@ impl Program {
                 .with_time(t)?
                 .with_output_stable(window)?
                 .with_output_band(OUTPUT_BAND)?;
-            return self.drive(network, options, &stop, true);
+            return self.drive(network, options, &stop, true, |_| ControlFlow::Continue(()));
         }
         let report = |steps, residual, time| Report {
             steps,
@@ -765,6 +797,20 @@ impl Program {
             report,
         })
     }
+}
+
+/// Where a run is, as [`Program::run_observed`] shows it after every step.
+#[derive(Debug, Clone)]
+#[non_exhaustive]
+pub struct Progress<'a> {
+    /// Steps taken.
+    pub steps: usize,
+    /// The simulated time.
+    pub time: f64,
+    /// The last step's residual, `max |dx/dt|`.
+    pub residual: f64,
+    /// Every layer's state, shaped `[layers, rows, cols]`.
+    pub states: ndarray::ArrayViewD<'a, f64>,
 }
 
 /// The largest time step [`Program::suggested_dt`] gives a program whose state chatters.

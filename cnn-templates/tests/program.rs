@@ -116,3 +116,39 @@ fn the_outcome_writes_a_thresholded_png() {
     std::fs::remove_dir_all(&dir).unwrap();
     assert_eq!(back, dilate(&image, 2));
 }
+
+/// The observer of a program's run sees every step in order, with the simulated time and the
+/// states, and can end the run, which the outcome then says.
+#[test]
+fn an_observed_run_shows_every_step_and_can_be_ended() {
+    let edge = Recipe::lookup("EDGE").unwrap().program().unwrap();
+    let image = Array2::from_shape_fn((6, 7), |(i, j)| if (i + j) % 3 == 0 { 1.0 } else { -1.0 });
+    let options = RunOptions::default().with_execution(cnn_core::Execution::Serial);
+    let mut seen = Vec::new();
+    let out = edge
+        .run_observed(image.view(), None, &options, false, |p| {
+            assert_eq!(p.states.shape(), &[1, 6, 7]);
+            seen.push((p.steps, p.time));
+            if p.steps == 5 {
+                std::ops::ControlFlow::Break(())
+            } else {
+                std::ops::ControlFlow::Continue(())
+            }
+        })
+        .unwrap();
+    assert_eq!(out.report.ended, cnn_core::Ended::Observer);
+    assert_eq!(out.steps, 5);
+    let expected: Vec<(usize, f64)> = (1..=5).map(|k| (k, k as f64 * 0.1)).collect();
+    for ((s, t), (es, et)) in seen.iter().zip(&expected) {
+        assert_eq!(s, es);
+        assert!((t - et).abs() < 1e-12);
+    }
+    assert_eq!(seen.len(), 5);
+    // Unobserved, the same run goes on to settle, and its first five steps are the same.
+    let full = edge.run(image.view(), None, &options).unwrap();
+    assert_eq!(full.report.ended, cnn_core::Ended::Tolerance);
+    let five = edge
+        .run_partial(image.view(), None, &options.with_max_steps(5))
+        .unwrap();
+    assert_eq!(five.state, out.state);
+}
