@@ -1,6 +1,7 @@
-//! Continuous-time CNN dynamics: RK4 steps of the classic EDGE template on a 512² image, and
-//! a nonlinear template (CANDY's MEDIAN) beside a linear one (EDGE), both read from their
-//! `.tem` files.
+//! Continuous-time CNN dynamics: RK4 steps of the classic EDGE template on a 512² image, a
+//! nonlinear template (CANDY's MEDIAN) beside a linear one (EDGE), both read from their
+//! `.tem` files, and whole runs as `apply` makes them: EDGE on a 4096² image, and HOLE, which
+//! propagates, with the dense integrator beside the wavefront one (checked equal first).
 //!
 //! `cargo bench --bench dynamics`
 
@@ -167,5 +168,53 @@ fn nonlinear_tem(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, rk4_edge, nonlinear_tem);
+/// Black discs and rings on white, `n × n`, from a seeded generator.
+fn blobs(n: usize, seed: u64) -> Array2<f64> {
+    let mut rng = Rng::new(seed);
+    let mut image = Array2::from_elem((n, n), -1.0);
+    for _ in 0..(n * n / 20_000).max(4) {
+        let (ci, cj) = (rng.below(n as u64) as isize, rng.below(n as u64) as isize);
+        let r = 8 + rng.below(52) as isize;
+        let ring = rng.below(2) == 0;
+        for i in (ci - r).max(0)..(ci + r + 1).min(n as isize) {
+            for j in (cj - r).max(0)..(cj + r + 1).min(n as isize) {
+                let d2 = (i - ci).pow(2) + (j - cj).pow(2);
+                if d2 <= r * r && (!ring || 25 * d2 >= 9 * r * r) {
+                    image[(i as usize, j as usize)] = 1.0;
+                }
+            }
+        }
+    }
+    image
+}
+
+fn whole_runs(c: &mut Criterion) {
+    use cnn::templates::{Recipe, RunOptions, Schedule};
+    let mut group = c.benchmark_group("image_runs");
+    group.sample_size(10);
+    let edge = Recipe::lookup("EDGE").unwrap();
+    let big = blobs(4096, 7);
+    group.bench_function("edge_4096_dense", |b| {
+        b.iter(|| {
+            edge.run_with(big.view(), None, &RunOptions::default())
+                .unwrap()
+        })
+    });
+    let hole = Recipe::lookup("HOLE").unwrap();
+    let image = blobs(512, 8);
+    let options = RunOptions::default();
+    let dense = options.with_schedule(Schedule::Dense);
+    let wave = options.with_schedule(Schedule::Wavefront);
+    let d = hole.run_with(image.view(), None, &dense).unwrap();
+    let w = hole.run_with(image.view(), None, &wave).unwrap();
+    assert_eq!(d.output.mapv(|v| v > 0.0), w.output.mapv(|v| v > 0.0));
+    for (id, options) in [("hole_512_dense", dense), ("hole_512_wavefront", wave)] {
+        group.bench_function(id, |b| {
+            b.iter(|| hole.run_with(image.view(), None, &options).unwrap())
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, rk4_edge, nonlinear_tem, whole_runs);
 criterion_main!(benches);

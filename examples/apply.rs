@@ -539,11 +539,12 @@ impl Progress {
             return ControlFlow::Continue(());
         }
         self.last = Instant::now();
-        let words = p.states.len().div_ceil(64);
+        let states = p.states();
+        let words = states.len().div_ceil(64);
         let first = self.outputs.is_empty();
         self.outputs.resize(words, 0);
         let mut changed = 0;
-        let mut cells = p.states.iter();
+        let mut cells = states.iter();
         for word in &mut self.outputs {
             let new = cells
                 .by_ref()

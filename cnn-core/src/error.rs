@@ -169,6 +169,14 @@ pub enum CoreError {
         /// What the schedule supports.
         reason: &'static str,
     },
+    /// A simulator that does not cover this network or rule.
+    #[error("{what} cannot run this: {reason}")]
+    Unsupported {
+        /// The simulator.
+        what: &'static str,
+        /// What it needs.
+        reason: &'static str,
+    },
     /// A cell value that is not a state of the rule (a 2 on a Life board).
     #[error("cell {cell:?} is {value}, which is not a state of the rule: it must be {rule}")]
     InvalidState {

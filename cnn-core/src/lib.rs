@@ -35,7 +35,7 @@ pub use correlate::{bias_map, correlate};
 pub use error::{CoreError, RunError};
 pub use execution::Execution;
 pub use neighbourhood::{Custom, Moore, Neighbourhood, Offsets, VonNeumann};
-pub use network::{ChuaYang, Continuous, Discrete, Integrator, Network, NetworkBuilder};
+pub use network::{ChuaYang, Continuous, Discrete, Integrator, Network, NetworkBuilder, Wavefront};
 pub use nonlinear::{Argument, Interaction, Interpolation, Operand, Piecewise};
 pub use ordered::{Ordered, Repair};
 pub use output::Output;

@@ -24,7 +24,7 @@ pub use crate::image::{
 pub use automata::{Elementary, Generations, LifeLike, Rule, RuleError};
 pub use distance::{CellSize, DistanceTemplate, Metric};
 pub use error::TemplateError;
-pub use library::{Initial, LIBRARY, Recipe, RunOptions, Until};
+pub use library::{Initial, LIBRARY, Recipe, RunOptions, Schedule, Until};
 pub use program::{
     CHATTER_DT, CHATTER_WINDOW, Delay, Image, Layer, OUTPUT_BAND, Outcome, Program, Progress,
 };

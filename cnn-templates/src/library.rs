@@ -349,6 +349,24 @@ pub struct RunOptions {
     /// Clamp image values outside [−1, 1] into it instead of refusing them
     /// ([`crate::TemplateError::OutOfRange`]).
     pub clamp: bool,
+    /// Which integrator steps a continuous-time run's cells.
+    pub schedule: Schedule,
+}
+
+/// Which cells a continuous-time run steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Schedule {
+    /// The wavefront integrator where it applies and pays: one layer of linear templates
+    /// with the saturation, Euler or RK4 at a step of at most 1, a feedback that reads a
+    /// neighbour (a template that can propagate, such as HOLE), and a stop rule without an
+    /// output window. Every cell every step otherwise.
+    #[default]
+    Auto,
+    /// Every cell every step ([`cnn_core::Continuous`]).
+    Dense,
+    /// Only the cells that can still change ([`cnn_core::Wavefront`]); an error where it
+    /// does not apply.
+    Wavefront,
 }
 
 /// The rule that ends a run before its step limit (the step limit and a set time aside).
@@ -428,6 +446,12 @@ impl RunOptions {
         self
     }
 
+    /// Which cells a continuous-time run steps.
+    pub fn with_schedule(mut self, schedule: Schedule) -> Self {
+        self.schedule = schedule;
+        self
+    }
+
     /// Clamp the images' values into [−1, 1] instead of refusing values outside it.
     pub fn with_clamp(mut self, clamp: bool) -> Self {
         self.clamp = clamp;
@@ -453,6 +477,7 @@ impl Default for RunOptions {
             execution: Execution::Parallel,
             until: Until::Auto,
             clamp: false,
+            schedule: Schedule::Auto,
         }
     }
 }

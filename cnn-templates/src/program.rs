@@ -4,7 +4,7 @@
 use crate::error::TemplateError;
 #[cfg(feature = "image")]
 use crate::image::{ImageError, PixelMode, write_png};
-use crate::library::{Initial, RunOptions, Until};
+use crate::library::{Initial, RunOptions, Schedule, Until};
 use cnn_core::{
     Boundaries, Boundary, ChuaYang, CloningTemplate, Interaction, Network, NetworkBuilder, Output,
     Report, Stepper, StepperExt, Stop,
@@ -673,6 +673,50 @@ impl Program {
             })
     }
 
+    /// Whether a continuous-time run under `stop` takes the wavefront integrator
+    /// ([`cnn_core::Wavefront`]): as [`Schedule::Wavefront`] asks, or for [`Schedule::Auto`]
+    /// when the program is one layer of linear templates with the saturation, integrated by
+    /// Euler or RK4 at a step of at most 1, whose feedback reads a neighbour (a template that
+    /// can propagate), and the rule watches no output window.
+    ///
+    /// # Errors
+    /// [`TemplateError::Core`] for [`Schedule::Wavefront`] with an output window.
+    fn runs_wavefront(&self, options: &RunOptions, stop: &Stop) -> Result<bool, TemplateError> {
+        let eligible = || {
+            let [layer] = self.layers.as_slice() else {
+                return false;
+            };
+            use cnn_core::Template;
+            layer.interactions.is_empty()
+                && layer.delayed.is_empty()
+                && layer.fixed.is_none()
+                && self.output == Output::Saturation
+                && matches!(
+                    options.integrator,
+                    cnn_core::Integrator::Euler | cnn_core::Integrator::Rk4
+                )
+                && options.dt <= 1.0
+                && layer.feedback.iter().any(|(_, a)| {
+                    a.offsets()
+                        .iter()
+                        .zip(a.weight_values())
+                        .any(|(o, &w)| w != 0.0 && o.iter().any(|&d| d != 0))
+                })
+        };
+        match options.schedule {
+            Schedule::Dense => Ok(false),
+            Schedule::Auto => Ok(stop.output_window().is_none() && eligible()),
+            Schedule::Wavefront if stop.output_window().is_some() => {
+                Err(cnn_core::CoreError::Unsupported {
+                    what: "the wavefront integrator",
+                    reason: "it does not watch an output window",
+                }
+                .into())
+            }
+            Schedule::Wavefront => Ok(true),
+        }
+    }
+
     /// Steps `network` under `stop`: in discrete time, or integrated as `options` say.
     fn drive(
         &self,
@@ -693,23 +737,38 @@ impl Program {
             }
             other => other.map_err(TemplateError::from),
         };
-        fn progress<S: Stepper<Cell = f64>>(sim: &S, residual: f64) -> Progress<'_> {
-            Progress {
+        fn observed<S: Stepper<Cell = f64>>(
+            observer: &mut impl FnMut(&Progress<'_>) -> ControlFlow<()>,
+            sim: &S,
+            residual: f64,
+        ) -> ControlFlow<()> {
+            observer(&Progress {
                 steps: sim.steps(),
                 time: sim.time(),
                 residual,
-                states: sim.view(),
-            }
+                states: &|| sim.view().to_owned(),
+            })
         }
         // The final states are copied out and the simulator dropped before the outcome is
         // formed: its buffers and the outcome's arrays are never alive together.
         let (states, report) = if self.discrete {
             let mut sim = network.discrete();
-            let report = settled(sim.run_observed(stop, |s, r| observer(&progress(s, r))))?;
+            let report = settled(sim.run_observed(stop, |s, r| observed(&mut observer, s, r)))?;
             (sim.view().to_owned(), report)
+        } else if self.runs_wavefront(options, stop)? {
+            let mut sim = network.wavefront(options.integrator, options.dt)?;
+            let report = settled(sim.run_observed(stop, |s, r| {
+                observer(&Progress {
+                    steps: s.steps(),
+                    time: s.time(),
+                    residual: r,
+                    states: &|| s.state().insert_axis(ndarray::Axis(0)).into_dyn(),
+                })
+            }))?;
+            (sim.state().insert_axis(ndarray::Axis(0)).into_dyn(), report)
         } else {
             let mut sim = network.continuous(options.integrator, options.dt)?;
-            let report = settled(sim.run_observed(stop, |s, r| observer(&progress(s, r))))?;
+            let report = settled(sim.run_observed(stop, |s, r| observed(&mut observer, s, r)))?;
             (sim.view().to_owned(), report)
         };
         self.outcome(states.view(), report)
@@ -800,7 +859,6 @@ impl Program {
 }
 
 /// Where a run is, as [`Program::run_observed`] shows it after every step.
-#[derive(Debug, Clone)]
 #[non_exhaustive]
 pub struct Progress<'a> {
     /// Steps taken.
@@ -809,8 +867,26 @@ pub struct Progress<'a> {
     pub time: f64,
     /// The last step's residual, `max |dx/dt|`.
     pub residual: f64,
-    /// Every layer's state, shaped `[layers, rows, cols]`.
-    pub states: ndarray::ArrayViewD<'a, f64>,
+    /// The states, formed only when asked for.
+    states: &'a dyn Fn() -> ndarray::ArrayD<f64>,
+}
+
+impl Progress<'_> {
+    /// Every layer's state now, shaped `[layers, rows, cols]`: a copy, formed when asked for
+    /// (the wavefront integrator brings its sleeping cells up to date for it).
+    pub fn states(&self) -> ndarray::ArrayD<f64> {
+        (self.states)()
+    }
+}
+
+impl std::fmt::Debug for Progress<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Progress")
+            .field("steps", &self.steps)
+            .field("time", &self.time)
+            .field("residual", &self.residual)
+            .finish_non_exhaustive()
+    }
 }
 
 /// The largest time step [`Program::suggested_dt`] gives a program whose state chatters.

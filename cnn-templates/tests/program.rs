@@ -127,7 +127,7 @@ fn an_observed_run_shows_every_step_and_can_be_ended() {
     let mut seen = Vec::new();
     let out = edge
         .run_observed(image.view(), None, &options, false, |p| {
-            assert_eq!(p.states.shape(), &[1, 6, 7]);
+            assert_eq!(p.states().shape(), &[1, 6, 7]);
             seen.push((p.steps, p.time));
             if p.steps == 5 {
                 std::ops::ControlFlow::Break(())

@@ -6,9 +6,11 @@ mod banded;
 mod builder;
 mod integrate;
 mod terms;
+mod wavefront;
 
 pub use builder::NetworkBuilder;
 pub use integrate::{Continuous, Discrete, Integrator};
+pub use wavefront::Wavefront;
 
 use crate::boundary::{Boundaries, Boundary};
 use crate::cell::Real;

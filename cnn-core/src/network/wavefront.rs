@@ -1,0 +1,554 @@
+//! The wavefront integrator: a Chua–Yang network integrated in continuous time over the
+//! cells that can still change, the others advanced in closed form.
+//!
+//! A cell whose output is saturated (`|x| ≥ 1`) and whose neighbours' outputs hold still
+//! obeys `dx/dt = −x + c` with a constant `c = A ⊛ y + w`. When `c` lies beyond the
+//! threshold on the same side as `x` (`sign(x)·c ≥ 1`), the state relaxes towards `c`
+//! without ever leaving saturation, so its output never changes: the cell sleeps. Its state
+//! is then known in closed form for the integrator's own map, `x_n − c = R^n·(x_0 − c)` with
+//! `R = 1 − h + h²/2 − h³/6 + h⁴/24` for RK4 (`1 − h` for Euler), and it is brought up to
+//! date only when it wakes. Before every step, every awake cell that might cross ±1 within
+//! the step wakes its sleeping readers; so a sleeper's neighbours hold still at every
+//! stage, and the awake cells are stepped with the same stages as the dense integrator.
+//!
+//! A propagating template (CANDY's HOLE, the connected-component detectors) then costs work
+//! in proportion to the cells its wave passes, not to the lattice times the steps.
+
+use super::{Integrator, Network};
+use crate::cell::{Real, real};
+use crate::error::{CoreError, RunError};
+use crate::grid::Scratch;
+use crate::kernel::TapWeight;
+use crate::output::Output;
+use crate::run::{Ended, Report, Stop};
+use ndarray::{ArrayView, Dimension};
+
+/// Why a network cannot be stepped by the wavefront integrator.
+fn unsupported(reason: &'static str) -> CoreError {
+    CoreError::Unsupported {
+        what: "the wavefront integrator",
+        reason,
+    }
+}
+
+/// A single-layer Chua–Yang network with linear feedback, integrated in continuous time over
+/// its awake cells ([`Network::wavefront`]).
+#[derive(Debug, Clone)]
+pub struct Wavefront<T, D> {
+    net: Network<T, D>,
+    /// The state: current for awake cells, as of step `since` for sleeping ones.
+    x: Vec<T>,
+    /// For each cell, the step its sleep began, or `AWAKE`.
+    since: Vec<u32>,
+    /// The awake cells, and each one's index in the output halo.
+    awake: Vec<u32>,
+    pads: Vec<u32>,
+    /// Bit `c`: cell `c` is at least the template's radius from every edge, so that it and
+    /// its readers need no boundary.
+    deep: Vec<u64>,
+    /// For each cell, the last step in which a cell it reads changed its output.
+    hot: Vec<u32>,
+    /// The stage slopes of the awake cells, in the order of `awake`.
+    k: [Vec<T>; 4],
+    /// The feedback taps: offsets in the output halo, and weights.
+    taps: Vec<(isize, T)>,
+    /// The same taps as lattice offsets, to find a cell's readers.
+    loffsets: Vec<isize>,
+    integrator: Integrator,
+    dt: T,
+    /// The integrator's factor for one step of `x' = −x + c`.
+    factor: T,
+    steps: usize,
+    /// The largest `ln|x − c| − since·ln R` over the sleepers: a bound on their residual.
+    sleepers: f64,
+    /// The last step's residual over the awake cells.
+    last_awake: f64,
+    /// Whether `sleepers` is the sleepers' own largest key (no sleeper has woken since it
+    /// was computed), rather than a bound.
+    exact: bool,
+    /// Whether cells woke since the awake cells were last sorted.
+    unsorted: bool,
+    scratch: Scratch,
+}
+
+const AWAKE: u32 = u32::MAX;
+
+impl<T: Real, D: Dimension> Network<T, D> {
+    /// The wavefront integrator of this network: [`Integrator::Euler`] or
+    /// [`Integrator::Rk4`] with step `dt` (at most 1), stepping only the cells that can still
+    /// change (see the module's documentation). It takes the same steps as
+    /// [`Network::continuous`] on the cells that move, and its outputs are the dense
+    /// integrator's; a sleeping cell's state differs from the dense one by rounding.
+    ///
+    /// # Errors
+    /// [`CoreError::InvalidTimeStep`] for a `dt` that is not finite, positive and at most 1;
+    /// [`CoreError::Unsupported`] for a network it does not cover: more than one layer,
+    /// nonlinear or delayed terms, a fixed-state mask, a weight map, an output other than the
+    /// saturation, or another integrator.
+    pub fn wavefront(self, integrator: Integrator, dt: f64) -> Result<Wavefront<T, D>, CoreError> {
+        if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
+            return Err(CoreError::InvalidTimeStep { dt });
+        }
+        if !matches!(integrator, Integrator::Euler | Integrator::Rk4) {
+            return Err(unsupported("it steps with Euler or RK4"));
+        }
+        let [layer] = self.layers.as_slice() else {
+            return Err(unsupported("it steps one layer"));
+        };
+        if layer.nonlinear || !self.delays.is_empty() || !self.state_halos.is_empty() {
+            return Err(unsupported("it steps linear templates"));
+        }
+        if layer.fixed.is_some() {
+            return Err(unsupported("it has no fixed-state mask"));
+        }
+        if layer.output != Output::Saturation {
+            return Err(unsupported("it reads the standard saturation"));
+        }
+        let mut taps = Vec::new();
+        let mut loffsets = Vec::new();
+        let geom = &self.halos[0].geom;
+        for link in &layer.links {
+            for ((offset, &tap), weight) in link
+                .kernel
+                .offsets
+                .iter()
+                .zip(&link.taps)
+                .zip(&link.kernel.weights)
+            {
+                let TapWeight::Scalar(w) = weight else {
+                    return Err(unsupported("its weights are one number a tap"));
+                };
+                taps.push((tap, *w));
+                loffsets.push(geom.lattice_offset(offset));
+            }
+        }
+        let h = dt;
+        let factor = match integrator {
+            Integrator::Euler => 1.0 - h,
+            _ => 1.0 - h + h * h / 2.0 - h * h * h / 6.0 + h * h * h * h / 24.0,
+        };
+        let x: Vec<T> = layer.initial.clone();
+        let n = x.len();
+        let (deep, _) = geom.deep_cells();
+        let pads = (0..n).map(|c| geom.padded_index(c) as u32).collect();
+        let mut net = self;
+        net.fill(&x, 0.0);
+        Ok(Wavefront {
+            net,
+            x,
+            since: vec![AWAKE; n],
+            awake: (0..n as u32).collect(),
+            pads,
+            deep,
+            hot: vec![AWAKE; n],
+            k: Default::default(),
+            taps,
+            loffsets,
+            integrator,
+            dt: real(dt),
+            factor: real(factor),
+            steps: 0,
+            sleepers: f64::NEG_INFINITY,
+            last_awake: f64::INFINITY,
+            exact: true,
+            unsorted: false,
+            scratch: Scratch::default(),
+        })
+    }
+}
+
+impl<T: Real, D: Dimension> Wavefront<T, D> {
+    /// `A ⊛ y + w` at cell `cell`, from the outputs in the halo.
+    #[inline(always)]
+    fn target(&self, cell: usize) -> T {
+        self.target_at(cell, self.net.halos[0].geom.padded_index(cell))
+    }
+
+    /// [`Wavefront::target`] for a cell whose index in the halo is `pad`.
+    #[inline(always)]
+    fn target_at(&self, cell: usize, pad: usize) -> T {
+        let data = &self.net.halos[0].data;
+        let p = pad as isize;
+        self.taps
+            .iter()
+            .fold(self.net.layers[0].bias[cell], |s, &(tap, w)| {
+                s + w * data[(p + tap) as usize]
+            })
+    }
+
+    #[inline(always)]
+    fn is_deep(&self, cell: usize) -> bool {
+        self.deep[cell / 64] >> (cell % 64) & 1 == 1
+    }
+
+    /// Writes cell `cell`'s output into the halo at `pad` (and its ghost copies).
+    #[inline(always)]
+    fn publish(&mut self, cell: usize, pad: usize, y: T) {
+        if self.is_deep(cell) {
+            self.net.halos[0].data[pad] = y;
+        } else {
+            self.net.halos[0].set(cell, y, &mut self.scratch);
+        }
+    }
+
+    /// Calls `f` for every cell that reads `cell` (some perhaps more than once).
+    fn for_each_reader(
+        &mut self,
+        cell: usize,
+        offsets: &crate::Offsets,
+        f: &mut impl FnMut(usize),
+    ) {
+        if self.is_deep(cell) {
+            for &lo in &self.loffsets {
+                f((cell as isize - lo) as usize);
+            }
+        } else {
+            self.net.halos[0].for_each_reader(
+                cell,
+                offsets,
+                &self.loffsets,
+                &mut self.scratch,
+                &mut |q, _| f(q),
+            );
+        }
+    }
+
+    /// Wakes sleeping cell `cell` at the current step: its state brought up to date.
+    fn wake(&mut self, cell: usize) {
+        let since = self.since[cell];
+        if since == AWAKE {
+            return;
+        }
+        let pad = self.net.halos[0].geom.padded_index(cell);
+        let c = self.target_at(cell, pad);
+        let n = (self.steps - since as usize) as i32;
+        self.x[cell] = c + (self.x[cell] - c) * self.factor.powi(n);
+        self.since[cell] = AWAKE;
+        self.exact = false;
+        self.unsorted = true;
+        self.awake.push(cell as u32);
+        self.pads.push(pad as u32);
+    }
+
+    /// One step of the awake cells; returns the largest `|Δx| / dt` among them, and lists in
+    /// `changed` the cells whose output changed at some stage (each once).
+    fn step_awake(&mut self, changed: &mut Vec<u32>) -> f64 {
+        let m = self.awake.len();
+        for k in &mut self.k {
+            k.resize(m, T::zero());
+        }
+        changed.clear();
+        let dt = self.dt;
+        let half = dt / (T::one() + T::one());
+        let stages: &[T] = match self.integrator {
+            Integrator::Euler => &[],
+            _ => &[half, half, dt],
+        };
+        let sat = |v: T| Output::Saturation.apply(v);
+        let mut moved = vec![false; m];
+        // Stage s: k_s = c − (x + h_s·k_{s−1}) for every awake cell, then the stage outputs.
+        for s in 0..=stages.len() {
+            for slot in 0..m {
+                let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
+                let xs = match s {
+                    0 => self.x[cell],
+                    _ => self.x[cell] + stages[s - 1] * self.k[s - 1][slot],
+                };
+                self.k[s][slot] = self.target_at(cell, pad) - xs;
+            }
+            if s < stages.len() {
+                for (slot, moved) in moved.iter_mut().enumerate() {
+                    let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
+                    let y = sat(self.x[cell] + stages[s] * self.k[s][slot]);
+                    *moved |= y != sat(self.x[cell]);
+                    self.publish(cell, pad, y);
+                }
+            }
+        }
+        let sixth = dt / real::<T>(6.0);
+        let two = T::one() + T::one();
+        let mut largest: f64 = 0.0;
+        for slot in 0..m {
+            let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
+            let old = self.x[cell];
+            let k = &self.k;
+            let new = match self.integrator {
+                Integrator::Euler => old + dt * k[0][slot],
+                _ => old + sixth * (k[0][slot] + two * k[1][slot] + two * k[2][slot] + k[3][slot]),
+            };
+            self.x[cell] = new;
+            largest = largest.max((new - old).abs().to_f64());
+            let y = sat(new);
+            if moved[slot] || y != sat(old) {
+                changed.push(cell as u32);
+            }
+            self.publish(cell, pad, y);
+        }
+        largest / self.dt.to_f64()
+    }
+
+    /// After a tried step: the readers of the `changed` cells. Those asleep are woken, the
+    /// step undone and `true` returned, so that the step is taken again with them awake;
+    /// with none asleep, they are marked hot for this step (they stay awake) and `false`.
+    fn settle_readers(&mut self, old: &[T], changed: &[u32]) -> bool {
+        let Some(offsets) = self.net.layers[0]
+            .links
+            .first()
+            .map(|l| l.kernel.offsets.clone())
+        else {
+            return false;
+        };
+        let mut readers = Vec::new();
+        for &cell in changed {
+            self.for_each_reader(cell as usize, &offsets, &mut |q| readers.push(q as u32));
+        }
+        let asleep = readers.iter().any(|&q| self.since[q as usize] != AWAKE);
+        if asleep {
+            // Restore first: a woken cell's closed form reads the outputs of the step's start.
+            self.undo(old);
+            for q in readers {
+                self.wake(q as usize);
+            }
+        } else {
+            let step = self.steps as u32;
+            for q in readers {
+                self.hot[q as usize] = step;
+            }
+        }
+        asleep
+    }
+
+    /// Before a step: the saturated awake cells that may leave saturation within it (a
+    /// forward-Euler guess with half a step to spare) wake their sleeping readers, so that
+    /// the step is rarely taken twice.
+    fn foresee(&mut self) {
+        let Some(offsets) = self.net.layers[0]
+            .links
+            .first()
+            .map(|l| l.kernel.offsets.clone())
+        else {
+            return;
+        };
+        let reach = self.dt * real::<T>(1.5);
+        let mut leaving = Vec::new();
+        for slot in 0..self.awake.len() {
+            let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
+            let x = self.x[cell];
+            let guess = x + reach * (self.target_at(cell, pad) - x);
+            if x.abs() >= T::one()
+                && (guess.abs() < T::one() || (guess > T::zero()) != (x > T::zero()))
+            {
+                leaving.push(cell);
+            }
+        }
+        let mut readers = Vec::new();
+        for cell in leaving {
+            self.for_each_reader(cell, &offsets, &mut |q| readers.push(q));
+        }
+        for q in readers {
+            self.wake(q);
+        }
+    }
+
+    /// The awake cells in lattice order, for the caches (after cells woke; falling asleep
+    /// keeps the order).
+    fn sort_awake(&mut self) {
+        self.unsorted = false;
+        let mut pairs: Vec<(u32, u32)> = self
+            .awake
+            .iter()
+            .copied()
+            .zip(self.pads.iter().copied())
+            .collect();
+        pairs.sort_unstable();
+        for (slot, (cell, pad)) in pairs.into_iter().enumerate() {
+            self.awake[slot] = cell;
+            self.pads[slot] = pad;
+        }
+    }
+
+    /// Undoes a step of the awake cells: their states `old` and outputs restored.
+    fn undo(&mut self, old: &[T]) {
+        for (slot, &x) in old.iter().enumerate() {
+            let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
+            self.x[cell] = x;
+            self.publish(cell, pad, Output::Saturation.apply(x));
+        }
+    }
+
+    /// After a step: the awake cells whose output can no longer change, and whose inputs did
+    /// not change in the step, fall asleep.
+    fn fall_asleep(&mut self) {
+        let ln_r = self.factor.to_f64().ln();
+        let step = self.steps as u32 - 1;
+        let mut kept = 0;
+        for slot in 0..self.awake.len() {
+            let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
+            let x = self.x[cell];
+            let c = self.target_at(cell, pad);
+            let side = if x > T::zero() { T::one() } else { -T::one() };
+            if self.hot[cell] != step && x.abs() >= T::one() && side * c >= T::one() {
+                self.since[cell] = self.steps as u32;
+                let key = (x - c).abs().to_f64().ln() - self.steps as f64 * ln_r;
+                self.sleepers = self.sleepers.max(key);
+            } else {
+                self.awake[kept] = cell as u32;
+                self.pads[kept] = pad as u32;
+                kept += 1;
+            }
+        }
+        self.awake.truncate(kept);
+        self.pads.truncate(kept);
+    }
+
+    /// A bound on the sleepers' residual at the current step: each relaxes by the factor R a
+    /// step, so its `|Δx| / dt` is `|x − c|·R^(n−1−since)·(1 − R)/dt`.
+    fn sleeping_residual(&self) -> f64 {
+        let r = self.factor.to_f64();
+        (self.sleepers + (self.steps as f64 - 1.0) * r.ln()).exp() * (1.0 - r) / self.dt.to_f64()
+    }
+
+    /// The sleepers' residual bound recomputed from their states, exactly.
+    fn rescan_sleepers(&mut self) {
+        let ln_r = self.factor.to_f64().ln();
+        let mut key = f64::NEG_INFINITY;
+        for cell in 0..self.x.len() {
+            let since = self.since[cell];
+            if since != AWAKE {
+                let d = (self.x[cell] - self.target(cell)).abs().to_f64();
+                key = key.max(d.ln() - f64::from(since) * ln_r);
+            }
+        }
+        self.sleepers = key;
+        self.exact = true;
+    }
+
+    /// One step: the awake cells stepped, their sleeping readers woken first where the step
+    /// might move them; returns the residual `max |Δx| / dt` over every cell (for the
+    /// sleepers, their closed form's).
+    pub fn step(&mut self) -> f64 {
+        let mut changed = Vec::new();
+        self.foresee();
+        if self.unsorted {
+            self.sort_awake();
+        }
+        loop {
+            let old: Vec<T> = self.awake.iter().map(|&c| self.x[c as usize]).collect();
+            self.last_awake = self.step_awake(&mut changed);
+            // A sleeper read an output that moved: the step is taken again with it awake,
+            // so that every cell sees what the dense integrator's would.
+            if !self.settle_readers(&old, &changed) {
+                break;
+            }
+        }
+        self.steps += 1;
+        self.fall_asleep();
+        self.last_awake.max(self.sleeping_residual())
+    }
+
+    /// Steps until the residual is at most the stop rule's tolerance, or its time: the rule's
+    /// output window is not watched.
+    ///
+    /// # Errors
+    /// [`RunError::Diverged`] when the state becomes NaN or infinite, or
+    /// [`RunError::NotSettled`] at the step limit.
+    pub fn run_until_stable(&mut self, stop: &Stop) -> Result<Report, RunError> {
+        self.run_observed(stop, |_, _| std::ops::ControlFlow::Continue(()))
+    }
+
+    /// [`Wavefront::run_until_stable`], calling `observer(self, residual)` after every step,
+    /// which can end the run with `ControlFlow::Break(())`.
+    ///
+    /// # Errors
+    /// As for [`Wavefront::run_until_stable`].
+    pub fn run_observed(
+        &mut self,
+        stop: &Stop,
+        mut observer: impl FnMut(&Self, f64) -> std::ops::ControlFlow<()>,
+    ) -> Result<Report, RunError> {
+        let mut residual = f64::INFINITY;
+        let report = |this: &Self, steps, residual, ended: Ended| Report {
+            steps,
+            residual,
+            converged: ended == Ended::Tolerance,
+            ended,
+            time: this.time(),
+            output_changed: None,
+        };
+        for taken in 1..=stop.max_steps() {
+            residual = self.step();
+            if !residual.is_finite() {
+                let (cell, value) = self
+                    .x
+                    .iter()
+                    .enumerate()
+                    .find(|(_, v)| !crate::cell::Cell::is_finite(**v))
+                    .map_or((0, f64::NAN), |(c, v)| (c, crate::cell::Cell::to_f64(*v)));
+                return Err(RunError::Diverged {
+                    step: self.steps,
+                    layer: 0,
+                    cell: crate::grid::unravel(cell, self.net.shape()),
+                    value,
+                });
+            }
+            if residual > stop.tolerance() && self.last_awake <= stop.tolerance() && !self.exact {
+                // The awake cells are settled and only the bound keeps the run going:
+                // replace the bound by the sleepers' own residual.
+                self.rescan_sleepers();
+                residual = self.sleeping_residual().max(self.last_awake);
+            }
+            let flow = observer(self, residual);
+            let timed = stop
+                .time()
+                .is_some_and(|t| self.time() >= t - 1e-6 * (self.time() / taken as f64));
+            let ended = if residual <= stop.tolerance() {
+                Some(Ended::Tolerance)
+            } else if timed {
+                Some(Ended::Time)
+            } else if flow.is_break() {
+                Some(Ended::Observer)
+            } else {
+                None
+            };
+            if let Some(ended) = ended {
+                return Ok(report(self, taken, residual, ended));
+            }
+        }
+        Err(RunError::NotSettled {
+            report: report(self, stop.max_steps(), residual, Ended::StepLimit),
+            stop: *stop,
+        })
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// The simulated time, `steps · dt`.
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * self.dt.to_f64()
+    }
+
+    /// How many cells are awake.
+    pub fn awake(&self) -> usize {
+        self.awake.len()
+    }
+
+    /// The state of every cell now (the sleepers' brought up to date), shaped as the lattice.
+    pub fn state(&self) -> ndarray::Array<T, D> {
+        let x: Vec<T> = (0..self.x.len())
+            .map(|cell| match self.since[cell] {
+                AWAKE => self.x[cell],
+                since => {
+                    let c = self.target(cell);
+                    let n = (self.steps - since as usize) as i32;
+                    c + (self.x[cell] - c) * self.factor.powi(n)
+                }
+            })
+            .collect();
+        ArrayView::from_shape(self.net.dim.clone(), &x)
+            .map(|v| v.to_owned())
+            .unwrap_or_else(|_| ndarray::Array::from_elem(self.net.dim.clone(), T::zero()))
+    }
+}
