@@ -10,8 +10,8 @@ use cnn_core::{
     Report, Stepper, StepperExt, Stop,
 };
 use ndarray::{Array2, ArrayView2, Ix2};
-#[cfg(feature = "image")]
 use std::ops::ControlFlow;
+#[cfg(feature = "image")]
 use std::path::Path;
 
 /// A Chua–Yang template of any radius with everything a run needs: the initial state, the
