@@ -12,9 +12,14 @@
   the 3 x 3 distance structure (0 at the centre, -1 on the sides, -sqrt 2 on the diagonals),
   then the 20 % obstacle cells set to -inf.
 
+- fill_holes IMAGE.pgm (optional argument): scipy.ndimage.binary_fill_holes on the black of a
+  binary PGM, the peer of HOLE (`apply --template HOLE IMAGE.pgm OUT.pgm`); BENCHMARKS.md says
+  how the 4096^2 blob image is made. Its output is compared with OUT.pgm when that is given.
+
 Prints the best and the median of the timed runs, in milliseconds. NumPy runs on one thread.
 """
 
+import sys
 import time
 
 import numpy as np
@@ -77,7 +82,37 @@ def step_maxplus(n=2048):
     return timed(step, 30)
 
 
+def read_pgm(path):
+    """A binary PGM (P5) or a gray PAM (P7), as an array and its largest level."""
+    data = open(path, "rb").read()
+    if data[:2] == b"P7":
+        head, body = data.split(b"ENDHDR\n", 1)
+        fields = dict(line.split(b" ", 1) for line in head.split(b"\n")[1:] if b" " in line)
+        w, h, top = int(fields[b"WIDTH"]), int(fields[b"HEIGHT"]), int(fields[b"MAXVAL"])
+    else:
+        magic, size, top, body = data.split(b"\n", 3)
+        w, h = map(int, size.split())
+        top = int(top)
+    return np.frombuffer(body, dtype=">u2" if top > 255 else np.uint8).reshape(h, w), top
+
+
+def fill_holes(path, ours=None):
+    u, top = read_pgm(path)
+    black = u < top / 2
+    best, median = timed(lambda: ndimage.binary_fill_holes(black), 5)
+    differing = None
+    if ours is not None:
+        y, top = read_pgm(ours)
+        differing = int((ndimage.binary_fill_holes(black) != (y < top / 2)).sum())
+    return best, median, differing
+
+
 if __name__ == "__main__":
+    if len(sys.argv) > 1:
+        best, median, differing = fill_holes(sys.argv[1], sys.argv[2] if len(sys.argv) > 2 else None)
+        print(f"fill_holes {sys.argv[1]}: best {best:.1f} ms, median {median:.1f} ms", end="")
+        print("" if differing is None else f", {differing} pixels differ from {sys.argv[2]}")
+        sys.exit(0)
     best, median = rk4_edge()
     print(f"rk4_edge_512 numpy+scipy, A as a template: best {best:.2f} ms, median {median:.2f} ms")
     best, median = rk4_edge(general=False)

@@ -192,6 +192,36 @@ impl Stop {
     }
 }
 
+impl Stop {
+    /// Which rule ends a run after step `taken` (1-based), whose residual is `residual` and
+    /// simulated time `time`, when the output has held for the window (`stable`) and the
+    /// observer said `flow`; `None` to go on. The rules in the order they are reported.
+    pub(crate) fn ended(
+        &self,
+        residual: f64,
+        stable: bool,
+        time: f64,
+        taken: usize,
+        flow: ControlFlow<()>,
+    ) -> Option<Ended> {
+        // n steps of dt reach n·dt to within a millionth of a step.
+        let timed = self
+            .time()
+            .is_some_and(|t| time >= t - 1e-6 * (time / taken as f64));
+        if residual <= self.tolerance {
+            Some(Ended::Tolerance)
+        } else if stable {
+            Some(Ended::OutputStable)
+        } else if timed {
+            Some(Ended::Time)
+        } else if flow.is_break() {
+            Some(Ended::Observer)
+        } else {
+            None
+        }
+    }
+}
+
 impl PartialEq for Stop {
     fn eq(&self, other: &Self) -> bool {
         (self.tolerance, self.max_steps, self.band)
@@ -392,21 +422,7 @@ pub trait StepperExt: Stepper {
                 (Some(window), Some(changed)) => time - changed >= window * (1.0 - 1e-9),
                 _ => false,
             };
-            let timed = stop
-                .time()
-                .is_some_and(|t| time >= t - 1e-6 * (time / taken as f64));
-            let ended = if residual <= stop.tolerance {
-                Some(Ended::Tolerance)
-            } else if stable {
-                Some(Ended::OutputStable)
-            } else if timed {
-                Some(Ended::Time)
-            } else if flow.is_break() {
-                Some(Ended::Observer)
-            } else {
-                None
-            };
-            if let Some(ended) = ended {
+            if let Some(ended) = stop.ended(residual, stable, time, taken, flow) {
                 return Ok(end(self, taken, residual, ended, output_changed));
             }
         }

@@ -278,7 +278,23 @@ fn write_as(
     })?;
     let mut failure = None;
     replace(path, |out| {
-        picture.write_to(out, format).map_err(|e| match e {
+        let written = if format == ::image::ImageFormat::Pnm {
+            // A binary PGM (P5; Netpbm's samples are big-endian), not the PAM (P7) that the
+            // format's default encoder writes, nor its 8 bits only.
+            let (top, body): (u32, Vec<u8>) = match &picture {
+                ::image::DynamicImage::ImageLuma16(g) => (
+                    65535,
+                    g.as_raw().iter().flat_map(|v| v.to_be_bytes()).collect(),
+                ),
+                other => (255, other.to_luma8().into_raw()),
+            };
+            write!(out, "P5\n{w} {h}\n{top}\n")
+                .and_then(|()| out.write_all(&body))
+                .map_err(::image::ImageError::IoError)
+        } else {
+            picture.write_to(&mut *out, format)
+        };
+        written.map_err(|e| match e {
             ::image::ImageError::IoError(e) => e,
             e => {
                 failure = Some(e);

@@ -206,6 +206,9 @@ fn every_common_format_goes_in_and_out() {
             .fold(0.0, f64::max);
         assert!(worst <= step + 1e-12, "{ext}: {worst} > {step}");
     }
+    // A .pgm file is a binary graymap (P5), which every reader knows.
+    let bytes = std::fs::read(temp("ramp.pgm")).unwrap();
+    assert_eq!(&bytes[..2], b"P5");
     let p = temp("board.xyz");
     let e = write_image(&p, lattice.view(), PixelMode::Threshold).unwrap_err();
     assert!(matches!(e, ImageError::UnknownFormat { .. }), "{e}");

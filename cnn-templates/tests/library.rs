@@ -515,3 +515,52 @@ fn the_wavefront_schedule_gives_the_dense_output_for_every_recipe() {
     assert!(ran.contains(&"HOLE"), "{ran:?}");
     assert!(ran.len() >= 5, "{ran:?}");
 }
+
+/// HOLE against morphology: the black of its output is the input's black with every white
+/// region that no 4-connected path of white joins to the edge filled in (what scipy's
+/// `binary_fill_holes` computes), here by a breadth-first search; on the wavefront schedule
+/// that `Schedule::Auto` picks for it, and on the dense one.
+#[test]
+fn hole_fills_exactly_the_holes_by_breadth_first_search() {
+    use cnn_templates::Schedule;
+    let hole = Recipe::lookup("HOLE").unwrap();
+    let mut rng = Rng::new(21);
+    for case in 0..6 {
+        let (h, w) = (12 + case * 3, 15 + case * 2);
+        let u = Array2::from_shape_fn((h, w), |_| if rng.unit() < 0.5 { 1.0 } else { -1.0 });
+        // The white cells reached from the edge through white, 4-connected.
+        let mut outside = Array2::from_elem((h, w), false);
+        let mut queue: std::collections::VecDeque<(usize, usize)> = (0..h)
+            .flat_map(|i| (0..w).map(move |j| (i, j)))
+            .filter(|&(i, j)| (i == 0 || j == 0 || i == h - 1 || j == w - 1) && u[(i, j)] < 0.0)
+            .collect();
+        for &(i, j) in &queue {
+            outside[(i, j)] = true;
+        }
+        while let Some((i, j)) = queue.pop_front() {
+            let near = [
+                (i.wrapping_sub(1), j),
+                (i + 1, j),
+                (i, j.wrapping_sub(1)),
+                (i, j + 1),
+            ];
+            for (p, q) in near {
+                if p < h && q < w && u[(p, q)] < 0.0 && !outside[(p, q)] {
+                    outside[(p, q)] = true;
+                    queue.push_back((p, q));
+                }
+            }
+        }
+        for schedule in [Schedule::Auto, Schedule::Dense] {
+            let options = RunOptions::default().with_schedule(schedule);
+            let y = hole.run_with(u.view(), None, &options).unwrap().output;
+            for ((i, j), &v) in y.indexed_iter() {
+                assert_eq!(
+                    v > 0.0,
+                    !outside[(i, j)],
+                    "case {case} {schedule:?} ({i}, {j})"
+                );
+            }
+        }
+    }
+}

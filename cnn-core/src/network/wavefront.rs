@@ -498,19 +498,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
                 residual = self.sleeping_residual().max(self.last_awake);
             }
             let flow = observer(self, residual);
-            let timed = stop
-                .time()
-                .is_some_and(|t| self.time() >= t - 1e-6 * (self.time() / taken as f64));
-            let ended = if residual <= stop.tolerance() {
-                Some(Ended::Tolerance)
-            } else if timed {
-                Some(Ended::Time)
-            } else if flow.is_break() {
-                Some(Ended::Observer)
-            } else {
-                None
-            };
-            if let Some(ended) = ended {
+            if let Some(ended) = stop.ended(residual, false, self.time(), taken, flow) {
                 return Ok(report(self, taken, residual, ended));
             }
         }
