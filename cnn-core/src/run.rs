@@ -458,21 +458,26 @@ pub trait StepperExt: Stepper {
     /// The divergence error for the current state: the first non-finite cell. Used after a
     /// step reported a non-finite residual.
     fn divergence(&self) -> RunError {
-        if let Some(failure) = self.failure() {
-            return failure;
+        match self.failure() {
+            Some(failure) => failure,
+            None => diverged(self.steps(), self.view()),
         }
-        let view = self.view();
-        let bad = view.indexed_iter().find(|(_, c)| !c.is_finite());
-        let (index, value) = match bad {
-            Some((index, c)) => (index.slice().to_vec(), c.to_f64()),
-            None => (vec![0; view.ndim()], f64::NAN),
-        };
-        RunError::Diverged {
-            step: self.steps(),
-            layer: index.first().copied().unwrap_or(0),
-            cell: index.get(1..).map(<[usize]>::to_vec).unwrap_or_default(),
-            value,
-        }
+    }
+}
+
+/// The divergence error at step `step` of a state shaped `[layers, lattice…]`: its first
+/// non-finite cell.
+pub(crate) fn diverged<T: Cell>(step: usize, view: ArrayViewD<'_, T>) -> RunError {
+    let bad = view.indexed_iter().find(|(_, c)| !c.is_finite());
+    let (index, value) = match bad {
+        Some((index, c)) => (index.slice().to_vec(), c.to_f64()),
+        None => (vec![0; view.ndim()], f64::NAN),
+    };
+    RunError::Diverged {
+        step,
+        layer: index.first().copied().unwrap_or(0),
+        cell: index.get(1..).map(<[usize]>::to_vec).unwrap_or_default(),
+        value,
     }
 }
 

@@ -187,3 +187,58 @@ fn networks_it_does_not_cover_are_refused_by_name() {
         "one layer",
     );
 }
+
+/// A layer that reads itself through two feedback templates (HOLE's A split into its centre
+/// and its cross): the readers of a border cell through either are found, and the run is the
+/// dense one.
+#[test]
+fn a_layer_read_through_two_templates_is_the_dense_run() {
+    let (_, b, z) = hole();
+    let centre = CloningTemplate::centre(2, 3.0).unwrap();
+    let cross = CloningTemplate::from_dense(
+        ndarray::arr2(&[[0.0, 1.0, 0.0], [1.0, 0.0, 1.0], [0.0, 1.0, 0.0]]).view(),
+    )
+    .unwrap();
+    let n = 20;
+    let u = Array2::from_shape_fn((n, n), |(i, j)| {
+        if (i % 7 == 2 || j % 7 == 2) && i > 0 && j > 0 {
+            1.0
+        } else {
+            -1.0
+        }
+    });
+    for state in [
+        Boundary::Fixed(-1.0),
+        Boundary::ZeroFlux,
+        Boundary::Periodic,
+    ] {
+        let mut net = NetworkBuilder::new(ndarray::Ix2(n, n), Execution::Serial).unwrap();
+        let l = net
+            .layer(Array2::ones((n, n)), Output::Saturation, state)
+            .unwrap();
+        net.feedback(l, l, &centre).unwrap();
+        net.feedback(l, l, &cross).unwrap();
+        net.control(l, &b, u.view(), Boundary::Fixed(0.0)).unwrap();
+        net.bias(l, z).unwrap();
+        let net = net.build().unwrap();
+        let stop = Stop::new(1e-6, 50_000).unwrap();
+        let mut dense = net.clone().continuous(Integrator::Rk4, 0.1).unwrap();
+        let d = dense.run_until_stable(&stop).unwrap();
+        let mut same = net.clone().continuous(Integrator::Rk4, 0.1).unwrap();
+        let mut wave = net.wavefront(Integrator::Rk4, 0.1).unwrap();
+        let w = wave.run_until_stable(&stop).unwrap();
+        assert!(
+            w.steps >= d.steps && w.steps <= d.steps + 5,
+            "{state:?}: {} against {}",
+            w.steps,
+            d.steps
+        );
+        same.run_for(w.steps, |_, _| {}).unwrap();
+        for (p, q) in wave.state().iter().zip(same.state(0).unwrap()) {
+            assert!(
+                (p - q).abs() <= 1e-12 * q.abs().max(1.0),
+                "{state:?}: {p} against {q}"
+            );
+        }
+    }
+}

@@ -110,11 +110,15 @@ pub fn read_image_limited(path: &Path, max_pixels: usize) -> Result<Array2<f64>,
             source: Box::new(e),
         },
     };
-    let reader = ::image::ImageReader::open(path)
+    let mut reader = ::image::ImageReader::open(path)
         .map_err(|e| io(path, e))?
         .with_guessed_format()
         .map_err(|e| io(path, e))?;
-    let (width, height) = reader.into_dimensions().map_err(decode)?;
+    // The size is checked here, on the header, before anything is decoded; the decoder's own
+    // limits would refuse large images that the caller allowed.
+    reader.no_limits();
+    let decoder = reader.into_decoder().map_err(decode)?;
+    let (width, height) = ::image::ImageDecoder::dimensions(&decoder);
     if (width as usize).saturating_mul(height as usize) > max_pixels {
         return Err(ImageError::TooLarge {
             path: path.display().to_string(),
@@ -123,14 +127,7 @@ pub fn read_image_limited(path: &Path, max_pixels: usize) -> Result<Array2<f64>,
             limit: max_pixels,
         });
     }
-    let mut reader = ::image::ImageReader::open(path)
-        .map_err(|e| io(path, e))?
-        .with_guessed_format()
-        .map_err(|e| io(path, e))?;
-    // The header's size is checked above; the decoder's own limits would refuse large
-    // images that the caller allowed.
-    reader.no_limits();
-    let picture = reader.decode().map_err(decode)?;
+    let picture = ::image::DynamicImage::from_decoder(decoder).map_err(decode)?;
     let (w, h) = (picture.width() as usize, picture.height() as usize);
     // Black = +1, white = −1 from a level of 0..=max.
     let lattice = |levels: &mut dyn Iterator<Item = f64>, max: f64| {

@@ -143,10 +143,15 @@ impl Default for Layer {
 }
 
 impl Layer {
-    /// Whether the layer reads the second image.
+    /// Whether the layer reads the second image: as its x(0), or as an image.
     fn reads_second(&self) -> bool {
-        self.initial == Initial::Second
-            || self.bias_map == Some(Image::Second)
+        self.initial == Initial::Second || self.reads_second_image()
+    }
+
+    /// Whether the layer reads the second image as an image: a bias or fixed-state map, or
+    /// an operand of its interactions.
+    fn reads_second_image(&self) -> bool {
+        self.bias_map == Some(Image::Second)
             || self.fixed == Some(Image::Second)
             || self
                 .interactions
@@ -415,14 +420,7 @@ impl Program {
     ) -> Result<Network<f64, Ix2>, TemplateError> {
         // The second image as an image (a bias or fixed-state map, an operand); as x(0)
         // alone it is a state, which may lie anywhere (a sequence's previous stage).
-        let second_is_image = self.layers.iter().any(|l| {
-            l.bias_map == Some(Image::Second)
-                || l.fixed == Some(Image::Second)
-                || l.interactions
-                    .iter()
-                    .flat_map(Interaction::operands)
-                    .any(|op| op == Image::Second.operand())
-        });
+        let second_is_image = self.layers.iter().any(Layer::reads_second_image);
         let clamped = |image: ArrayView2<'_, f64>| image.mapv(|v| v.clamp(-1.0, 1.0));
         let (input_clamped, second_clamped);
         let (input, second) = if options.clamp {

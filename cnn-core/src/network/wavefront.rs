@@ -21,7 +21,7 @@ use crate::grid::Scratch;
 use crate::kernel::TapWeight;
 use crate::output::Output;
 use crate::run::{Ended, Report, Stop};
-use ndarray::{ArrayView, Dimension};
+use ndarray::Dimension;
 
 /// Why a network cannot be stepped by the wavefront integrator.
 fn unsupported(reason: &'static str) -> CoreError {
@@ -52,7 +52,9 @@ pub struct Wavefront<T, D> {
     k: [Vec<T>; 4],
     /// The feedback taps: offsets in the output halo, and weights.
     taps: Vec<(isize, T)>,
-    /// The same taps as lattice offsets, to find a cell's readers.
+    /// The same taps as offsets, and as lattice offsets, to find a cell's readers (`None`
+    /// without feedback: then no cell reads another).
+    offsets: Option<crate::Offsets>,
     loffsets: Vec<isize>,
     integrator: Integrator,
     dt: T,
@@ -105,6 +107,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
             return Err(unsupported("it reads the standard saturation"));
         }
         let mut taps = Vec::new();
+        let mut all = Vec::new();
         let mut loffsets = Vec::new();
         let geom = &self.halos[0].geom;
         for link in &layer.links {
@@ -119,9 +122,12 @@ impl<T: Real, D: Dimension> Network<T, D> {
                     return Err(unsupported("its weights are one number a tap"));
                 };
                 taps.push((tap, *w));
+                all.push(offset.to_vec());
                 loffsets.push(geom.lattice_offset(offset));
             }
         }
+        // Every link's taps: a layer may read itself through several feedback templates.
+        let offsets = crate::Offsets::new(geom.shape.len(), &all).ok();
         let h = dt;
         let factor = match integrator {
             Integrator::Euler => 1.0 - h,
@@ -143,6 +149,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
             hot: vec![AWAKE; n],
             k: Default::default(),
             taps,
+            offsets,
             loffsets,
             integrator,
             dt: real(dt),
@@ -192,12 +199,10 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
     }
 
     /// Calls `f` for every cell that reads `cell` (some perhaps more than once).
-    fn for_each_reader(
-        &mut self,
-        cell: usize,
-        offsets: &crate::Offsets,
-        f: &mut impl FnMut(usize),
-    ) {
+    fn for_each_reader(&mut self, cell: usize, f: &mut impl FnMut(usize)) {
+        let Some(offsets) = &self.offsets else {
+            return;
+        };
         if self.is_deep(cell) {
             for &lo in &self.loffsets {
                 f((cell as isize - lo) as usize);
@@ -291,16 +296,9 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
     /// step undone and `true` returned, so that the step is taken again with them awake;
     /// with none asleep, they are marked hot for this step (they stay awake) and `false`.
     fn settle_readers(&mut self, old: &[T], changed: &[u32]) -> bool {
-        let Some(offsets) = self.net.layers[0]
-            .links
-            .first()
-            .map(|l| l.kernel.offsets.clone())
-        else {
-            return false;
-        };
         let mut readers = Vec::new();
         for &cell in changed {
-            self.for_each_reader(cell as usize, &offsets, &mut |q| readers.push(q as u32));
+            self.for_each_reader(cell as usize, &mut |q| readers.push(q as u32));
         }
         let asleep = readers.iter().any(|&q| self.since[q as usize] != AWAKE);
         if asleep {
@@ -322,13 +320,6 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
     /// forward-Euler guess with half a step to spare) wake their sleeping readers, so that
     /// the step is rarely taken twice.
     fn foresee(&mut self) {
-        let Some(offsets) = self.net.layers[0]
-            .links
-            .first()
-            .map(|l| l.kernel.offsets.clone())
-        else {
-            return;
-        };
         let reach = self.dt * real::<T>(1.5);
         let mut leaving = Vec::new();
         for slot in 0..self.awake.len() {
@@ -343,7 +334,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         }
         let mut readers = Vec::new();
         for cell in leaving {
-            self.for_each_reader(cell, &offsets, &mut |q| readers.push(q));
+            self.for_each_reader(cell, &mut |q| readers.push(q));
         }
         for q in readers {
             self.wake(q);
@@ -424,8 +415,10 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
     }
 
     /// One step: the awake cells stepped, their sleeping readers woken first where the step
-    /// might move them; returns the residual `max |Δx| / dt` over every cell (for the
-    /// sleepers, their closed form's).
+    /// might move them; returns the residual `max |Δx| / dt` over the awake cells, or a
+    /// bound on the sleepers' from their closed forms when that is larger
+    /// ([`Wavefront::run_until_stable`] replaces the bound by their exact residual when only
+    /// it keeps a run going).
     pub fn step(&mut self) -> f64 {
         let mut changed = Vec::new();
         self.foresee();
@@ -478,18 +471,11 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         for taken in 1..=stop.max_steps() {
             residual = self.step();
             if !residual.is_finite() {
-                let (cell, value) = self
-                    .x
-                    .iter()
-                    .enumerate()
-                    .find(|(_, v)| !crate::cell::Cell::is_finite(**v))
-                    .map_or((0, f64::NAN), |(c, v)| (c, crate::cell::Cell::to_f64(*v)));
-                return Err(RunError::Diverged {
-                    step: self.steps,
-                    layer: 0,
-                    cell: crate::grid::unravel(cell, self.net.shape()),
-                    value,
-                });
+                // An awake cell diverged (a sleeper's state stays between two finite values).
+                return Err(crate::run::diverged(
+                    self.steps,
+                    self.net.all_layers(&self.x),
+                ));
             }
             if residual > stop.tolerance() && self.last_awake <= stop.tolerance() && !self.exact {
                 // The awake cells are settled and only the bound keeps the run going:
@@ -525,18 +511,18 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
 
     /// The state of every cell now (the sleepers' brought up to date), shaped as the lattice.
     pub fn state(&self) -> ndarray::Array<T, D> {
-        let x: Vec<T> = (0..self.x.len())
-            .map(|cell| match self.since[cell] {
+        // A new array is in standard order: its cells in turn are the flat cells.
+        let mut state = ndarray::Array::from_elem(self.net.dim.clone(), T::zero());
+        for (cell, v) in state.iter_mut().enumerate() {
+            *v = match self.since[cell] {
                 AWAKE => self.x[cell],
                 since => {
                     let c = self.target(cell);
                     let n = (self.steps - since as usize) as i32;
                     c + (self.x[cell] - c) * self.factor.powi(n)
                 }
-            })
-            .collect();
-        ArrayView::from_shape(self.net.dim.clone(), &x)
-            .map(|v| v.to_owned())
-            .unwrap_or_else(|_| ndarray::Array::from_elem(self.net.dim.clone(), T::zero()))
+            };
+        }
+        state
     }
 }
