@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo run --release --example mapf -- MAP.map SCEN.scen --agents N --csv OUT.csv \
-//!     [--moves 4|8] [--max-ticks T] [--search lacam|local] [--gif OUT.gif]
+//!     [--moves 4|8] [--max-ticks T] [--search lacam|local] [--memory-limit BYTES] [--gif OUT.gif]
 //! ```
 //!
 //! Agent k takes row k of the scen file (k < N). One diffusion field per goal comes from the
@@ -11,6 +11,11 @@
 //! every tick, tick 0 the scen file's starts. The last stdout line is exactly
 //! `agents N, solved S/N, makespan M, sum of costs C`, with `-` for the makespan and the sum of
 //! costs when not every agent reached its goal; the line before says what ended the run.
+//! stderr ends with the peak memory of the process (on Linux).
+//!
+//! `--memory-limit` (default 2 GiB; `512M`, `4G`, …) bounds what the goals' tables and the
+//! search hold together: a run that would pass it ends and says so, with exit code 1, and
+//! never aborts for want of memory.
 //!
 //! Exit codes: 0 when every agent reached its goal, 1 when not (the search ran out of its
 //! budget or its ticks, or proved that no plan exists), 2 for bad arguments or files (one line
@@ -21,7 +26,7 @@ mod common;
 
 use clap::Parser;
 use cnn::planning::mapf::{Mapf, MapfConfig, MapfOutcome, MapfPlan, Moves, Search};
-use cnn::planning::{Coord, GridMap, check_scenario_map, read_scenarios};
+use cnn::planning::{Coord, GridMap, PlanningError, check_scenario_map, read_scenarios};
 use cnn::render;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -34,7 +39,7 @@ use std::time::{Duration, Instant};
 #[command(
     name = "mapf",
     override_usage = "mapf MAP.map SCEN.scen --agents N [--csv OUT.csv] [--moves 4|8] \
-[--max-ticks T] [--search lacam|local] [--gif OUT.gif]"
+[--max-ticks T] [--search lacam|local] [--memory-limit BYTES] [--gif OUT.gif]"
 )]
 struct Args {
     /// The map (Moving AI format).
@@ -61,6 +66,10 @@ struct Args {
     /// lacam (complete) or local (PIBT alone).
     #[arg(long, value_name = "S", value_parser = search, default_value = "lacam")]
     search: Search,
+    /// The most memory the tables and the search hold together: bytes, or a number with K,
+    /// M, G or T.
+    #[arg(long, value_name = "BYTES", value_parser = common::memory_limit, default_value = "2G")]
+    memory_limit: cnn::MemoryLimit,
 }
 
 fn positive(v: &str) -> Result<usize, String> {
@@ -91,14 +100,18 @@ fn main() -> ExitCode {
         Ok(args) => args,
         Err(code) => return code,
     };
-    match run(&args) {
+    let code = match run(&args) {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(1),
         Err(e) => {
             eprintln!("mapf: {e}");
-            ExitCode::from(2)
+            return ExitCode::from(2);
         }
+    };
+    if let Some(peak) = common::peak_memory() {
+        eprintln!("mapf: {peak}");
     }
+    code
 }
 
 /// Runs the planner; whether every agent reached its goal.
@@ -120,8 +133,18 @@ fn run(args: &Args) -> Result<bool, String> {
     let starts: Vec<Coord> = rows.iter().map(|r| r.start).collect();
     let goals: Vec<Coord> = rows.iter().map(|r| r.goal).collect();
     let started = Instant::now();
-    let mapf = Mapf::new(&map, &starts, &goals, args.moves, cnn::Execution::Parallel)
-        .map_err(|e| format!("{}: {e}", args.scen.display()))?;
+    let mapf = Mapf::within(
+        &map,
+        &starts,
+        &goals,
+        args.moves,
+        cnn::Execution::Parallel,
+        args.memory_limit,
+    )
+    .map_err(|e| match e {
+        PlanningError::MemoryLimit { .. } => format!("{e} (--memory-limit)"),
+        e => format!("{}: {e}", args.scen.display()),
+    })?;
     let (tables, bytes) = mapf.tables();
     eprintln!(
         "mapf: {} × {} map, {} agents, {} fields ({:.1} MiB) in {:.2} s",
@@ -134,7 +157,8 @@ fn run(args: &Args) -> Result<bool, String> {
     );
     let config = MapfConfig::default()
         .with_search(args.search)
-        .with_max_ticks(args.max_ticks);
+        .with_max_ticks(args.max_ticks)
+        .with_memory_limit(args.memory_limit);
     let mut last = Instant::now();
     let unit = match args.search {
         Search::Local => "ticks",
@@ -159,12 +183,18 @@ fn run(args: &Args) -> Result<bool, String> {
         MapfOutcome::Impossible => {
             "the search tried every reachable configuration: no plan exists".to_string()
         }
+        MapfOutcome::MemoryLimit => format!(
+            "the run reached its memory limit of {} without a plan (raise --memory-limit, \
+             or lower --max-ticks)",
+            args.memory_limit
+        ),
         _ => "stopped".to_string(),
     };
     println!(
-        "{outcome} in {:.3} s; lower bound of the sum of costs {}",
+        "{outcome} in {:.3} s; lower bound of the sum of costs {}; {} held at most",
         started.elapsed().as_secs_f64(),
-        mapf.lower_bound()
+        mapf.lower_bound(),
+        cnn::show_bytes(plan.memory)
     );
     if let Some(path) = &args.csv {
         render::write_atomically(path, |out| plan.write_csv(out)).map_err(|e| e.to_string())?;
@@ -191,11 +221,11 @@ fn animate(map: &GridMap, plan: &MapfPlan, path: &std::path::Path) -> Result<(),
     let frame = |t: usize| {
         let (mut canvas, layout) = render::frame(map, cell, &format!("t = {t}"), 0);
         render::draw_map(&mut canvas, &layout, map);
-        let positions = plan.positions(t).unwrap_or(&[]);
+        let positions = plan.positions(t).unwrap_or_default();
         render::draw_robots(
             &mut canvas,
             &layout,
-            positions,
+            &positions,
             &vec![false; positions.len()],
         );
         canvas

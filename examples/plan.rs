@@ -5,7 +5,7 @@
 //! cargo run --release --example plan -- MAP.map --robots N --seed S \
 //!     --behaviour goal|swarm|surround|chain|triangle|diamond|line --goal ROW,COL \
 //!     --rule moving-ai|paper --csv OUT.csv [--gif OUT.gif] [--max-ticks T] [--scen FILE.scen] \
-//!     [--reach STEPS]
+//!     [--reach STEPS] [--memory-limit BYTES]
 //! ```
 //!
 //! Robots start on random free cells from which the goal can be reached (`--seed`), or on the
@@ -13,6 +13,9 @@
 //! stderr, and at the end what became of the robots that did not reach their aim (and, for a
 //! formation, of every follower); its last stdout line is exactly
 //! `ticks T, reached R/N, collisions C`, the collisions counted from the trajectories.
+//! stderr ends with the peak memory of the process (on Linux). `--memory-limit` (default
+//! 2 GiB) bounds the trajectories kept, 16 bytes a robot a tick: a run that would pass it
+//! ends there, says so, and exits 1.
 //!
 //! Exit codes: 0 when every robot reached its aim, 1 when some did not (the files are still
 //! written), 2 for bad arguments or files (one line on stderr; no output file is left
@@ -83,6 +86,9 @@ struct Args {
     /// tick).
     #[arg(long, value_name = "STEPS", allow_negative_numbers = true)]
     reach: Option<f64>,
+    /// The most memory the trajectories may hold: bytes, or a number with K, M, G or T.
+    #[arg(long, value_name = "BYTES", value_parser = common::memory_limit, default_value = "2G")]
+    memory_limit: cnn::MemoryLimit,
 }
 
 fn at_least_one(v: &str) -> Result<usize, String> {
@@ -103,14 +109,18 @@ fn main() -> ExitCode {
         Ok(args) => args,
         Err(code) => return code,
     };
-    match run(&args) {
+    let code = match run(&args) {
         Ok(true) => ExitCode::SUCCESS,
         Ok(false) => ExitCode::from(1),
         Err(e) => {
             eprintln!("plan: {e}");
-            ExitCode::from(2)
+            return ExitCode::from(2);
         }
+    };
+    if let Some(peak) = common::peak_memory() {
+        eprintln!("plan: {peak}");
     }
+    code
 }
 
 /// Runs the planner; whether every robot reached its aim.
@@ -126,6 +136,7 @@ fn run(args: &Args) -> Result<bool, String> {
     if let Some(t) = args.max_ticks {
         config.max_ticks = t;
     }
+    config.memory = args.memory_limit;
     let goal = match args.goal {
         Some(g) => g,
         None => central_free_cell(&map).ok_or("the map has no free cell")?,
@@ -229,6 +240,11 @@ fn run(args: &Args) -> Result<bool, String> {
         Outcome::TickLimit => format!("stopped at the tick limit ({})", sim.config().max_ticks),
         Outcome::Stopped => "stopped".into(),
         Outcome::Running => "running".into(),
+        Outcome::MemoryLimit => format!(
+            "stopped at the memory limit ({}) of the trajectories",
+            args.memory_limit
+        ),
+        _ => "stopped".into(),
     };
     println!(
         "{} after {} ticks in {:.2} s ({:.1} µs a tick)",
@@ -237,6 +253,15 @@ fn run(args: &Args) -> Result<bool, String> {
         elapsed,
         1e6 * elapsed / report.steps.max(1) as f64
     );
+    if report.outcome == Outcome::MemoryLimit {
+        eprintln!(
+            "plan: the trajectories of {} robots over {} ticks filled the memory limit ({}) \
+             with robots still moving: raise it with --memory-limit",
+            robots.len(),
+            report.steps,
+            args.memory_limit
+        );
+    }
     if report.outcome == Outcome::TickLimit {
         eprintln!(
             "plan: the run reached its tick limit ({}) with robots still moving: raise it with \
@@ -282,7 +307,7 @@ fn print_fates(report: &RunReport) {
             beyond += usize::from(r.beyond_reach);
         }
     }
-    let timed_out = report.outcome == Outcome::TickLimit;
+    let timed_out = matches!(report.outcome, Outcome::TickLimit | Outcome::MemoryLimit);
     eprintln!(
         "plan: robots: {} reached; not reached: {unreachable} unreachable, {walled} walled off \
          by other robots, {failed} failed, {waiting} {} ({beyond} of them beyond the reach)",

@@ -174,6 +174,19 @@ pub enum PlanningError {
     /// A simulation without robots.
     #[error("the simulation has no robots")]
     NoRobots,
+    /// A structure would take more memory than the run's limit allows; it was not built.
+    #[error(
+        "{what} would take {needed_text}, above the memory limit of {limit}: raise the limit, or ask for less",
+        needed_text = cnn_core::show_bytes(*needed)
+    )]
+    MemoryLimit {
+        /// What would take the memory (for example "1000 goal fields of 256 × 256 cells").
+        what: String,
+        /// The bytes it would take.
+        needed: u64,
+        /// The limit.
+        limit: cnn_core::MemoryLimit,
+    },
     /// The goal cannot be reached from the robot's cell.
     #[error("the goal {goal:?} cannot be reached from {from:?}")]
     Unreachable {

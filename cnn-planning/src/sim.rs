@@ -5,7 +5,7 @@ use crate::error::{Coord, PlanningError};
 use crate::field::{Diagonals, Diffusion, Field, FieldMode, dilate};
 use crate::layer::{Layer, LayerUpdate};
 use crate::map::{GridMap, MapOrigin};
-use cnn_core::Moore;
+use cnn_core::{MemoryBudget, MemoryLimit, Moore};
 use cnn_templates::{CellSize, DistanceTemplate, Metric};
 use ndarray::Array2;
 use std::collections::HashMap;
@@ -34,6 +34,10 @@ pub struct SimConfig {
     pub robot_width: usize,
     /// The longest run, in ticks. Reaching it ends the run with [`Outcome::TickLimit`].
     pub max_ticks: usize,
+    /// The most bytes the trajectories may hold (16 bytes a robot a tick, and the goal's
+    /// track): a tick that would pass it is not taken, and the run ends with
+    /// [`Outcome::MemoryLimit`]. The fields are fixed by the map and not counted here.
+    pub memory: MemoryLimit,
 }
 
 impl Default for SimConfig {
@@ -45,6 +49,7 @@ impl Default for SimConfig {
             mode: FieldMode::Converge,
             robot_width: 1,
             max_ticks: 1000,
+            memory: MemoryLimit::DEFAULT,
         }
     }
 }
@@ -86,6 +91,12 @@ impl SimConfig {
         self
     }
 
+    /// At most `limit` bytes held by the trajectories.
+    pub fn with_memory_limit(mut self, limit: MemoryLimit) -> Self {
+        self.memory = limit;
+        self
+    }
+
     /// The paper's setting: [`SimConfig::default`].
     pub fn paper() -> Self {
         SimConfig::default()
@@ -112,8 +123,11 @@ impl SimConfig {
     }
 }
 
+const TRAJECTORIES: &str = "the trajectories";
+
 /// Why a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum Outcome {
     /// It has not ended: the report was asked for between ticks.
     Running,
@@ -124,6 +138,8 @@ pub enum Outcome {
     TickLimit,
     /// The observer of [`Simulator::run_with`] stopped it.
     Stopped,
+    /// One more tick would have passed [`SimConfig::memory`] (robots still moved).
+    MemoryLimit,
 }
 
 /// What happened to one robot in a run.
@@ -244,6 +260,8 @@ pub struct Simulator {
     failures: Vec<Option<usize>>,
     working: Vec<bool>,
     trajectories: Vec<Vec<Coord>>,
+    /// What the trajectories and the goal's track hold, against [`SimConfig::memory`].
+    memory: MemoryBudget,
     goal_track: Vec<Coord>,
     path_lengths: Vec<f64>,
     moves: Vec<usize>,
@@ -341,6 +359,7 @@ impl Simulator {
             .map(|_| Layer::new(&diffusion, config.mode))
             .collect::<Result<Vec<_>, _>>()?;
         let n = robots.len();
+        let limit = config.memory;
         let mut sim = Simulator {
             inputs: Inputs::new(diffusion.map()),
             diffusion,
@@ -352,6 +371,7 @@ impl Simulator {
             failures: vec![None; n],
             working: vec![true; n],
             trajectories: robots.iter().map(|&r| vec![r]).collect(),
+            memory: MemoryBudget::new(limit),
             path_lengths: vec![0.0; n],
             moves: vec![0; n],
             unreachable: vec![false; n],
@@ -535,8 +555,10 @@ impl Simulator {
     /// One tick. Returns how many robots moved.
     ///
     /// # Errors
-    /// A [`PlanningError`] from the behaviour's inputs.
+    /// A [`PlanningError`] from the behaviour's inputs, or [`PlanningError::MemoryLimit`]
+    /// (the tick is not taken) when the trajectories would pass [`SimConfig::memory`].
     pub fn step(&mut self) -> Result<usize, PlanningError> {
+        self.room_for_a_tick()?;
         self.tick += 1;
         for (w, f) in self.working.iter_mut().zip(&self.failures) {
             *w = f.is_none_or(|at| self.tick < at);
@@ -613,6 +635,47 @@ impl Simulator {
         Ok(moved)
     }
 
+    /// Makes room in the trajectories (and the goal's track) for one more tick, charging
+    /// the growth to the budget: every list is as long as the others, so all of them grow
+    /// at once, holding the old buffer and the new for a moment.
+    fn room_for_a_tick(&mut self) -> Result<(), PlanningError> {
+        let len = self.goal_track.len();
+        let cap = self
+            .trajectories
+            .iter()
+            .map(Vec::capacity)
+            .chain([self.goal_track.capacity()])
+            .min()
+            .unwrap_or(0);
+        if len < cap {
+            return Ok(());
+        }
+        let lists = self.trajectories.len() + 1;
+        let size = std::mem::size_of::<Coord>();
+        let (old, new) = (len * size * lists, 2 * len * size * lists);
+        let full = |e: cnn_core::MemoryExceeded| PlanningError::MemoryLimit {
+            what: format!(
+                "{} robots' trajectories of {} ticks (tick {})",
+                lists - 1,
+                2 * len,
+                self.tick
+            ),
+            needed: e.used + e.wanted,
+            limit: e.limit,
+        };
+        if self.memory.used() == 0 {
+            // The first tick: what the lists already hold.
+            self.memory.charge(old, TRAJECTORIES).map_err(full)?;
+        }
+        self.memory.charge(new, TRAJECTORIES).map_err(full)?;
+        for t in &mut self.trajectories {
+            t.reserve_exact(len);
+        }
+        self.goal_track.reserve_exact(len);
+        self.memory.release(old);
+        Ok(())
+    }
+
     /// Runs until nothing moves any more, or [`SimConfig::max_ticks`].
     ///
     /// # Errors
@@ -649,7 +712,10 @@ impl Simulator {
             if self.tick >= self.config.max_ticks {
                 break Outcome::TickLimit;
             }
-            self.step()?;
+            match self.step() {
+                Err(PlanningError::MemoryLimit { .. }) => break Outcome::MemoryLimit,
+                other => other?,
+            };
             if self.quiet {
                 break Outcome::Settled;
             }

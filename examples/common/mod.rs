@@ -54,3 +54,18 @@ fn one_line(e: &clap::Error) -> String {
     let message = joined.strip_prefix("error: ").unwrap_or(&joined);
     format!("{message} (--help lists the options)")
 }
+
+/// Parses a `--memory-limit` value: bytes, or a number with K, M, G or T (binary units).
+pub fn memory_limit(v: &str) -> Result<cnn::MemoryLimit, String> {
+    v.parse()
+        .map_err(|e: cnn::ParseMemoryLimitError| e.to_string())
+}
+
+/// The most memory the process has held (its peak resident set), where the system tells
+/// it (Linux's `/proc/self/status`), as `"peak memory 812.5 MiB"`; `None` elsewhere.
+pub fn peak_memory() -> Option<String> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(format!("peak memory {}", cnn::show_bytes(kib * 1024)))
+}

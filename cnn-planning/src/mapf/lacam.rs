@@ -9,12 +9,18 @@
 use super::pibt::Pibt;
 use super::table::{GoalTable, Graph};
 use crate::random::mix;
-use std::collections::{HashMap, VecDeque};
+use cnn_core::{MemoryBudget, MemoryExceeded};
+use std::collections::HashMap;
+use std::mem::{size_of, size_of_val};
 
-/// A low-level node: agents `who[k]` must go to `cell[k]`.
-#[derive(Debug, Clone, Default)]
-struct Constraint {
-    pairs: Vec<(u32, u32)>,
+/// A low-level node: agent `agent` must go to `cell`, besides what its parent imposes (the
+/// root, at index 0, imposes nothing). `depth` is the number of agents constrained.
+#[derive(Debug, Clone, Copy)]
+struct Low {
+    parent: u32,
+    agent: u32,
+    cell: u32,
+    depth: u32,
 }
 
 #[derive(Debug)]
@@ -23,17 +29,48 @@ struct Node {
     parent: Option<usize>,
     priorities: Vec<f64>,
     order: Vec<u32>,
-    pending: VecDeque<Constraint>,
+    /// The low-level tree in the order it is searched (breadth first): `low[next..]` are
+    /// still to be tried. Freed once every one has been.
+    low: Vec<Low>,
+    next: usize,
     depth: usize,
 }
 
+impl Node {
+    fn new(config: Vec<u32>, parent: Option<usize>, priorities: Vec<f64>, depth: usize) -> Self {
+        let order = order_of(&priorities);
+        let root = Low {
+            parent: 0,
+            agent: 0,
+            cell: 0,
+            depth: 0,
+        };
+        Node {
+            config,
+            parent,
+            priorities,
+            order,
+            low: vec![root],
+            next: 0,
+            depth,
+        }
+    }
+
+    /// The bytes a new node of `n` agents holds outside the node list.
+    fn heap_bytes(n: usize) -> usize {
+        n * (2 * size_of::<u32>() + size_of::<f64>()) + size_of::<Low>()
+    }
+}
+
 /// What a search did: the configurations it kept (and how many of them lie below the depth
-/// limit, so that they may have successors) and the low-level nodes (constraints) it made.
+/// limit, so that they may have successors), the low-level nodes (constraints) it made, and
+/// the most bytes it held, as charged against its memory limit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub(crate) struct Work {
     pub configurations: usize,
     pub below_limit: usize,
     pub constraints: usize,
+    pub peak_bytes: u64,
 }
 
 /// How a search ended.
@@ -45,6 +82,8 @@ pub(crate) enum Found {
     Exhausted,
     /// The node budget ran out.
     Budget,
+    /// The memory limit would have been passed.
+    Memory(MemoryExceeded),
 }
 
 /// Priorities as PIBT updates them: +1 for an agent not on its goal, the fractional
@@ -64,16 +103,20 @@ pub(crate) fn order_of(priorities: &[f64]) -> Vec<u32> {
 }
 
 /// Runs the search from `starts` to `goals` (flat cells). `max_depth` bounds the length of a
-/// solution in ticks; `max_nodes` the configurations kept. `progress` is called with the
-/// number of configurations every 4 096 of them.
+/// solution in ticks; `max_nodes` the configurations kept; `budget` the bytes held. `progress`
+/// is called with the number of configurations every 4 096 of them.
 ///
 /// A configuration at the depth limit has no successor to keep, so it is a dead end: its
 /// low-level nodes are never made. (They were, once: each visit of such a configuration
 /// queued up to 9 more constraints and kept none, so a small depth limit let the low-level
 /// tree, up to 9^N constraints for N agents, fill the memory while the node budget, which
-/// counts configurations only, never ran out.) The low-level trees of the configurations
-/// below the limit are not budgeted yet: on an instance with no plan and many agents in a
-/// small space they can still grow large before the search ends.
+/// counts configurations only, never ran out.)
+///
+/// Memory: a configuration of N agents holds its cells twice (in its node and as the key of
+/// the table of those seen), its priorities and its order, `20 N` bytes, plus about 200 bytes
+/// of bookkeeping; each low-level node adds 16 bytes. All of it is charged to `budget` before
+/// it is allocated, and the growth of the lists (which hold the old buffer and the new for a
+/// moment) too.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn search(
     graph: &Graph,
@@ -84,94 +127,194 @@ pub(crate) fn search(
     seed: u64,
     max_depth: usize,
     max_nodes: usize,
+    budget: &mut MemoryBudget,
     progress: &mut dyn FnMut(usize),
     work: &mut Work,
 ) -> Found {
+    let found = search_within(
+        graph,
+        table,
+        starts,
+        goals,
+        initial_priorities,
+        seed,
+        (max_depth, max_nodes),
+        budget,
+        progress,
+        work,
+    );
+    work.peak_bytes = budget.peak();
+    match found {
+        Ok(found) => found,
+        Err(full) => Found::Memory(full),
+    }
+}
+
+const NODES: &str = "LaCAM's configurations";
+const LOW: &str = "LaCAM's low-level constraints";
+
+/// An upper bound of the bytes of a hash table that can hold `capacity` entries of
+/// `entry` bytes (std's tables keep 1 control byte per slot and at least 1/8 of them free).
+fn table_bytes(capacity: usize, entry: usize) -> usize {
+    let slots = match capacity {
+        0 => return 0,
+        1..=3 => 4,
+        4..=7 => 8,
+        c => (c * 8 / 7).next_power_of_two(),
+    };
+    slots * (entry + 1) + 16
+}
+
+#[allow(clippy::too_many_arguments)]
+fn search_within(
+    graph: &Graph,
+    table: &GoalTable,
+    starts: &[u32],
+    goals: &[u32],
+    initial_priorities: Vec<f64>,
+    seed: u64,
+    (max_depth, max_nodes): (usize, usize),
+    budget: &mut MemoryBudget,
+    progress: &mut dyn FnMut(usize),
+    work: &mut Work,
+) -> Result<Found, MemoryExceeded> {
     let n = starts.len();
+    // PIBT's buffers, and the scratch of one step: a configuration, its priorities and order,
+    // and the constraints of one low-level node.
+    budget.charge(
+        Pibt::bytes(graph.cells(), n) + Node::heap_bytes(n) + 8 * n,
+        NODES,
+    )?;
     let mut pibt = Pibt::new(graph.cells(), n, seed);
     let mut nodes: Vec<Node> = Vec::new();
     let mut seen: HashMap<Vec<u32>, usize> = HashMap::new();
-    let order = order_of(&initial_priorities);
-    nodes.push(Node {
-        config: starts.to_vec(),
-        parent: None,
-        priorities: initial_priorities,
-        order,
-        pending: VecDeque::from([Constraint::default()]),
-        depth: 0,
-    });
-    seen.insert(starts.to_vec(), 0);
+    let entry = size_of::<(Vec<u32>, usize)>();
+    let mut open: Vec<usize> = Vec::new();
+    let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(n);
+    let mut cells: Vec<u32> = Vec::new();
+    let mut calls: u64 = 0;
+    // Adds a configuration, charging everything it holds before it is allocated.
+    let add = |nodes: &mut Vec<Node>,
+               seen: &mut HashMap<Vec<u32>, usize>,
+               budget: &mut MemoryBudget,
+               node: Node|
+     -> Result<usize, MemoryExceeded> {
+        budget.charge(Node::heap_bytes(n) + size_of_val(starts), NODES)?;
+        budget.reserve_one(nodes, NODES)?;
+        if seen.len() == seen.capacity() {
+            let old = table_bytes(seen.capacity(), entry);
+            let wanted = (2 * seen.capacity()).max(4);
+            budget.charge(table_bytes(wanted, entry), NODES)?;
+            seen.reserve(wanted - seen.len());
+            budget.release(old);
+            let more =
+                table_bytes(seen.capacity(), entry).saturating_sub(table_bytes(wanted, entry));
+            budget.charge(more, NODES)?;
+        }
+        let id = nodes.len();
+        seen.insert(node.config.clone(), id);
+        nodes.push(node);
+        Ok(id)
+    };
+    let root = Node::new(starts.to_vec(), None, initial_priorities, 0);
+    add(&mut nodes, &mut seen, budget, root)?;
+    budget.reserve_one(&mut open, NODES)?;
+    open.push(0);
     work.configurations = 1;
     work.below_limit = usize::from(max_depth > 0);
     work.constraints = 1;
-    let mut open = vec![0usize];
-    let mut calls: u64 = 0;
     while let Some(&top) = open.last() {
         if nodes[top].config == goals {
-            return Found::Solution(path_to(&nodes, top));
+            let len = path_len(&nodes, top);
+            budget.charge(
+                len * (size_of_val(starts) + size_of::<Vec<u32>>()),
+                "the plan",
+            )?;
+            return Ok(Found::Solution(path_to(&nodes, top)));
         }
-        if nodes[top].depth >= max_depth {
-            nodes[top].pending = VecDeque::new();
+        let node = &mut nodes[top];
+        if node.depth >= max_depth || node.next == node.low.len() {
+            budget.release(node.low.capacity() * size_of::<Low>());
+            node.low = Vec::new();
+            node.next = 0;
             open.pop();
             continue;
         }
-        let Some(low) = nodes[top].pending.pop_front() else {
-            open.pop();
-            continue;
-        };
+        let id = node.next;
+        node.next += 1;
+        let low = node.low[id];
         // Expand the low-level node: constrain the next agent in order to each of its moves.
-        let node = &nodes[top];
-        if low.pairs.len() < n {
-            let agent = node.order[low.pairs.len()];
+        if (low.depth as usize) < n {
+            let agent = node.order[low.depth as usize];
             let here = node.config[agent as usize];
-            let mut cells: Vec<u32> = graph.neighbours(here).to_vec();
+            cells.clear();
+            cells.extend_from_slice(graph.neighbours(here));
             cells.push(here);
             cells.sort_by_key(|&c| mix(seed ^ calls, u64::from(c)));
             work.constraints += cells.len();
-            for c in cells {
-                let mut pairs = low.pairs.clone();
-                pairs.push((agent, c));
-                nodes[top].pending.push_back(Constraint { pairs });
+            for &cell in &cells {
+                budget.reserve_one(&mut node.low, LOW)?;
+                node.low.push(Low {
+                    parent: id as u32,
+                    agent,
+                    cell,
+                    depth: low.depth + 1,
+                });
             }
         }
+        // The constraints of the low-level node, the root's side first.
+        pairs.clear();
+        let mut at = id;
+        while at != 0 {
+            let l = node.low[at];
+            pairs.push((l.agent, l.cell));
+            at = l.parent as usize;
+        }
+        pairs.reverse();
         calls += 1;
         let node = &nodes[top];
-        let Some(config) = pibt.step(graph, table, &node.config, &node.order, &low.pairs, calls)
-        else {
+        let Some(config) = pibt.step(graph, table, &node.config, &node.order, &pairs, calls) else {
             continue;
         };
         if let Some(&known) = seen.get(&config) {
+            budget.reserve_one(&mut open, NODES)?;
             open.push(known);
             continue;
         }
         if nodes.len() >= max_nodes {
-            return Found::Budget;
+            return Ok(Found::Budget);
         }
         let priorities = next_priorities(&node.priorities, &config, goals);
-        let order = order_of(&priorities);
         let depth = node.depth + 1;
-        let id = nodes.len();
-        seen.insert(config.clone(), id);
+        let id = add(
+            &mut nodes,
+            &mut seen,
+            budget,
+            Node::new(config, Some(top), priorities, depth),
+        )?;
         work.configurations += 1;
         work.below_limit += usize::from(depth < max_depth);
-        nodes.push(Node {
-            config,
-            parent: Some(top),
-            priorities,
-            order,
-            pending: VecDeque::from([Constraint::default()]),
-            depth,
-        });
+        budget.reserve_one(&mut open, NODES)?;
         open.push(id);
         if nodes.len().is_multiple_of(4096) {
             progress(nodes.len());
         }
     }
-    Found::Exhausted
+    Ok(Found::Exhausted)
+}
+
+fn path_len(nodes: &[Node], mut id: usize) -> usize {
+    let mut len = 1;
+    while let Some(p) = nodes[id].parent {
+        len += 1;
+        id = p;
+    }
+    len
 }
 
 fn path_to(nodes: &[Node], mut id: usize) -> Vec<Vec<u32>> {
-    let mut path = vec![nodes[id].config.clone()];
+    let mut path = Vec::with_capacity(path_len(nodes, id));
+    path.push(nodes[id].config.clone());
     while let Some(p) = nodes[id].parent {
         path.push(nodes[p].config.clone());
         id = p;

@@ -45,9 +45,10 @@ mod table;
 use crate::error::{Coord, PlanningError};
 use crate::map::GridMap;
 use crate::random::mix;
-use cnn_core::Execution;
+use cnn_core::{Execution, MemoryBudget, MemoryExceeded, MemoryLimit};
 use lacam::Found;
 use pibt::Pibt;
+use std::mem::size_of;
 use table::{GoalTable, Graph, UNREACHABLE};
 
 /// Which moves a robot may make in a tick (besides waiting).
@@ -83,6 +84,9 @@ pub struct MapfConfig {
     pub max_nodes: usize,
     /// Seed of the tie-breaking.
     pub seed: u64,
+    /// The most bytes the instance's tables and the search hold together (see
+    /// [`Mapf::solve`]).
+    pub memory: MemoryLimit,
 }
 
 impl Default for MapfConfig {
@@ -92,6 +96,7 @@ impl Default for MapfConfig {
             max_ticks: 10_000,
             max_nodes: 200_000,
             seed: 0,
+            memory: MemoryLimit::DEFAULT,
         }
     }
 }
@@ -112,6 +117,12 @@ impl MapfConfig {
     /// With at most `nodes` configurations kept by the search.
     pub fn with_max_nodes(mut self, nodes: usize) -> Self {
         self.max_nodes = nodes;
+        self
+    }
+
+    /// With at most `limit` bytes held by the tables and the search together.
+    pub fn with_memory_limit(mut self, limit: MemoryLimit) -> Self {
+        self.memory = limit;
         self
     }
 
@@ -136,6 +147,10 @@ pub enum MapfOutcome {
     /// and none is the goals': no plan exists (two robots that must swap in a corridor, for
     /// one).
     Impossible,
+    /// The search would have passed [`MapfConfig::memory`]: the configurations, the open
+    /// list or the plan (the local rule's ticks) filled it. The plan holds the ticks kept so
+    /// far (the local rule) or the starts (the search).
+    MemoryLimit,
 }
 
 /// A MAPF instance on a map: starts, goals and one distance table per distinct goal.
@@ -161,6 +176,24 @@ impl Mapf {
         goals: &[Coord],
         moves: Moves,
         exec: Execution,
+    ) -> Result<Self, PlanningError> {
+        Self::within(map, starts, goals, moves, exec, MemoryLimit::DEFAULT)
+    }
+
+    /// [`Mapf::new`] with the goals' tables bounded by `limit` bytes: a table takes 2 bytes a
+    /// cell of the map (4 on a map of 65 535 free cells or more) per distinct goal, so
+    /// `1000` goals on a 256 × 256 map take 125 MiB.
+    ///
+    /// # Errors
+    /// Those of [`Mapf::new`], and [`PlanningError::MemoryLimit`] (before anything is built)
+    /// when the tables would take more than `limit`.
+    pub fn within(
+        map: &GridMap,
+        starts: &[Coord],
+        goals: &[Coord],
+        moves: Moves,
+        exec: Execution,
+        limit: MemoryLimit,
     ) -> Result<Self, PlanningError> {
         if starts.is_empty() {
             return Err(PlanningError::NoRobots);
@@ -198,7 +231,7 @@ impl Mapf {
             }
         }
         let graph = Graph::new(map, moves);
-        let table = GoalTable::new(map, goals, moves, exec)?;
+        let table = GoalTable::new(map, goals, moves, exec, limit)?;
         let starts: Vec<u32> = starts.iter().map(|&c| graph.flat(c)).collect();
         let goals_flat: Vec<u32> = goals.iter().map(|&c| graph.flat(c)).collect();
         for (k, &s) in starts.iter().enumerate() {
@@ -245,16 +278,32 @@ impl Mapf {
         (self.table.tables(), self.table.bytes())
     }
 
+    /// The bytes the instance holds: the map's moves and the goals' tables.
+    pub fn bytes(&self) -> usize {
+        self.graph.bytes() + self.table.bytes() + 8 * self.robots()
+    }
+
     /// Plans the robots' moves. `progress` is called now and then with the work done so far
     /// (ticks of the local rule, or configurations of the search).
+    ///
+    /// Memory: the instance's own [`Mapf::bytes`] and what the run adds stay within
+    /// [`MapfConfig::memory`]; past it the run ends as [`MapfOutcome::MemoryLimit`]. The local
+    /// rule keeps `4 N` bytes a tick for N robots; the search about `20 N + 200` bytes a
+    /// configuration, besides its low-level constraints (16 bytes each). Whatever the limit,
+    /// a run holds the plan's frame, `16 N + 48` bytes: the starts, the goals and the
+    /// priorities.
     pub fn solve(&self, config: &MapfConfig, mut progress: impl FnMut(usize)) -> MapfPlan {
         let n = self.robots();
+        let mut budget = MemoryBudget::new(config.memory.less(self.bytes() as u64));
+        let mut work = lacam::Work::default();
+        // The plan's frame: its goals and the starts, and the priorities.
+        let frame = budget.charge(Self::frame_bytes(n), "the plan");
         let priorities: Vec<f64> = (0..n)
             .map(|k| (mix(config.seed, k as u64) >> 11) as f64 / (1u64 << 53) as f64)
             .collect();
-        let mut work = lacam::Work::default();
         let (configs, outcome) = match config.search {
-            Search::Local => self.local(config, priorities, &mut progress),
+            _ if frame.is_err() => (vec![self.starts.clone()], MapfOutcome::MemoryLimit),
+            Search::Local => self.local(config, priorities, &mut budget, &mut progress),
             Search::Lacam => {
                 match lacam::search(
                     &self.graph,
@@ -265,6 +314,7 @@ impl Mapf {
                     config.seed,
                     config.max_ticks,
                     config.max_nodes,
+                    &mut budget,
                     &mut progress,
                     &mut work,
                 ) {
@@ -276,17 +326,23 @@ impl Mapf {
                     }
                     Found::Exhausted => (vec![self.starts.clone()], MapfOutcome::TickLimit),
                     Found::Budget => (vec![self.starts.clone()], MapfOutcome::NodeBudget),
+                    Found::Memory(_) => (vec![self.starts.clone()], MapfOutcome::MemoryLimit),
                 }
             }
         };
         MapfPlan {
-            configs: configs
-                .iter()
-                .map(|c| c.iter().map(|&v| self.graph.cell(v)).collect())
-                .collect(),
-            goals: self.goals.iter().map(|&v| self.graph.cell(v)).collect(),
+            configs,
+            goals: self.goals.clone(),
+            cols: self.graph.cols,
             outcome,
+            memory: budget.peak() + self.bytes() as u64,
         }
+    }
+
+    /// The bytes of a plan of `n` robots that holds only the starts, and of the priorities:
+    /// a run holds them whatever its limit.
+    fn frame_bytes(n: usize) -> usize {
+        n * (2 * size_of::<u32>() + size_of::<f64>()) + 2 * size_of::<Vec<u32>>()
     }
 
     /// PIBT alone, one tick after another.
@@ -294,10 +350,18 @@ impl Mapf {
         &self,
         config: &MapfConfig,
         mut priorities: Vec<f64>,
+        budget: &mut MemoryBudget,
         progress: &mut dyn FnMut(usize),
     ) -> (Vec<Vec<u32>>, MapfOutcome) {
-        let mut pibt = Pibt::new(self.graph.cells(), self.robots(), config.seed);
+        let n = self.robots();
         let mut configs = vec![self.starts.clone()];
+        // PIBT's buffers and one tick's scratch: priorities, order, the next configuration.
+        let scratch = Pibt::bytes(self.graph.cells(), n) + 20 * n;
+        let full = |_: MemoryExceeded| MapfOutcome::MemoryLimit;
+        if let Err(e) = budget.charge(scratch + 4 * n, "the local rule's ticks") {
+            return (configs, full(e));
+        }
+        let mut pibt = Pibt::new(self.graph.cells(), n, config.seed);
         for tick in 0..config.max_ticks {
             let now = &configs[tick];
             if *now == self.goals {
@@ -308,6 +372,12 @@ impl Mapf {
                 .step(&self.graph, &self.table, now, &order, &[], tick as u64)
                 .unwrap_or_else(|| now.clone());
             priorities = lacam::next_priorities(&priorities, &next, &self.goals);
+            let kept = budget
+                .charge(4 * n, "the local rule's ticks")
+                .and_then(|()| budget.reserve_one(&mut configs, "the local rule's ticks"));
+            if let Err(e) = kept {
+                return (configs, full(e));
+            }
             configs.push(next);
             if tick % 256 == 255 {
                 progress(tick + 1);
@@ -326,10 +396,15 @@ impl Mapf {
 /// A plan: every robot's cell at every tick, tick 0 the starts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MapfPlan {
-    configs: Vec<Vec<Coord>>,
-    goals: Vec<Coord>,
+    /// Flat cells (`row × cols + col`), one list per tick.
+    configs: Vec<Vec<u32>>,
+    goals: Vec<u32>,
+    cols: usize,
     /// How the run ended.
     pub outcome: MapfOutcome,
+    /// The most bytes the instance and the run held at once, as charged against
+    /// [`MapfConfig::memory`].
+    pub memory: u64,
 }
 
 impl MapfPlan {
@@ -338,16 +413,21 @@ impl MapfPlan {
         self.configs.len() - 1
     }
 
-    /// Every robot's cell at `tick`, or `None` past the end.
-    pub fn positions(&self, tick: usize) -> Option<&[Coord]> {
-        self.configs.get(tick).map(Vec::as_slice)
+    fn coord(&self, flat: u32) -> Coord {
+        (flat as usize / self.cols, flat as usize % self.cols)
     }
 
-    /// Robot `robot`'s cell at every tick.
+    /// Every robot's cell at `tick`, or `None` past the end.
+    pub fn positions(&self, tick: usize) -> Option<Vec<Coord>> {
+        let config = self.configs.get(tick)?;
+        Some(config.iter().map(|&v| self.coord(v)).collect())
+    }
+
+    /// Robot `robot`'s cell at every tick (empty for a robot the plan does not have).
     pub fn path(&self, robot: usize) -> Vec<Coord> {
         self.configs
             .iter()
-            .filter_map(|c| c.get(robot).copied())
+            .filter_map(|c| c.get(robot).map(|&v| self.coord(v)))
             .collect()
     }
 
@@ -396,7 +476,8 @@ impl MapfPlan {
     pub fn write_csv(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
         writeln!(out, "tick,robot,row,col")?;
         for (t, config) in self.configs.iter().enumerate() {
-            for (k, c) in config.iter().enumerate() {
+            for (k, &v) in config.iter().enumerate() {
+                let c = self.coord(v);
                 writeln!(out, "{t},{k},{},{}", c.0, c.1)?;
             }
         }
@@ -432,6 +513,7 @@ mod tests {
                 1,
                 depth,
                 100_000,
+                &mut MemoryBudget::new(MemoryLimit::DEFAULT),
                 &mut |_| {},
                 &mut work,
             );

@@ -3,6 +3,7 @@
 
 use super::table::{GoalTable, Graph, UNREACHABLE};
 use crate::random::mix;
+use std::mem::size_of;
 
 const NONE: u32 = u32::MAX;
 
@@ -22,12 +23,21 @@ pub(crate) struct Pibt {
 }
 
 impl Pibt {
+    /// The most bytes the buffers of `cells` cells and `agents` agents hold: two cells'
+    /// occupants, each agent's next cell, and the candidates of a chain of pushes through
+    /// every agent (at most 9 each).
+    pub fn bytes(cells: usize, agents: usize) -> usize {
+        2 * cells * size_of::<u32>()
+            + agents * size_of::<u32>()
+            + 9 * (agents + 1) * size_of::<(u32, u32, u64, u32)>()
+    }
+
     pub fn new(cells: usize, agents: usize, seed: u64) -> Self {
         Pibt {
             occupied_now: vec![NONE; cells],
             occupied_next: vec![NONE; cells],
             next: vec![NONE; agents],
-            candidates: Vec::new(),
+            candidates: Vec::with_capacity(9 * (agents + 1)),
             seed,
         }
     }

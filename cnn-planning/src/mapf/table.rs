@@ -4,7 +4,7 @@ use super::Moves;
 use crate::error::{Coord, PlanningError};
 use crate::field::{Diagonals, Diffusion};
 use crate::map::GridMap;
-use cnn_core::{Execution, Moore, VonNeumann};
+use cnn_core::{Execution, MemoryLimit, Moore, VonNeumann};
 use cnn_templates::{CellSize, DistanceTemplate, Metric};
 #[cfg(feature = "rayon")]
 use rayon::prelude::*;
@@ -63,6 +63,11 @@ impl Graph {
         &self.next[self.start[c] as usize..self.start[c + 1] as usize]
     }
 
+    /// Bytes held by the lists of moves.
+    pub fn bytes(&self) -> usize {
+        (self.start.len() + self.next.len()) * std::mem::size_of::<u32>()
+    }
+
     /// Cells of the lattice (free or not).
     pub fn cells(&self) -> usize {
         self.start.len() - 1
@@ -79,37 +84,72 @@ impl Graph {
 
 /// The distance in moves from every cell to each distinct goal: one diffusion field per goal,
 /// solved by the engine's exact schedule (paper eqs. 4–7 with a unit-cost template: von
-/// Neumann for 4 moves, Moore with the Chebyshev metric for 8, so that `G − x` counts moves),
-/// stored as `u32` per cell — 1 000 distinct goals on a 256² map take 250 MiB. Agents with the
-/// same goal share its table.
+/// Neumann for 4 moves, Moore with the Chebyshev metric for 8, so that `G − x` counts moves).
+/// A distance is stored in 2 bytes a cell where the map has fewer than 65 535 free cells (no
+/// path is longer), else in 4: one table takes `2 × rows × cols` bytes (or 4 ×), so 1 000
+/// distinct goals on a 256² map take 125 MiB. Agents with the same goal share its table.
 #[derive(Debug, Clone)]
 pub(crate) struct GoalTable {
     cells: usize,
     /// Distinct goals (flat indices) and, per agent, the index of its goal's table.
     goals: Vec<u32>,
     of_agent: Vec<u32>,
-    dist: Vec<u32>,
+    dist: Distances,
+}
+
+/// The tables, one after the other, in the narrowest width that holds every distance.
+#[derive(Debug, Clone)]
+enum Distances {
+    /// `u16::MAX` marks a cell from which the goal cannot be reached.
+    Short(Vec<u16>),
+    Long(Vec<u32>),
 }
 
 impl GoalTable {
+    /// The bytes one table takes on `map`.
+    pub fn bytes_per_table(map: &GridMap) -> usize {
+        let width = if map.free_count() < usize::from(u16::MAX) {
+            2
+        } else {
+            4
+        };
+        width * map.rows() * map.cols()
+    }
+
+    /// The tables of `goals`, refused with [`PlanningError::MemoryLimit`] before they are
+    /// built when they would take more than `limit`.
     pub fn new(
         map: &GridMap,
         goals: &[Coord],
         moves: Moves,
         exec: Execution,
+        limit: MemoryLimit,
     ) -> Result<Self, PlanningError> {
         let template = match moves {
             Moves::Four => DistanceTemplate::new(VonNeumann(1), Metric::Manhattan, CellSize::UNIT)?,
             Moves::Eight => DistanceTemplate::new(Moore(1), Metric::Chebyshev, CellSize::UNIT)?,
         };
-        // Each field is solved serially; distinct goals are spread over the threads.
-        let diffusion =
-            Diffusion::new(map, template, Diagonals::All)?.with_execution(Execution::Serial);
         let cols = map.cols();
         let cells = map.rows() * cols;
         let mut distinct: Vec<u32> = goals.iter().map(|g| (g.0 * cols + g.1) as u32).collect();
         distinct.sort_unstable();
         distinct.dedup();
+        let needed = (Self::bytes_per_table(map) as u64).saturating_mul(distinct.len() as u64);
+        if needed > limit.get() {
+            return Err(PlanningError::MemoryLimit {
+                what: format!(
+                    "{} goal fields of {} × {} cells",
+                    distinct.len(),
+                    map.rows(),
+                    cols
+                ),
+                needed,
+                limit,
+            });
+        }
+        // Each field is solved serially; distinct goals are spread over the threads.
+        let diffusion =
+            Diffusion::new(map, template, Diagonals::All)?.with_execution(Execution::Serial);
         let of_agent = goals
             .iter()
             .map(|g| {
@@ -117,51 +157,96 @@ impl GoalTable {
                 distinct.binary_search(&flat).unwrap_or(0) as u32
             })
             .collect();
-        let solve = |fields: &mut crate::field::GoalFields<'_>,
-                     &goal: &u32|
-         -> Result<Vec<u32>, PlanningError> {
-            let goal = (goal as usize / cols, goal as usize % cols);
-            fields.solve(goal)?;
-            Ok((0..cells)
-                .map(|c| match fields.path_length((c / cols, c % cols)) {
-                    Some(d) => d.round() as u32,
-                    None if (c / cols, c % cols) == goal => 0,
-                    None => UNREACHABLE,
-                })
-                .collect())
-        };
-        let tables: Vec<Vec<u32>> = match exec {
-            #[cfg(feature = "rayon")]
-            Execution::Parallel => distinct
-                .par_iter()
-                .map_init(
-                    || diffusion.goal_fields(),
-                    |fields, g| match fields {
-                        Ok(f) => solve(f, g),
-                        Err(e) => Err(e.clone()),
-                    },
-                )
-                .collect::<Result<_, _>>()?,
-            _ => {
-                let mut fields = diffusion.goal_fields()?;
-                distinct
-                    .iter()
-                    .map(|g| solve(&mut fields, g))
-                    .collect::<Result<_, _>>()?
-            }
+        let dist = if Self::bytes_per_table(map) == 2 * cells {
+            Distances::Short(Self::fill(
+                &diffusion,
+                &distinct,
+                cells,
+                cols,
+                exec,
+                u16::MAX,
+            )?)
+        } else {
+            Distances::Long(Self::fill(
+                &diffusion,
+                &distinct,
+                cells,
+                cols,
+                exec,
+                u32::MAX,
+            )?)
         };
         Ok(GoalTable {
             cells,
             goals: distinct,
             of_agent,
-            dist: tables.concat(),
+            dist,
         })
+    }
+
+    /// Solves the field of every goal in `distinct` straight into its table, `none` where the
+    /// goal cannot be reached.
+    fn fill<T>(
+        diffusion: &Diffusion,
+        distinct: &[u32],
+        cells: usize,
+        cols: usize,
+        exec: Execution,
+        none: T,
+    ) -> Result<Vec<T>, PlanningError>
+    where
+        T: Copy + Send + Sync + TryFrom<u32>,
+    {
+        let mut dist = vec![none; distinct.len() * cells];
+        let solve = |fields: &mut crate::field::GoalFields<'_>,
+                     goal: u32,
+                     table: &mut [T]|
+         -> Result<(), PlanningError> {
+            let goal = (goal as usize / cols, goal as usize % cols);
+            fields.solve(goal)?;
+            for (c, d) in table.iter_mut().enumerate() {
+                let cell = (c / cols, c % cols);
+                *d = match fields.path_length(cell) {
+                    Some(l) => T::try_from(l.round() as u32).unwrap_or(none),
+                    None if cell == goal => T::try_from(0).unwrap_or(none),
+                    None => none,
+                };
+            }
+            Ok(())
+        };
+        match exec {
+            #[cfg(feature = "rayon")]
+            Execution::Parallel => dist
+                .par_chunks_mut(cells)
+                .zip(distinct.par_iter())
+                .try_for_each_init(
+                    || diffusion.goal_fields(),
+                    |fields, (table, &g)| match fields {
+                        Ok(f) => solve(f, g, table),
+                        Err(e) => Err(e.clone()),
+                    },
+                )?,
+            _ => {
+                let mut fields = diffusion.goal_fields()?;
+                for (table, &g) in dist.chunks_mut(cells).zip(distinct) {
+                    solve(&mut fields, g, table)?;
+                }
+            }
+        }
+        Ok(dist)
     }
 
     /// Moves from `cell` to agent `agent`'s goal, or [`UNREACHABLE`].
     #[inline]
     pub fn dist(&self, agent: usize, cell: u32) -> u32 {
-        self.dist[self.of_agent[agent] as usize * self.cells + cell as usize]
+        let at = self.of_agent[agent] as usize * self.cells + cell as usize;
+        match &self.dist {
+            Distances::Short(d) => match d[at] {
+                u16::MAX => UNREACHABLE,
+                v => u32::from(v),
+            },
+            Distances::Long(d) => d[at],
+        }
     }
 
     /// How many distinct goals (and tables) there are.
@@ -171,6 +256,9 @@ impl GoalTable {
 
     /// Bytes held by the tables.
     pub fn bytes(&self) -> usize {
-        self.dist.len() * std::mem::size_of::<u32>()
+        match &self.dist {
+            Distances::Short(d) => 2 * d.len(),
+            Distances::Long(d) => 4 * d.len(),
+        }
     }
 }
