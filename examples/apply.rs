@@ -12,8 +12,16 @@
 //! prints the steps and the simulated time, and exits with code 2 and a one-line message on
 //! any error; a run that does not settle writes nothing unless `--time` or `--max-steps`
 //! asked for the state at a time.
+//!
+//! Memory: before the run, the program runs a few steps on two small images while an
+//! allocator counts every byte, and the bytes a pixel it takes (40 for EDGE, up to about
+//! 800 for the widest CANDY files) give the whole image's need. A run that would pass
+//! `--memory-limit` (default 2 GiB) is refused then, with that figure (exit code 2), instead
+//! of failing part way. stderr ends with the peak memory of the process (on Linux).
 
 mod common;
+#[path = "common/memory.rs"]
+mod memory;
 
 use clap::Parser;
 use cnn::templates::{
@@ -109,6 +117,9 @@ struct Cli {
     /// The library's templates, one a line.
     #[arg(long)]
     list: bool,
+    /// The most memory the run may take: bytes, or a number with K, M, G or T.
+    #[arg(long, value_name = "BYTES", value_parser = common::memory_limit, default_value = "2G")]
+    memory_limit: cnn::MemoryLimit,
 }
 
 enum Source {
@@ -136,6 +147,7 @@ struct Args {
     clamp: bool,
     show: bool,
     list: bool,
+    memory_limit: cnn::MemoryLimit,
 }
 
 impl From<Cli> for Args {
@@ -165,6 +177,7 @@ impl From<Cli> for Args {
             clamp: c.clamp,
             show: c.show,
             list: c.list,
+            memory_limit: c.memory_limit,
         }
     }
 }
@@ -457,6 +470,40 @@ fn run(args: Args) -> Result<(), String> {
     if args.show {
         show(&job, &options, Some(input.dim()));
     }
+    let (rows, cols) = input.dim();
+    let need = memory::need(rows, cols, |n| {
+        // A few steps on an n × n image that is half black, half white, and its second.
+        let image = ndarray::Array2::from_shape_fn((n, n), |(i, j)| {
+            if (i * 7 + j * 3) % 5 < 2 { 1.0 } else { -1.0 }
+        });
+        let second = initial.as_ref().map(|_| image.view());
+        let few = options.with_max_steps(3);
+        let _ = match &job {
+            Job::Sequence(s) => s.run(image.view(), second, &few).map(drop),
+            Job::One(p) => p
+                .run_observed(image.view(), second, &few, true, |_| {
+                    ControlFlow::Continue(())
+                })
+                .map(drop),
+        };
+    });
+    if need.total > args.memory_limit.get() {
+        return Err(format!(
+            "{name} on {cols} × {rows} pixels would take about {} ({:.0} bytes a pixel, \
+             measured on small images), above the memory limit of {}: raise --memory-limit, \
+             or give a smaller image",
+            cnn::show_bytes(need.total),
+            need.per_pixel,
+            args.memory_limit
+        ));
+    }
+    if args.show {
+        println!(
+            "  memory: about {} ({:.0} bytes a pixel, measured on small images)",
+            cnn::show_bytes(need.total),
+            need.per_pixel
+        );
+    }
     let second = initial.as_ref().map(|i| i.view());
     let mut progress = Progress::new();
     let mut observe = |p: &cnn::templates::Progress<'_>| progress.observe(p);
@@ -575,11 +622,15 @@ fn main() -> ExitCode {
         Ok(cli) => Args::from(cli),
         Err(code) => return code,
     };
-    match run(args) {
+    let code = match run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("apply: {e}");
-            ExitCode::from(2)
+            return ExitCode::from(2);
         }
+    };
+    if let Some(peak) = common::peak_memory() {
+        eprintln!("apply: {peak}");
     }
+    code
 }

@@ -39,6 +39,16 @@ unsafe impl GlobalAlloc for Counting {
         p
     }
 
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: the caller's contract is `System`'s. (The default would write the zeros
+        // itself, touching pages that the system's calloc leaves untouched until used.)
+        let p = unsafe { System.alloc_zeroed(layout) };
+        if !p.is_null() {
+            held(layout.size() as isize);
+        }
+        p
+    }
+
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         // SAFETY: the caller's contract is `System`'s.
         unsafe { System.dealloc(ptr, layout) };

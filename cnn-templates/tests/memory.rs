@@ -1,0 +1,135 @@
+//! What a program's run holds, counted by an allocator that sees every byte the test thread
+//! holds: the bytes a pixel the docs state, for every file of the CANDY library.
+//!
+//! A workspace test: it reads the library from `../shared/data/candy` beside the checkout.
+#![allow(unsafe_code)]
+
+use cnn_core::Execution;
+use cnn_templates::{RunOptions, TemFile, run_file};
+use ndarray::Array2;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+/// The system allocator, counting per thread the bytes held and the most held at once.
+struct Counting;
+
+thread_local! {
+    static HELD: Cell<usize> = const { Cell::new(0) };
+    static PEAK: Cell<usize> = const { Cell::new(0) };
+}
+
+fn held(delta: isize) {
+    // A thread being torn down has no counters left; its frees are not ours to count.
+    let _ = HELD.try_with(|h| {
+        let now = h.get().saturating_add_signed(delta);
+        h.set(now);
+        let _ = PEAK.try_with(|p| p.set(p.get().max(now)));
+    });
+}
+
+// SAFETY: every call is passed on to `System` unchanged; the counters are thread-local
+// cells with constant initialisers, so counting allocates nothing.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: the caller's contract is `System`'s.
+        let p = unsafe { System.alloc(layout) };
+        if !p.is_null() {
+            held(layout.size() as isize);
+        }
+        p
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: the caller's contract is `System`'s. (The default would write the zeros
+        // itself, touching pages that the system's calloc leaves untouched until used.)
+        let p = unsafe { System.alloc_zeroed(layout) };
+        if !p.is_null() {
+            held(layout.size() as isize);
+        }
+        p
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: the caller's contract is `System`'s.
+        unsafe { System.dealloc(ptr, layout) };
+        held(-(layout.size() as isize));
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        // SAFETY: the caller's contract is `System`'s.
+        let p = unsafe { System.realloc(ptr, layout, new_size) };
+        if !p.is_null() {
+            // Counted as a new buffer beside the old, then the old one freed: the most a
+            // reallocation can hold at once.
+            held(new_size as isize);
+            held(-(layout.size() as isize));
+        }
+        p
+    }
+}
+
+#[global_allocator]
+static COUNTING: Counting = Counting;
+
+/// Runs `f`, returning its value and the most bytes this thread held meanwhile beyond what
+/// it held before.
+fn measured<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    let before = HELD.with(Cell::get);
+    PEAK.with(|p| p.set(before));
+    let r = f();
+    (r, PEAK.with(Cell::get) - before)
+}
+
+/// The bytes a pixel a run of `file` holds: the growth of its peak from a 32² image to a
+/// 64² one, a few steps each, serial (so that every byte is this thread's).
+fn bytes_a_pixel(file: &TemFile) -> f64 {
+    let mut peaks = [0; 2];
+    for (peak, n) in peaks.iter_mut().zip([32usize, 64]) {
+        let image = Array2::from_shape_fn(
+            (n, n),
+            |(i, j)| {
+                if (i * 7 + j * 3) % 5 < 2 { 1.0 } else { -1.0 }
+            },
+        );
+        let options = RunOptions::default()
+            .with_max_steps(3)
+            .with_execution(Execution::Serial);
+        let (_, held) = measured(|| run_file(file, image.view(), Some(image.view()), &options));
+        *peak = held;
+    }
+    (peaks[1] as f64 - peaks[0] as f64) / (64.0 * 64.0 - 32.0 * 32.0)
+}
+
+/// A one-layer program with 3 × 3 templates holds 40 bytes a pixel (the state, its RK4
+/// stages and halos: the figure `Program`'s docs give); no file of the library holds more
+/// than 900.
+#[test]
+fn every_file_holds_the_bytes_a_pixel_the_docs_state() {
+    let dir = std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../shared/data/candy"
+    ));
+    let mut paths: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("tem")))
+        .collect();
+    paths.sort();
+    assert_eq!(paths.len(), 165);
+    let mut most = (0.0, String::new());
+    for path in &paths {
+        let Ok((file, _)) = TemFile::parse_lenient(&TemFile::text(&std::fs::read(path).unwrap()))
+        else {
+            continue;
+        };
+        let b = bytes_a_pixel(&file);
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        if ["EDGE.tem", "LOGAND.tem", "SHIFTE.tem"].contains(&name.as_str()) {
+            assert!((39.0..=42.0).contains(&b), "{name}: {b:.1} bytes a pixel");
+        }
+        if b > most.0 {
+            most = (b, name);
+        }
+    }
+    assert!(most.0 <= 900.0, "{}: {:.1} bytes a pixel", most.1, most.0);
+}
