@@ -15,7 +15,8 @@
 //!
 //! Memory: before the run, the program runs a few steps on two small images while an
 //! allocator counts every byte, and the bytes a pixel it takes (40 for EDGE, up to about
-//! 800 for the widest CANDY files) give the whole image's need. A run that would pass
+//! 800 for the widest CANDY files) give the whole image's need, with the outputs a delayed
+//! link keeps (`delay / dt + 2` images of 8 bytes a pixel). A run that would pass
 //! `--memory-limit` (default 2 GiB) is refused then, with that figure (exit code 2), instead
 //! of failing part way. stderr ends with the peak memory of the process (on Linux).
 
@@ -25,7 +26,7 @@ mod memory;
 
 use clap::Parser;
 use cnn::templates::{
-    Initial, LIBRARY, Outcome, PixelMode, Program, Recipe, RunOptions, Sequence, TemFile,
+    Delay, Initial, LIBRARY, Outcome, PixelMode, Program, Recipe, RunOptions, Sequence, TemFile,
     TemplateError, Until, read_image, side_by_side, tem::parse_boundary, write_image,
 };
 use cnn::{Boundaries, Boundary, Ended, Integrator};
@@ -375,6 +376,30 @@ fn show(job: &Job, options: &RunOptions, size: Option<(usize, usize)>) {
     }
 }
 
+/// The bytes a pixel the histories of a job's delayed links reach: each keeps the outputs of
+/// the steps within its delay, `delay / dt + 2` lattices of f64 (the largest stage's, for a
+/// sequence).
+fn history_per_pixel(job: &Job, dt: f64) -> f64 {
+    job.programs()
+        .iter()
+        .map(|p| {
+            p.layers()
+                .iter()
+                .flat_map(|l| &l.delayed)
+                .map(|(_, _, delay)| {
+                    let steps = match *delay {
+                        Delay::Time(t) if !p.is_discrete() => t / dt,
+                        Delay::Time(t) | Delay::Steps(t) => t,
+                        // A kind of delay this example does not know: as long as the run.
+                        _ => f64::INFINITY,
+                    };
+                    (steps.ceil() + 2.0) * 8.0
+                })
+                .sum::<f64>()
+        })
+        .fold(0.0, f64::max)
+}
+
 fn run(args: Args) -> Result<(), String> {
     if args.list {
         for r in LIBRARY.iter() {
@@ -487,6 +512,12 @@ fn run(args: Args) -> Result<(), String> {
                 .map(drop),
         };
     });
+    // The delayed links' histories grow until the run passes their delay, which the small
+    // runs do not reach.
+    let history = history_per_pixel(&job, options.dt);
+    let mut need = need;
+    need.total += (history * (rows * cols) as f64) as u64;
+    need.per_pixel += history;
     if need.total > args.memory_limit.get() {
         return Err(format!(
             "{name} on {cols} × {rows} pixels would take about {} ({:.0} bytes a pixel, \

@@ -2,7 +2,8 @@
 //!
 //! ```text
 //! cargo run --release --example mapf -- MAP.map SCEN.scen --agents N --csv OUT.csv \
-//!     [--moves 4|8] [--max-ticks T] [--search lacam|local] [--memory-limit BYTES] [--gif OUT.gif]
+//!     [--moves 4|8] [--max-ticks T] [--search lacam|local] [--memory-limit BYTES] [--no-swap] \
+//!     [--gif OUT.gif]
 //! ```
 //!
 //! Agent k takes row k of the scen file (k < N). One diffusion field per goal comes from the
@@ -39,7 +40,7 @@ use std::time::{Duration, Instant};
 #[command(
     name = "mapf",
     override_usage = "mapf MAP.map SCEN.scen --agents N [--csv OUT.csv] [--moves 4|8] \
-[--max-ticks T] [--search lacam|local] [--memory-limit BYTES] [--gif OUT.gif]"
+[--max-ticks T] [--search lacam|local] [--memory-limit BYTES] [--no-swap] [--gif OUT.gif]"
 )]
 struct Args {
     /// The map (Moving AI format).
@@ -70,6 +71,9 @@ struct Args {
     /// M, G or T.
     #[arg(long, value_name = "BYTES", value_parser = common::memory_limit, default_value = "2G")]
     memory_limit: cnn::MemoryLimit,
+    /// PIBT without the swap (agents facing each other in a corridor only push).
+    #[arg(long)]
+    no_swap: bool,
 }
 
 fn positive(v: &str) -> Result<usize, String> {
@@ -158,7 +162,8 @@ fn run(args: &Args) -> Result<bool, String> {
     let config = MapfConfig::default()
         .with_search(args.search)
         .with_max_ticks(args.max_ticks)
-        .with_memory_limit(args.memory_limit);
+        .with_memory_limit(args.memory_limit)
+        .with_swap(!args.no_swap);
     let mut last = Instant::now();
     let unit = match args.search {
         Search::Local => "ticks",
@@ -184,9 +189,19 @@ fn run(args: &Args) -> Result<bool, String> {
             "the search tried every reachable configuration: no plan exists".to_string()
         }
         MapfOutcome::MemoryLimit => format!(
-            "the run reached its memory limit of {} without a plan (raise --memory-limit, \
-             or lower --max-ticks)",
-            args.memory_limit
+            "the run reached its memory limit of {} without a plan: {} (raise \
+             --memory-limit{})",
+            args.memory_limit,
+            plan.exceeded.as_ref().map_or("-".to_string(), |e| format!(
+                "{} held {} and asked for {} more",
+                e.what,
+                cnn::show_bytes(e.used),
+                cnn::show_bytes(e.wanted)
+            )),
+            match args.search {
+                Search::Local => ", or lower --max-ticks",
+                _ => "",
+            }
         ),
         _ => "stopped".to_string(),
     };

@@ -127,11 +127,18 @@ fn robots_pass_each_other_in_a_corridor() {
         plan.sum_of_costs().unwrap() >= 18,
         "one of them must step aside and back"
     );
-    // PIBT alone pushes the other robot to the corridor's end and cycles there: a reached
-    // limit is reported, never a plan that is not one.
+    // PIBT with the swap passes them alone: one backs away to the passing place, pulling the
+    // other after it.
     let config = MapfConfig::default()
         .with_search(Search::Local)
         .with_max_ticks(200);
+    let swapped = mapf.solve(&config, |_| {});
+    assert_eq!(swapped.outcome, MapfOutcome::Solved);
+    check(&swapped, &map, &starts, Moves::Four);
+    assert_eq!(swapped.positions(swapped.ticks()).unwrap(), goals);
+    // Without it, PIBT pushes the other robot to the corridor's end and cycles there: a
+    // reached limit is reported, never a plan that is not one.
+    let config = config.with_swap(false);
     let local = mapf.solve(&config, |_| {});
     check(&local, &map, &starts, Moves::Four);
     assert_eq!(local.ticks(), 200);
@@ -238,9 +245,9 @@ fn bad_instances_name_the_robot() {
     ));
 }
 
-/// The instance proptest found where LaCAM's default budget runs out with seed 0 (it needs
-/// about 2 million configurations then): another tie-breaking seed solves it at once, and
-/// the budget's end is reported as such, never as a plan.
+/// The instance proptest found where LaCAM's default budget runs out with seed 0 and no
+/// swap (it needs about 2 million configurations then): another tie-breaking seed solves it
+/// at once, and so does the swap; the budget's end is reported as such, never as a plan.
 #[test]
 fn lacam_reports_its_budget_and_solves_with_another_seed() {
     let rows = [
@@ -261,7 +268,10 @@ fn lacam_reports_its_budget_and_solves_with_another_seed() {
     let starts = [(1, 5), (6, 2), (9, 7), (4, 1), (8, 0), (5, 8)];
     let goals = [(0, 8), (6, 5), (0, 3), (2, 8), (1, 4), (0, 1)];
     let mapf = Mapf::new(&map, &starts, &goals, Moves::Four, Execution::Serial).unwrap();
-    let config = MapfConfig::default().with_max_ticks(500);
+    let swapped = mapf.solve(&MapfConfig::default().with_max_ticks(500), |_| {});
+    assert_eq!(swapped.outcome, MapfOutcome::Solved);
+    check(&swapped, &map, &starts, Moves::Four);
+    let config = MapfConfig::default().with_max_ticks(500).with_swap(false);
     let stuck = mapf.solve(&config.with_max_nodes(20_000), |_| {});
     assert_eq!(stuck.outcome, MapfOutcome::NodeBudget);
     assert_eq!(stuck.ticks(), 0);

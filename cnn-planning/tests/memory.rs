@@ -1,84 +1,15 @@
 //! Memory limits checked from outside: an allocator that counts every byte the test thread
 //! holds, against the limit a run was given and the peak it says it held.
-#![allow(unsafe_code)]
 
 use cnn_core::{Execution, MemoryLimit};
 use cnn_planning::mapf::{Mapf, MapfConfig, MapfOutcome, Moves, Search};
 use cnn_planning::strategy::map_with_free_cells;
 use cnn_planning::{AsciiMap, CommonGoal, Outcome, PlanningError, SimConfig, Simulator};
+use cnn_testkit::counting::measured;
 use proptest::prelude::*;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-/// The system allocator, counting per thread the bytes held and the most held at once.
-struct Counting;
-
-thread_local! {
-    static HELD: Cell<usize> = const { Cell::new(0) };
-    static PEAK: Cell<usize> = const { Cell::new(0) };
-}
-
-fn held(delta: isize) {
-    // A thread being torn down has no counters left; its frees are not ours to count.
-    let _ = HELD.try_with(|h| {
-        let now = h.get().saturating_add_signed(delta);
-        h.set(now);
-        let _ = PEAK.try_with(|p| p.set(p.get().max(now)));
-    });
-}
-
-// SAFETY: every call is passed on to `System` unchanged; the counters are thread-local
-// cells with constant initialisers, so counting allocates nothing.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        // SAFETY: the caller's contract is `System`'s.
-        let p = unsafe { System.alloc(layout) };
-        if !p.is_null() {
-            held(layout.size() as isize);
-        }
-        p
-    }
-
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        // SAFETY: the caller's contract is `System`'s. (The default would write the zeros
-        // itself, touching pages that the system's calloc leaves untouched until used.)
-        let p = unsafe { System.alloc_zeroed(layout) };
-        if !p.is_null() {
-            held(layout.size() as isize);
-        }
-        p
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: the caller's contract is `System`'s.
-        unsafe { System.dealloc(ptr, layout) };
-        held(-(layout.size() as isize));
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        // SAFETY: the caller's contract is `System`'s.
-        let p = unsafe { System.realloc(ptr, layout, new_size) };
-        if !p.is_null() {
-            // Counted as a new buffer beside the old, then the old one freed: the most a
-            // reallocation can hold at once.
-            held(new_size as isize);
-            held(-(layout.size() as isize));
-        }
-        p
-    }
-}
 
 #[global_allocator]
-static COUNTING: Counting = Counting;
-
-/// Runs `f`, returning its value and the most bytes this thread held meanwhile beyond what
-/// it held before.
-fn measured<R>(f: impl FnOnce() -> R) -> (R, usize) {
-    let before = HELD.with(Cell::get);
-    PEAK.with(|p| p.set(before));
-    let r = f();
-    (r, PEAK.with(Cell::get) - before)
-}
+static COUNTING: cnn_testkit::counting::Counting = cnn_testkit::counting::Counting;
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 160, ..ProptestConfig::default() })]
@@ -118,6 +49,8 @@ proptest! {
             "reported {} < counted {} + tables {}", plan.memory, held, mapf.bytes()
         );
         prop_assert!(plan.memory <= config.memory.get().max((mapf.bytes() + frame) as u64));
+        // What filled the limit is named exactly when the run ended there.
+        prop_assert_eq!(plan.exceeded.is_some(), plan.outcome == MapfOutcome::MemoryLimit);
         match plan.outcome {
             MapfOutcome::Solved => {
                 prop_assert_eq!(plan.positions(plan.ticks()).unwrap(), goals.to_vec());
@@ -162,6 +95,9 @@ fn a_run_that_would_pass_its_limit_ends_with_a_named_outcome() {
         assert_eq!(plan.outcome, MapfOutcome::MemoryLimit, "{search:?}");
         assert!(plan.memory <= tight.get(), "{search:?}: {}", plan.memory);
         assert_eq!((plan.makespan(), plan.sum_of_costs()), (None, None));
+        let full = plan.exceeded.as_ref().unwrap();
+        assert!(full.used + full.wanted > full.limit.get(), "{full:?}");
+        assert!(full.to_string().contains(full.what), "{full}");
     }
     let solved = mapf.solve(&MapfConfig::default(), |_| {});
     assert_eq!(solved.outcome, MapfOutcome::Solved);

@@ -1,10 +1,13 @@
 //! Independent oracles and proptest generators shared by the tests of the `cnn` crates: an
 //! exact octile Dijkstra over `pathfinding` (costs kept as integer pairs, so that the oracle
 //! shares no floating-point arithmetic with the engine), Conway's Life in plain loops, random
-//! occupancy maps, lattice shapes and lattices. A dev-dependency only; nothing here is part of
-//! the engine.
-#![forbid(unsafe_code)]
+//! occupancy maps, lattice shapes and lattices, and an allocator that counts bytes
+//! ([`counting`]). A dev-dependency only; nothing here is part of the engine.
+#![deny(unsafe_code)]
 #![allow(missing_docs, clippy::unwrap_used)]
+
+#[allow(unsafe_code)]
+pub mod counting;
 
 use ndarray::{Array2, ArrayD, IxDyn};
 use proptest::prelude::*;

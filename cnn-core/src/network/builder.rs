@@ -205,6 +205,10 @@ impl<T: Real, D: Dimension> NetworkBuilder<T, D> {
     /// interpolated linearly, and a delay shorter than the step reads the last step; in
     /// discrete time `delay` counts steps.
     ///
+    /// Memory: the link keeps the outputs of every step within `delay` of the present, so a
+    /// run holds up to `(delay / dt + 2) × cells × size_of::<T>()` bytes for it (with a step
+    /// `dt`; Dormand–Prince's smallest step decides), reached once the run passes `delay`.
+    ///
     /// # Errors
     /// [`CoreError::NoSuchLayer`], [`CoreError::InvalidTolerance`] naming `delay` unless it
     /// is finite and > 0, or the template's errors.

@@ -124,7 +124,7 @@ pub(crate) fn search(
     starts: &[u32],
     goals: &[u32],
     initial_priorities: Vec<f64>,
-    seed: u64,
+    (seed, swap): (u64, bool),
     max_depth: usize,
     max_nodes: usize,
     budget: &mut MemoryBudget,
@@ -137,7 +137,7 @@ pub(crate) fn search(
         starts,
         goals,
         initial_priorities,
-        seed,
+        (seed, swap),
         (max_depth, max_nodes),
         budget,
         progress,
@@ -172,7 +172,7 @@ fn search_within(
     starts: &[u32],
     goals: &[u32],
     initial_priorities: Vec<f64>,
-    seed: u64,
+    (seed, swap): (u64, bool),
     (max_depth, max_nodes): (usize, usize),
     budget: &mut MemoryBudget,
     progress: &mut dyn FnMut(usize),
@@ -185,7 +185,7 @@ fn search_within(
         Pibt::bytes(graph.cells(), n) + Node::heap_bytes(n) + 8 * n,
         NODES,
     )?;
-    let mut pibt = Pibt::new(graph.cells(), n, seed);
+    let mut pibt = Pibt::new(graph.cells(), n, seed, swap);
     let mut nodes: Vec<Node> = Vec::new();
     let mut seen: HashMap<Vec<u32>, usize> = HashMap::new();
     let entry = size_of::<(Vec<u32>, usize)>();

@@ -8,6 +8,9 @@
 //! backtracking (Okumura et al., 2022). Each robot wants the neighbour nearest its goal by its
 //! own field; a robot that is pushed inherits the pusher's priority and must move or fail; a
 //! robot's priority grows with the time it has not been on its goal.
+//! Two robots that face each other in a corridor cannot pass by pushing; with the swap
+//! ([`MapfConfig::swap`], on by default, after Okumura's LaCAM*, AAMAS 2024) one backs away
+//! to the nearest branch, pulling the other after it, and they pass there.
 //!
 //! Alone, PIBT can cycle for ever on dense instances. [`Search::Lacam`] (the default) adds the
 //! one centralised layer, LaCAM (Okumura, AAAI 2023): a search over the configurations PIBT
@@ -84,6 +87,9 @@ pub struct MapfConfig {
     pub max_nodes: usize,
     /// Seed of the tie-breaking.
     pub seed: u64,
+    /// PIBT with the swap (on by default): agents that face each other in a corridor back
+    /// away to the nearest branch and pass there, instead of pushing each other for ever.
+    pub swap: bool,
     /// The most bytes the instance's tables and the search hold together (see
     /// [`Mapf::solve`]).
     pub memory: MemoryLimit,
@@ -96,6 +102,7 @@ impl Default for MapfConfig {
             max_ticks: 10_000,
             max_nodes: 200_000,
             seed: 0,
+            swap: true,
             memory: MemoryLimit::DEFAULT,
         }
     }
@@ -123,6 +130,12 @@ impl MapfConfig {
     /// With at most `limit` bytes held by the tables and the search together.
     pub fn with_memory_limit(mut self, limit: MemoryLimit) -> Self {
         self.memory = limit;
+        self
+    }
+
+    /// With PIBT's swap on or off.
+    pub fn with_swap(mut self, swap: bool) -> Self {
+        self.swap = swap;
         self
     }
 
@@ -297,13 +310,23 @@ impl Mapf {
         let mut budget = MemoryBudget::new(config.memory.less(self.bytes() as u64));
         let mut work = lacam::Work::default();
         // The plan's frame: its goals and the starts, and the priorities.
-        let frame = budget.charge(Self::frame_bytes(n), "the plan");
+        let mut exceeded = budget.charge(Self::frame_bytes(n), "the plan").err();
         let priorities: Vec<f64> = (0..n)
             .map(|k| (mix(config.seed, k as u64) >> 11) as f64 / (1u64 << 53) as f64)
             .collect();
         let (configs, outcome) = match config.search {
-            _ if frame.is_err() => (vec![self.starts.clone()], MapfOutcome::MemoryLimit),
-            Search::Local => self.local(config, priorities, &mut budget, &mut progress),
+            _ if exceeded.is_some() => (vec![self.starts.clone()], MapfOutcome::MemoryLimit),
+            Search::Local => {
+                let (configs, full) = self.local(config, priorities, &mut budget, &mut progress);
+                let outcome = match full {
+                    Err(e) => {
+                        exceeded = Some(e);
+                        MapfOutcome::MemoryLimit
+                    }
+                    Ok(outcome) => outcome,
+                };
+                (configs, outcome)
+            }
             Search::Lacam => {
                 match lacam::search(
                     &self.graph,
@@ -311,7 +334,7 @@ impl Mapf {
                     &self.starts,
                     &self.goals,
                     priorities,
-                    config.seed,
+                    (config.seed, config.swap),
                     config.max_ticks,
                     config.max_nodes,
                     &mut budget,
@@ -326,7 +349,10 @@ impl Mapf {
                     }
                     Found::Exhausted => (vec![self.starts.clone()], MapfOutcome::TickLimit),
                     Found::Budget => (vec![self.starts.clone()], MapfOutcome::NodeBudget),
-                    Found::Memory(_) => (vec![self.starts.clone()], MapfOutcome::MemoryLimit),
+                    Found::Memory(e) => {
+                        exceeded = Some(e);
+                        (vec![self.starts.clone()], MapfOutcome::MemoryLimit)
+                    }
                 }
             }
         };
@@ -336,6 +362,7 @@ impl Mapf {
             cols: self.graph.cols,
             outcome,
             memory: budget.peak() + self.bytes() as u64,
+            exceeded,
         }
     }
 
@@ -352,20 +379,19 @@ impl Mapf {
         mut priorities: Vec<f64>,
         budget: &mut MemoryBudget,
         progress: &mut dyn FnMut(usize),
-    ) -> (Vec<Vec<u32>>, MapfOutcome) {
+    ) -> (Vec<Vec<u32>>, Result<MapfOutcome, MemoryExceeded>) {
         let n = self.robots();
         let mut configs = vec![self.starts.clone()];
         // PIBT's buffers and one tick's scratch: priorities, order, the next configuration.
         let scratch = Pibt::bytes(self.graph.cells(), n) + 20 * n;
-        let full = |_: MemoryExceeded| MapfOutcome::MemoryLimit;
         if let Err(e) = budget.charge(scratch + 4 * n, "the local rule's ticks") {
-            return (configs, full(e));
+            return (configs, Err(e));
         }
-        let mut pibt = Pibt::new(self.graph.cells(), n, config.seed);
+        let mut pibt = Pibt::new(self.graph.cells(), n, config.seed, config.swap);
         for tick in 0..config.max_ticks {
             let now = &configs[tick];
             if *now == self.goals {
-                return (configs, MapfOutcome::Solved);
+                return (configs, Ok(MapfOutcome::Solved));
             }
             let order = lacam::order_of(&priorities);
             let next = pibt
@@ -376,7 +402,7 @@ impl Mapf {
                 .charge(4 * n, "the local rule's ticks")
                 .and_then(|()| budget.reserve_one(&mut configs, "the local rule's ticks"));
             if let Err(e) = kept {
-                return (configs, full(e));
+                return (configs, Err(e));
             }
             configs.push(next);
             if tick % 256 == 255 {
@@ -389,7 +415,7 @@ impl Mapf {
         } else {
             MapfOutcome::TickLimit
         };
-        (configs, outcome)
+        (configs, Ok(outcome))
     }
 }
 
@@ -405,6 +431,9 @@ pub struct MapfPlan {
     /// The most bytes the instance and the run held at once, as charged against
     /// [`MapfConfig::memory`].
     pub memory: u64,
+    /// For a run that ended as [`MapfOutcome::MemoryLimit`]: what filled the limit, what it
+    /// held and what more it asked for.
+    pub exceeded: Option<MemoryExceeded>,
 }
 
 impl MapfPlan {
@@ -510,7 +539,7 @@ mod tests {
                 &mapf.starts,
                 &mapf.goals,
                 vec![0.5; 4],
-                1,
+                (1, true),
                 depth,
                 100_000,
                 &mut MemoryBudget::new(MemoryLimit::DEFAULT),

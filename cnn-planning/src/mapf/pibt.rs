@@ -11,6 +11,13 @@ const NONE: u32 = u32::MAX;
 /// is nearest its goal by its own field; an agent that wants an occupied cell pushes the
 /// occupant, which inherits its priority and must move elsewhere or fail, in which case the
 /// pusher tries its next choice. No two agents end in one cell, and no two swap along an edge.
+///
+/// With the swap (Okumura, "Engineering LaCAM*", AAMAS 2024): two agents that face each
+/// other in a corridor, each wanting the other's cell, can never pass by pushing alone. When
+/// an agent's best cell holds such an agent and the corridor leads to a branch where they can
+/// pass, it takes its choices in reverse (backing away first) and pulls the other one into
+/// the cell it leaves; the same when an agent behind it would have to swap with it one tick
+/// later. Repeated, this walks both to the branch, where they pass.
 #[derive(Debug, Clone)]
 pub(crate) struct Pibt {
     /// Agent in each cell now, and after the tick.
@@ -20,6 +27,8 @@ pub(crate) struct Pibt {
     next: Vec<u32>,
     candidates: Vec<(u32, u32, u64, u32)>,
     seed: u64,
+    /// Whether to use the swap.
+    swap: bool,
 }
 
 impl Pibt {
@@ -32,13 +41,14 @@ impl Pibt {
             + 9 * (agents + 1) * size_of::<(u32, u32, u64, u32)>()
     }
 
-    pub fn new(cells: usize, agents: usize, seed: u64) -> Self {
+    pub fn new(cells: usize, agents: usize, seed: u64, swap: bool) -> Self {
         Pibt {
             occupied_now: vec![NONE; cells],
             occupied_next: vec![NONE; cells],
             next: vec![NONE; agents],
             candidates: Vec::with_capacity(9 * (agents + 1)),
             seed,
+            swap,
         }
     }
 
@@ -106,6 +116,14 @@ impl Pibt {
             self.candidates.push((d, busy, tie, c));
         }
         self.candidates[first..].sort_unstable();
+        let partner = if self.swap {
+            self.swap_partner(i, self.candidates[first].3, graph, table, now)
+        } else {
+            NONE
+        };
+        if partner != NONE {
+            self.candidates[first..].reverse();
+        }
         let mut k = first;
         while k < self.candidates.len() {
             let (d, _, _, c) = self.candidates[k];
@@ -127,12 +145,130 @@ impl Pibt {
                     continue;
                 }
             }
+            // Backing away with its first choice, i pulls its partner into the cell it leaves.
+            if k == first + 1
+                && partner != NONE
+                && self.next[partner as usize] == NONE
+                && self.occupied_next[v as usize] == NONE
+            {
+                self.next[partner as usize] = v;
+                self.occupied_next[v as usize] = partner;
+            }
             self.candidates.truncate(first);
             return true;
         }
         self.candidates.truncate(first);
         self.occupied_next[v as usize] = i as u32;
         self.next[i] = v;
+        false
+    }
+
+    /// The agent that agent `i` must swap with (see [`Pibt`]), or [`NONE`]: the occupant of
+    /// `best`, i's best cell, when they face each other in a corridor that leads to a branch;
+    /// else an agent beside i that would face i so once i is on `best`.
+    fn swap_partner(
+        &self,
+        i: usize,
+        best: u32,
+        graph: &Graph,
+        table: &GoalTable,
+        now: &[u32],
+    ) -> u32 {
+        let v = now[i];
+        let j = self.occupied_now[best as usize];
+        if j != NONE
+            && j as usize != i
+            && self.next[j as usize] == NONE
+            && self.swap_required(i, j as usize, v, best, graph, table)
+            && self.swap_possible(best, v, graph, table)
+        {
+            return j;
+        }
+        if best == v {
+            return NONE;
+        }
+        for &u in graph.neighbours(v) {
+            let k = self.occupied_now[u as usize];
+            if k == NONE || k == j || self.next[k as usize] != NONE {
+                continue;
+            }
+            if self.swap_required(k as usize, i, v, best, graph, table)
+                && self.swap_possible(best, v, graph, table)
+            {
+                return k;
+            }
+        }
+        NONE
+    }
+
+    /// The cells one can go on to from `at`, having come from `from`: the neighbours other
+    /// than `from` and than dead ends held by an agent on its own goal; their number, and the
+    /// last of them.
+    fn onward(&self, at: u32, from: u32, graph: &Graph, table: &GoalTable) -> (usize, u32) {
+        let mut count = 0;
+        let mut last = NONE;
+        for &u in graph.neighbours(at) {
+            if u == from {
+                continue;
+            }
+            let occupant = self.occupied_now[u as usize];
+            if graph.neighbours(u).len() == 1
+                && occupant != NONE
+                && table.dist(occupant as usize, u) == 0
+            {
+                continue;
+            }
+            count += 1;
+            last = u;
+        }
+        (count, last)
+    }
+
+    /// Whether `pusher` on `vp`, wanting `puller`'s cell `vl`, can only get past it by a
+    /// swap: walking on along the corridor in the pusher's direction finds no branch before
+    /// the pusher's way turns, and the puller wants to go the opposite way.
+    fn swap_required(
+        &self,
+        pusher: usize,
+        puller: usize,
+        mut vp: u32,
+        mut vl: u32,
+        graph: &Graph,
+        table: &GoalTable,
+    ) -> bool {
+        let d = |a: usize, c: u32| table.dist(a, c);
+        let mut steps = 0;
+        while d(pusher, vl) < d(pusher, vp) && steps < graph.cells() {
+            let (n, next) = self.onward(vl, vp, graph, table);
+            if n >= 2 {
+                return false;
+            }
+            if n == 0 {
+                break;
+            }
+            (vp, vl) = (vl, next);
+            steps += 1;
+        }
+        d(puller, vp) < d(puller, vl) && (d(pusher, vp) == 0 || d(pusher, vl) < d(pusher, vp))
+    }
+
+    /// Whether the corridor from `vp0` through `vl0` leads on to a branch, where two agents
+    /// can pass (not to a dead end, nor round a loop back to `vp0`).
+    fn swap_possible(&self, vp0: u32, vl0: u32, graph: &Graph, table: &GoalTable) -> bool {
+        let (mut vp, mut vl) = (vp0, vl0);
+        for _ in 0..graph.cells() {
+            let (n, next) = self.onward(vl, vp, graph, table);
+            if n >= 2 {
+                return true;
+            }
+            if n == 0 {
+                return false;
+            }
+            (vp, vl) = (vl, next);
+            if vl == vp0 {
+                return false;
+            }
+        }
         false
     }
 }
