@@ -120,25 +120,24 @@ fn random_scen(map: &str, n: usize, seed: u64, out: &Path) {
 }
 
 /// maze-32-32-4 with 100 random agents: with any tick limit the search ends by itself (its
-/// configurations bounded in number and in bytes), exits 1 and says why.
+/// configurations bounded in number and in bytes), exits 0 or 1 and says why.
 #[test]
 fn a_crowded_maze_ends_with_every_tick_limit() {
     let dir = scratch("maze");
     let scen = dir.join("maze-100.scen");
     random_scen("movingai/mapf/maze-32-32-4.map", 100, 7, &scen);
     let map = data("movingai/mapf/maze-32-32-4.map");
+    let run = |more: &[&str]| {
+        let args = [
+            map.to_str().unwrap(),
+            scen.to_str().unwrap(),
+            "--agents",
+            "100",
+        ];
+        limited("mapf", &[&args[..], more].concat())
+    };
     for ticks in ["50", "100", "10000"] {
-        let out = limited(
-            "mapf",
-            &[
-                map.to_str().unwrap(),
-                scen.to_str().unwrap(),
-                "--agents",
-                "100",
-                "--max-ticks",
-                ticks,
-            ],
-        );
+        let out = run(&["--max-ticks", ticks]);
         let stdout = text(&out.stdout);
         let code = if stdout.contains("solved 100/100") {
             0
@@ -153,18 +152,9 @@ fn a_crowded_maze_ends_with_every_tick_limit() {
         assert!(last.starts_with("agents 100, solved "), "{stdout}");
         assert!(why.contains(" held at most"), "{stdout}");
     }
-    // A limit the search fills: it ends there and names it.
-    let out = limited(
-        "mapf",
-        &[
-            map.to_str().unwrap(),
-            scen.to_str().unwrap(),
-            "--agents",
-            "100",
-            "--memory-limit",
-            "8M",
-        ],
-    );
+    // A limit the search fills (no plan of 50 ticks exists, so it searches on): it ends
+    // there and names it.
+    let out = run(&["--max-ticks", "50", "--memory-limit", "8M"]);
     ended(&out, 1);
     assert!(
         text(&out.stdout).contains("reached its memory limit of 8 MiB"),
@@ -202,7 +192,7 @@ fn ten_thousand_agents_fit_the_default_limit() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(
         err.contains(
-            "10000 goal fields of 164 × 340 cells would take 1.04 GiB, above the memory limit of 512 MiB"
+            "10000 goal fields of 38756 free cells (164 × 340) would take 739.21 MiB, above the memory limit of 512 MiB"
         ),
         "{err}"
     );

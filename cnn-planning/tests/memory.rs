@@ -125,7 +125,8 @@ fn tables_beyond_the_limit_are_refused_before_they_are_built() {
         panic!("{refused:?}");
     };
     assert!(
-        e.to_string().contains("2 goal fields of 2 × 10 cells"),
+        e.to_string()
+            .contains("2 goal fields of 20 free cells (2 × 10)"),
         "{e}"
     );
     assert!(held < 1000, "{held} bytes held to refuse");

@@ -63,14 +63,12 @@ impl Node {
 }
 
 /// What a search did: the configurations it kept (and how many of them lie below the depth
-/// limit, so that they may have successors), the low-level nodes (constraints) it made, and
-/// the most bytes it held, as charged against its memory limit.
+/// limit, so that they may have successors) and the low-level nodes (constraints) it made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub(crate) struct Work {
     pub configurations: usize,
     pub below_limit: usize,
     pub constraints: usize,
-    pub peak_bytes: u64,
 }
 
 /// How a search ended.
@@ -82,8 +80,6 @@ pub(crate) enum Found {
     Exhausted,
     /// The node budget ran out.
     Budget,
-    /// The memory limit would have been passed.
-    Memory(MemoryExceeded),
 }
 
 /// Priorities as PIBT updates them: +1 for an agent not on its goal, the fractional
@@ -102,54 +98,6 @@ pub(crate) fn order_of(priorities: &[f64]) -> Vec<u32> {
     order
 }
 
-/// Runs the search from `starts` to `goals` (flat cells). `max_depth` bounds the length of a
-/// solution in ticks; `max_nodes` the configurations kept; `budget` the bytes held. `progress`
-/// is called with the number of configurations every 4 096 of them.
-///
-/// A configuration at the depth limit has no successor to keep, so it is a dead end: its
-/// low-level nodes are never made. (They were, once: each visit of such a configuration
-/// queued up to 9 more constraints and kept none, so a small depth limit let the low-level
-/// tree, up to 9^N constraints for N agents, fill the memory while the node budget, which
-/// counts configurations only, never ran out.)
-///
-/// Memory: a configuration of N agents holds its cells twice (in its node and as the key of
-/// the table of those seen), its priorities and its order, `20 N` bytes, plus about 200 bytes
-/// of bookkeeping; each low-level node adds 16 bytes. All of it is charged to `budget` before
-/// it is allocated, and the growth of the lists (which hold the old buffer and the new for a
-/// moment) too.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn search(
-    graph: &Graph,
-    table: &GoalTable,
-    starts: &[u32],
-    goals: &[u32],
-    initial_priorities: Vec<f64>,
-    (seed, swap): (u64, bool),
-    max_depth: usize,
-    max_nodes: usize,
-    budget: &mut MemoryBudget,
-    progress: &mut dyn FnMut(usize),
-    work: &mut Work,
-) -> Found {
-    let found = search_within(
-        graph,
-        table,
-        starts,
-        goals,
-        initial_priorities,
-        (seed, swap),
-        (max_depth, max_nodes),
-        budget,
-        progress,
-        work,
-    );
-    work.peak_bytes = budget.peak();
-    match found {
-        Ok(found) => found,
-        Err(full) => Found::Memory(full),
-    }
-}
-
 const NODES: &str = "LaCAM's configurations";
 const LOW: &str = "LaCAM's low-level constraints";
 
@@ -165,8 +113,26 @@ fn table_bytes(capacity: usize, entry: usize) -> usize {
     slots * (entry + 1) + 16
 }
 
+/// Runs the search from `starts` to `goals` (flat cells). `max_depth` bounds the length of a
+/// solution in ticks; `max_nodes` the configurations kept; `budget` the bytes held. `progress`
+/// is called with the number of configurations every 4 096 of them.
+///
+/// A configuration at the depth limit has no successor to keep, so it is a dead end: its
+/// low-level nodes are never made. (They were, once: each visit of such a configuration
+/// queued up to 9 more constraints and kept none, so a small depth limit let the low-level
+/// tree, up to 9^N constraints for N agents, fill the memory while the node budget, which
+/// counts configurations only, never ran out.)
+///
+/// Memory: a configuration of N agents holds its cells twice (in its node and as the key of
+/// the table of those seen), its priorities and its order, `20 N` bytes, plus about 200 bytes
+/// of bookkeeping; each low-level node adds 16 bytes. All of it is charged to `budget` before
+/// it is allocated, and the growth of the lists (which hold the old buffer and the new for a
+/// moment) too.
+///
+/// # Errors
+/// [`MemoryExceeded`] when the next allocation would pass the budget's limit.
 #[allow(clippy::too_many_arguments)]
-fn search_within(
+pub(crate) fn search(
     graph: &Graph,
     table: &GoalTable,
     starts: &[u32],
@@ -182,10 +148,10 @@ fn search_within(
     // PIBT's buffers, and the scratch of one step: a configuration, its priorities and order,
     // and the constraints of one low-level node.
     budget.charge(
-        Pibt::bytes(graph.cells(), n) + Node::heap_bytes(n) + 8 * n,
+        Pibt::bytes(graph.vertices(), n) + Node::heap_bytes(n) + 8 * n,
         NODES,
     )?;
-    let mut pibt = Pibt::new(graph.cells(), n, seed, swap);
+    let mut pibt = Pibt::new(graph.vertices(), n, seed, swap);
     let mut nodes: Vec<Node> = Vec::new();
     let mut seen: HashMap<Vec<u32>, usize> = HashMap::new();
     let entry = size_of::<(Vec<u32>, usize)>();
@@ -250,7 +216,7 @@ fn search_within(
             cells.clear();
             cells.extend_from_slice(graph.neighbours(here));
             cells.push(here);
-            cells.sort_by_key(|&c| mix(seed ^ calls, u64::from(c)));
+            cells.sort_by_key(|&c| mix(seed ^ calls, u64::from(graph.flat(c))));
             work.constraints += cells.len();
             for &cell in &cells {
                 budget.reserve_one(&mut node.low, LOW)?;

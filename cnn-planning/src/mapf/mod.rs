@@ -244,9 +244,15 @@ impl Mapf {
             }
         }
         let graph = Graph::new(map, moves);
-        let table = GoalTable::new(map, goals, moves, exec, limit)?;
-        let starts: Vec<u32> = starts.iter().map(|&c| graph.flat(c)).collect();
-        let goals_flat: Vec<u32> = goals.iter().map(|&c| graph.flat(c)).collect();
+        // Every cell is free (checked above), so every one is a vertex.
+        let vertices = |cells: &[Coord]| -> Vec<u32> {
+            cells
+                .iter()
+                .map(|&c| graph.vertex(c).unwrap_or(u32::MAX))
+                .collect()
+        };
+        let (starts, goals_flat) = (vertices(starts), vertices(goals));
+        let table = GoalTable::new(map, &graph, &goals_flat, moves, exec, limit)?;
         for (k, &s) in starts.iter().enumerate() {
             if table.dist(k, s) == UNREACHABLE {
                 return Err(PlanningError::Unreachable {
@@ -270,11 +276,10 @@ impl Mapf {
 
     /// Moves from `cell` to robot `robot`'s goal, or `None` when it cannot be reached.
     pub fn distance(&self, robot: usize, cell: Coord) -> Option<usize> {
-        let rows = self.graph.cells() / self.graph.cols;
-        if robot >= self.robots() || cell.0 >= rows || cell.1 >= self.graph.cols {
+        if robot >= self.robots() {
             return None;
         }
-        let d = self.table.dist(robot, self.graph.flat(cell));
+        let d = self.table.dist(robot, self.graph.vertex(cell)?);
         (d != UNREACHABLE).then_some(d as usize)
     }
 
@@ -335,30 +340,34 @@ impl Mapf {
                     &self.goals,
                     priorities,
                     (config.seed, config.swap),
-                    config.max_ticks,
-                    config.max_nodes,
+                    (config.max_ticks, config.max_nodes),
                     &mut budget,
                     &mut progress,
                     &mut work,
                 ) {
-                    Found::Solution(path) => (path, MapfOutcome::Solved),
+                    Ok(Found::Solution(path)) => (path, MapfOutcome::Solved),
                     // Exhausted with no configuration at the limit: every reachable one was
                     // tried, so the tick limit did not decide it.
-                    Found::Exhausted if work.below_limit == work.configurations => {
+                    Ok(Found::Exhausted) if work.below_limit == work.configurations => {
                         (vec![self.starts.clone()], MapfOutcome::Impossible)
                     }
-                    Found::Exhausted => (vec![self.starts.clone()], MapfOutcome::TickLimit),
-                    Found::Budget => (vec![self.starts.clone()], MapfOutcome::NodeBudget),
-                    Found::Memory(e) => {
+                    Ok(Found::Exhausted) => (vec![self.starts.clone()], MapfOutcome::TickLimit),
+                    Ok(Found::Budget) => (vec![self.starts.clone()], MapfOutcome::NodeBudget),
+                    Err(e) => {
                         exceeded = Some(e);
                         (vec![self.starts.clone()], MapfOutcome::MemoryLimit)
                     }
                 }
             }
         };
+        // The plan in flat cells, converted in place.
+        let mut configs = configs;
+        for v in configs.iter_mut().flatten() {
+            *v = self.graph.flat(*v);
+        }
         MapfPlan {
             configs,
-            goals: self.goals.clone(),
+            goals: self.goals.iter().map(|&v| self.graph.flat(v)).collect(),
             cols: self.graph.cols,
             outcome,
             memory: budget.peak() + self.bytes() as u64,
@@ -383,11 +392,11 @@ impl Mapf {
         let n = self.robots();
         let mut configs = vec![self.starts.clone()];
         // PIBT's buffers and one tick's scratch: priorities, order, the next configuration.
-        let scratch = Pibt::bytes(self.graph.cells(), n) + 20 * n;
+        let scratch = Pibt::bytes(self.graph.vertices(), n) + 20 * n;
         if let Err(e) = budget.charge(scratch + 4 * n, "the local rule's ticks") {
             return (configs, Err(e));
         }
-        let mut pibt = Pibt::new(self.graph.cells(), n, config.seed, config.swap);
+        let mut pibt = Pibt::new(self.graph.vertices(), n, config.seed, config.swap);
         for tick in 0..config.max_ticks {
             let now = &configs[tick];
             if *now == self.goals {
@@ -540,14 +549,13 @@ mod tests {
                 &mapf.goals,
                 vec![0.5; 4],
                 (1, true),
-                depth,
-                100_000,
+                (depth, 100_000),
                 &mut MemoryBudget::new(MemoryLimit::DEFAULT),
                 &mut |_| {},
                 &mut work,
             );
             assert!(
-                matches!(found, Found::Exhausted | Found::Budget),
+                matches!(found, Ok(Found::Exhausted | Found::Budget)),
                 "depth {depth}: {found:?}"
             );
             // Only a configuration below the limit grows a low-level tree: each of its nodes

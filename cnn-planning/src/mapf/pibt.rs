@@ -112,7 +112,11 @@ impl Pibt {
         for &c in graph.neighbours(v).iter().chain(std::iter::once(&v)) {
             let d = table.dist(i, c);
             let busy = u32::from(self.occupied_now[c as usize] != NONE);
-            let tie = mix(self.seed ^ salt, (i as u64) << 32 | u64::from(c));
+            // By the flat cell, so that the tie-breaking does not depend on the numbering.
+            let tie = mix(
+                self.seed ^ salt,
+                (i as u64) << 32 | u64::from(graph.flat(c)),
+            );
             self.candidates.push((d, busy, tie, c));
         }
         self.candidates[first..].sort_unstable();
@@ -238,7 +242,7 @@ impl Pibt {
     ) -> bool {
         let d = |a: usize, c: u32| table.dist(a, c);
         let mut steps = 0;
-        while d(pusher, vl) < d(pusher, vp) && steps < graph.cells() {
+        while d(pusher, vl) < d(pusher, vp) && steps < graph.vertices() {
             let (n, next) = self.onward(vl, vp, graph, table);
             if n >= 2 {
                 return false;
@@ -256,7 +260,7 @@ impl Pibt {
     /// can pass (not to a dead end, nor round a loop back to `vp0`).
     fn swap_possible(&self, vp0: u32, vl0: u32, graph: &Graph, table: &GoalTable) -> bool {
         let (mut vp, mut vl) = (vp0, vl0);
-        for _ in 0..graph.cells() {
+        for _ in 0..graph.vertices() {
             let (n, next) = self.onward(vl, vp, graph, table);
             if n >= 2 {
                 return true;

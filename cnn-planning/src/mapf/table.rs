@@ -12,10 +12,15 @@ use rayon::prelude::*;
 /// Marks a cell from which the goal cannot be reached.
 pub(crate) const UNREACHABLE: u32 = u32::MAX;
 
-/// The moves of a map: for every free cell, the free cells one move away (CSR layout).
+/// The moves of a map between its free cells, the vertices (numbered in row-major order):
+/// for every vertex, the vertices one move away (CSR layout).
 #[derive(Debug, Clone)]
 pub(crate) struct Graph {
     pub cols: usize,
+    /// Each vertex's flat cell (`row × cols + col`), and each flat cell's vertex (or
+    /// `u32::MAX` for an obstacle).
+    cell_of: Vec<u32>,
+    vertex_of: Vec<u32>,
     start: Vec<u32>,
     next: Vec<u32>,
 }
@@ -36,62 +41,86 @@ impl Graph {
                 (1, 1),
             ],
         };
-        let mut start = Vec::with_capacity(rows * cols + 1);
+        let mut vertex_of = vec![u32::MAX; rows * cols];
+        let mut cell_of = Vec::with_capacity(map.free_count());
+        for (flat, v) in vertex_of.iter_mut().enumerate() {
+            if map.is_free((flat / cols, flat % cols)) {
+                *v = cell_of.len() as u32;
+                cell_of.push(flat as u32);
+            }
+        }
+        let mut start = Vec::with_capacity(cell_of.len() + 1);
         let mut next = Vec::new();
-        for i in 0..rows {
-            for j in 0..cols {
-                start.push(next.len() as u32);
-                if !map.is_free((i, j)) {
-                    continue;
-                }
-                for &(di, dj) in steps {
-                    let (p, q) = (i as isize + di, j as isize + dj);
-                    if p >= 0 && q >= 0 && map.is_free((p as usize, q as usize)) {
-                        next.push((p as usize * cols + q as usize) as u32);
-                    }
+        for &flat in &cell_of {
+            start.push(next.len() as u32);
+            let (i, j) = (flat as usize / cols, flat as usize % cols);
+            for &(di, dj) in steps {
+                let (p, q) = (i as isize + di, j as isize + dj);
+                if p >= 0 && q >= 0 && map.is_free((p as usize, q as usize)) {
+                    next.push(vertex_of[p as usize * cols + q as usize]);
                 }
             }
         }
         start.push(next.len() as u32);
-        Graph { cols, start, next }
+        Graph {
+            cols,
+            cell_of,
+            vertex_of,
+            start,
+            next,
+        }
     }
 
-    /// The cells one move from `cell` (flat index).
+    /// The vertices one move from `v`.
     #[inline]
-    pub fn neighbours(&self, cell: u32) -> &[u32] {
-        let c = cell as usize;
-        &self.next[self.start[c] as usize..self.start[c + 1] as usize]
+    pub fn neighbours(&self, v: u32) -> &[u32] {
+        let v = v as usize;
+        &self.next[self.start[v] as usize..self.start[v + 1] as usize]
     }
 
-    /// Bytes held by the lists of moves.
+    /// Bytes held by the lists of moves and the numbering.
     pub fn bytes(&self) -> usize {
-        (self.start.len() + self.next.len()) * std::mem::size_of::<u32>()
+        (self.cell_of.len() + self.vertex_of.len() + self.start.len() + self.next.len())
+            * std::mem::size_of::<u32>()
     }
 
-    /// Cells of the lattice (free or not).
-    pub fn cells(&self) -> usize {
-        self.start.len() - 1
+    /// The vertices (free cells).
+    pub fn vertices(&self) -> usize {
+        self.cell_of.len()
     }
 
-    pub fn cell(&self, flat: u32) -> Coord {
-        (flat as usize / self.cols, flat as usize % self.cols)
+    /// The flat cell of vertex `v`.
+    pub fn flat(&self, v: u32) -> u32 {
+        self.cell_of[v as usize]
     }
 
-    pub fn flat(&self, cell: Coord) -> u32 {
-        (cell.0 * self.cols + cell.1) as u32
+    /// The cell of vertex `v`.
+    pub fn cell(&self, v: u32) -> Coord {
+        let flat = self.flat(v) as usize;
+        (flat / self.cols, flat % self.cols)
+    }
+
+    /// The vertex of `cell`, or `None` for an obstacle or a cell outside the map.
+    pub fn vertex(&self, cell: Coord) -> Option<u32> {
+        if cell.1 >= self.cols {
+            return None;
+        }
+        let v = *self.vertex_of.get(cell.0 * self.cols + cell.1)?;
+        (v != u32::MAX).then_some(v)
     }
 }
 
 /// The distance in moves from every cell to each distinct goal: one diffusion field per goal,
 /// solved by the engine's exact schedule (paper eqs. 4–7 with a unit-cost template: von
 /// Neumann for 4 moves, Moore with the Chebyshev metric for 8, so that `G − x` counts moves).
-/// A distance is stored in 2 bytes a cell where the map has fewer than 65 535 free cells (no
-/// path is longer), else in 4: one table takes `2 × rows × cols` bytes (or 4 ×), so 1 000
-/// distinct goals on a 256² map take 125 MiB. Agents with the same goal share its table.
+/// A distance is stored for each free cell, in 2 bytes where the map has fewer than 65 535
+/// free cells (no path is longer), else in 4: one table takes `2 × free cells` bytes (or
+/// 4 ×), so 1 000 distinct goals on a 256² map with 47 540 free cells take 91 MiB. Agents
+/// with the same goal share its table.
 #[derive(Debug, Clone)]
 pub(crate) struct GoalTable {
-    cells: usize,
-    /// Distinct goals (flat indices) and, per agent, the index of its goal's table.
+    vertices: usize,
+    /// Distinct goals (vertices) and, per agent, the index of its goal's table.
     goals: Vec<u32>,
     of_agent: Vec<u32>,
     dist: Distances,
@@ -113,14 +142,16 @@ impl GoalTable {
         } else {
             4
         };
-        width * map.rows() * map.cols()
+        width * map.free_count()
     }
 
-    /// The tables of `goals`, refused with [`PlanningError::MemoryLimit`] before they are
-    /// built when they would take more than `limit`.
+    /// The tables of `goals` (vertices of `graph`, the graph of `map`), refused with
+    /// [`PlanningError::MemoryLimit`] before they are built when they would take more than
+    /// `limit`.
     pub fn new(
         map: &GridMap,
-        goals: &[Coord],
+        graph: &Graph,
+        goals: &[u32],
         moves: Moves,
         exec: Execution,
         limit: MemoryLimit,
@@ -129,19 +160,18 @@ impl GoalTable {
             Moves::Four => DistanceTemplate::new(VonNeumann(1), Metric::Manhattan, CellSize::UNIT)?,
             Moves::Eight => DistanceTemplate::new(Moore(1), Metric::Chebyshev, CellSize::UNIT)?,
         };
-        let cols = map.cols();
-        let cells = map.rows() * cols;
-        let mut distinct: Vec<u32> = goals.iter().map(|g| (g.0 * cols + g.1) as u32).collect();
+        let vertices = graph.vertices();
+        let mut distinct: Vec<u32> = goals.to_vec();
         distinct.sort_unstable();
         distinct.dedup();
         let needed = (Self::bytes_per_table(map) as u64).saturating_mul(distinct.len() as u64);
         if needed > limit.get() {
             return Err(PlanningError::MemoryLimit {
                 what: format!(
-                    "{} goal fields of {} × {} cells",
+                    "{} goal fields of {vertices} free cells ({} × {})",
                     distinct.len(),
                     map.rows(),
-                    cols
+                    map.cols()
                 ),
                 needed,
                 limit,
@@ -152,32 +182,15 @@ impl GoalTable {
             Diffusion::new(map, template, Diagonals::All)?.with_execution(Execution::Serial);
         let of_agent = goals
             .iter()
-            .map(|g| {
-                let flat = (g.0 * cols + g.1) as u32;
-                distinct.binary_search(&flat).unwrap_or(0) as u32
-            })
+            .map(|g| distinct.binary_search(g).unwrap_or(0) as u32)
             .collect();
-        let dist = if Self::bytes_per_table(map) == 2 * cells {
-            Distances::Short(Self::fill(
-                &diffusion,
-                &distinct,
-                cells,
-                cols,
-                exec,
-                u16::MAX,
-            )?)
+        let dist = if Self::bytes_per_table(map) == 2 * vertices {
+            Distances::Short(Self::fill(&diffusion, graph, &distinct, exec, u16::MAX)?)
         } else {
-            Distances::Long(Self::fill(
-                &diffusion,
-                &distinct,
-                cells,
-                cols,
-                exec,
-                u32::MAX,
-            )?)
+            Distances::Long(Self::fill(&diffusion, graph, &distinct, exec, u32::MAX)?)
         };
         Ok(GoalTable {
-            cells,
+            vertices,
             goals: distinct,
             of_agent,
             dist,
@@ -188,24 +201,24 @@ impl GoalTable {
     /// goal cannot be reached.
     fn fill<T>(
         diffusion: &Diffusion,
+        graph: &Graph,
         distinct: &[u32],
-        cells: usize,
-        cols: usize,
         exec: Execution,
         none: T,
     ) -> Result<Vec<T>, PlanningError>
     where
         T: Copy + Send + Sync + TryFrom<u32>,
     {
-        let mut dist = vec![none; distinct.len() * cells];
+        let vertices = graph.vertices();
+        let mut dist = vec![none; distinct.len() * vertices];
         let solve = |fields: &mut crate::field::GoalFields<'_>,
                      goal: u32,
                      table: &mut [T]|
          -> Result<(), PlanningError> {
-            let goal = (goal as usize / cols, goal as usize % cols);
+            let goal = graph.cell(goal);
             fields.solve(goal)?;
-            for (c, d) in table.iter_mut().enumerate() {
-                let cell = (c / cols, c % cols);
+            for (v, d) in table.iter_mut().enumerate() {
+                let cell = graph.cell(v as u32);
                 *d = match fields.path_length(cell) {
                     Some(l) => T::try_from(l.round() as u32).unwrap_or(none),
                     None if cell == goal => T::try_from(0).unwrap_or(none),
@@ -217,7 +230,7 @@ impl GoalTable {
         match exec {
             #[cfg(feature = "rayon")]
             Execution::Parallel => dist
-                .par_chunks_mut(cells)
+                .par_chunks_mut(vertices)
                 .zip(distinct.par_iter())
                 .try_for_each_init(
                     || diffusion.goal_fields(),
@@ -228,7 +241,7 @@ impl GoalTable {
                 )?,
             _ => {
                 let mut fields = diffusion.goal_fields()?;
-                for (table, &g) in dist.chunks_mut(cells).zip(distinct) {
+                for (table, &g) in dist.chunks_mut(vertices).zip(distinct) {
                     solve(&mut fields, g, table)?;
                 }
             }
@@ -236,10 +249,10 @@ impl GoalTable {
         Ok(dist)
     }
 
-    /// Moves from `cell` to agent `agent`'s goal, or [`UNREACHABLE`].
+    /// Moves from vertex `v` to agent `agent`'s goal, or [`UNREACHABLE`].
     #[inline]
-    pub fn dist(&self, agent: usize, cell: u32) -> u32 {
-        let at = self.of_agent[agent] as usize * self.cells + cell as usize;
+    pub fn dist(&self, agent: usize, v: u32) -> u32 {
+        let at = self.of_agent[agent] as usize * self.vertices + v as usize;
         match &self.dist {
             Distances::Short(d) => match d[at] {
                 u16::MAX => UNREACHABLE,
