@@ -496,7 +496,7 @@ fn run(args: Args) -> Result<(), String> {
         show(&job, &options, Some(input.dim()));
     }
     let (rows, cols) = input.dim();
-    let need = memory::need(rows, cols, |n| {
+    let mut need = memory::need(rows, cols, |n| {
         // A few steps on an n × n image that is half black, half white, and its second.
         let image = ndarray::Array2::from_shape_fn((n, n), |(i, j)| {
             if (i * 7 + j * 3) % 5 < 2 { 1.0 } else { -1.0 }
@@ -515,8 +515,10 @@ fn run(args: Args) -> Result<(), String> {
     // The delayed links' histories grow until the run passes their delay, which the small
     // runs do not reach.
     let history = history_per_pixel(&job, options.dt);
-    let mut need = need;
-    need.total += (history * (rows * cols) as f64) as u64;
+    // (An unbounded history saturates the figure, and is refused.)
+    need.total = need
+        .total
+        .saturating_add((history * (rows * cols) as f64) as u64);
     need.per_pixel += history;
     if need.total > args.memory_limit.get() {
         return Err(format!(

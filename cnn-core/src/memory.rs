@@ -76,36 +76,26 @@ impl fmt::Display for MemoryLimit {
     /// The largest unit the figure reaches, with at most two decimals (exact when they
     /// suffice): `2 GiB`, `1.5 GiB`, `1000 B`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        fmt_bytes(self.0, f)
+        let bytes = self.0;
+        let (name, shift) = UNITS
+            .iter()
+            .rev()
+            .copied()
+            .find(|&(_, s)| bytes >> s > 0)
+            .unwrap_or(UNITS[0]);
+        if shift == 0 {
+            return write!(f, "{bytes} B");
+        }
+        let value = bytes as f64 / (1u64 << shift) as f64;
+        let text = format!("{value:.2}");
+        let text = text.trim_end_matches('0').trim_end_matches('.');
+        write!(f, "{text} {name}")
     }
-}
-
-/// Writes a byte count as [`MemoryLimit`]'s `Display` does.
-fn fmt_bytes(bytes: u64, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-    let (name, shift) = UNITS
-        .iter()
-        .rev()
-        .copied()
-        .find(|&(_, s)| bytes >> s > 0)
-        .unwrap_or(UNITS[0]);
-    if shift == 0 {
-        return write!(f, "{bytes} B");
-    }
-    let value = bytes as f64 / (1u64 << shift) as f64;
-    let text = format!("{value:.2}");
-    let text = text.trim_end_matches('0').trim_end_matches('.');
-    write!(f, "{text} {name}")
 }
 
 /// Bytes written as [`MemoryLimit`] writes them (`1.5 GiB`), for messages.
 pub fn show_bytes(bytes: u64) -> String {
-    struct Show(u64);
-    impl fmt::Display for Show {
-        fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-            fmt_bytes(self.0, f)
-        }
-    }
-    Show(bytes).to_string()
+    MemoryLimit(bytes).to_string()
 }
 
 /// Text that is not a memory limit.

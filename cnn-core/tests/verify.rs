@@ -11,12 +11,15 @@ use cnn_core::verify::{
     diffusion_bound, symmetric,
 };
 use cnn_core::{
-    ActiveSet, Boundaries, Boundary, ChuaYang, CloningTemplate, Ended, Execution, Integrator,
-    MaxPlusRule, Moore, NetworkBuilder, Output, RunError, Stepper, StepperExt, Stop, Synchronous,
+    ActiveSet, Boundary, CloningTemplate, Ended, Execution, Integrator, MaxPlusRule, Moore,
+    NetworkBuilder, Output, RunError, Stepper, StepperExt, Stop, Synchronous,
 };
 use ndarray::{Array2, arr2};
 use proptest::prelude::*;
 use std::ops::ControlFlow;
+
+mod common;
+use common::network;
 
 fn state_boundary() -> impl Strategy<Value = Boundary<f64>> {
     prop_oneof![
@@ -24,33 +27,6 @@ fn state_boundary() -> impl Strategy<Value = Boundary<f64>> {
         Just(Boundary::Periodic),
         Just(Boundary::ZeroFlux),
     ]
-}
-
-fn network(
-    a: &CloningTemplate<f64>,
-    b: &CloningTemplate<f64>,
-    z: f64,
-    u: &Array2<f64>,
-    x0: Array2<f64>,
-    state: Boundary<f64>,
-    output: Output,
-) -> cnn_core::Network<f64, ndarray::Ix2> {
-    ChuaYang {
-        a: a.clone(),
-        b: b.clone(),
-        z,
-    }
-    .network(
-        u.view(),
-        x0,
-        Boundaries {
-            state,
-            input: Boundary::Fixed(0.0),
-        },
-        output,
-        Execution::Serial,
-    )
-    .unwrap()
 }
 
 /// dx/dt at `x0` from the engine itself: one Euler step of dt = 1 is `x0 + dx/dt`.

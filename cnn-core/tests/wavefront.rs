@@ -4,37 +4,14 @@
 
 use cnn_core::strategy::{binary_grid, boundary, symmetric_template, template};
 use cnn_core::{
-    Boundaries, Boundary, ChuaYang, CloningTemplate, CoreError, Ended, Execution, Integrator,
-    NetworkBuilder, Output, StepperExt, Stop,
+    Boundary, CloningTemplate, CoreError, Ended, Execution, Integrator, NetworkBuilder, Output,
+    StepperExt, Stop,
 };
 use ndarray::Array2;
 use proptest::prelude::*;
 
-fn network(
-    a: &CloningTemplate<f64>,
-    b: &CloningTemplate<f64>,
-    z: f64,
-    u: &Array2<f64>,
-    x0: Array2<f64>,
-    state: Boundary<f64>,
-) -> cnn_core::Network<f64, ndarray::Ix2> {
-    ChuaYang {
-        a: a.clone(),
-        b: b.clone(),
-        z,
-    }
-    .network(
-        u.view(),
-        x0,
-        Boundaries {
-            state,
-            input: Boundary::Fixed(0.0),
-        },
-        Output::Saturation,
-        Execution::Serial,
-    )
-    .unwrap()
-}
+mod common;
+use common::network;
 
 /// HOLE (Chua and Yang's hole filler): everything black at the start, white spreading in
 /// from a white edge through the white of the input.
@@ -65,7 +42,7 @@ proptest! {
     ) {
         let integrator = if rk4 { Integrator::Rk4 } else { Integrator::Euler };
         let x0 = if black { Array2::ones(u.raw_dim()) } else { u.clone() };
-        let net = network(&a, &b, z, &u, x0, state);
+        let net = network(&a, &b, z, &u, x0, state, Output::Saturation);
         let stop = Stop::new(1e-6, 20_000).unwrap();
         let mut dense = net.clone().continuous(integrator, 0.1).unwrap();
         let mut same = net.clone().continuous(integrator, 0.1).unwrap();
@@ -107,7 +84,15 @@ fn hole_fills_holes_waking_only_its_front() {
         let r = (di * di + dj * dj).sqrt();
         if (3.0..5.5).contains(&r) { 1.0 } else { -1.0 }
     });
-    let net = network(&a, &b, z, &u, Array2::ones((n, n)), Boundary::Fixed(-1.0));
+    let net = network(
+        &a,
+        &b,
+        z,
+        &u,
+        Array2::ones((n, n)),
+        Boundary::Fixed(-1.0),
+        Output::Saturation,
+    );
     let stop = Stop::new(1e-4, 100_000).unwrap();
     let mut dense = net.clone().continuous(Integrator::Rk4, 0.1).unwrap();
     let d = dense.run_until_stable(&stop).unwrap();
@@ -148,7 +133,15 @@ fn networks_it_does_not_cover_are_refused_by_name() {
         Err(e) => panic!("expected Unsupported, got {e}"),
         Ok(_) => panic!("expected Unsupported"),
     };
-    let net = network(&a, &b, z, &u, u.clone(), Boundary::Fixed(0.0));
+    let net = network(
+        &a,
+        &b,
+        z,
+        &u,
+        u.clone(),
+        Boundary::Fixed(0.0),
+        Output::Saturation,
+    );
     unsupported(
         net.clone().wavefront(Integrator::Dopri5, 0.1).map(drop),
         "Euler or RK4",
@@ -157,19 +150,15 @@ fn networks_it_does_not_cover_are_refused_by_name() {
         net.clone().wavefront(Integrator::Rk4, 1.5),
         Err(CoreError::InvalidTimeStep { .. })
     ));
-    let tanh = ChuaYang {
-        a: a.clone(),
-        b: b.clone(),
+    let tanh = network(
+        &a,
+        &b,
         z,
-    }
-    .network(
-        u.view(),
+        &u,
         u.clone(),
-        Boundaries::both(Boundary::Fixed(0.0)),
+        Boundary::Fixed(0.0),
         Output::Tanh { gain: 1.0 },
-        Execution::Serial,
-    )
-    .unwrap();
+    );
     unsupported(tanh.wavefront(Integrator::Rk4, 0.1).map(drop), "saturation");
     let mut two = NetworkBuilder::new(ndarray::Ix2(4, 4), Execution::Serial).unwrap();
     let l0 = two

@@ -359,7 +359,11 @@ impl Simulator {
             .map(|_| Layer::new(&diffusion, config.mode))
             .collect::<Result<Vec<_>, _>>()?;
         let n = robots.len();
-        let limit = config.memory;
+        // The trajectories and the goal's track start with one cell each. A limit too small
+        // even for them is left uncharged here: the first tick's growth, which needs more,
+        // is refused then.
+        let mut memory = MemoryBudget::new(config.memory);
+        let _ = memory.charge((n + 1) * std::mem::size_of::<Coord>(), TRAJECTORIES);
         let mut sim = Simulator {
             inputs: Inputs::new(diffusion.map()),
             diffusion,
@@ -371,7 +375,7 @@ impl Simulator {
             failures: vec![None; n],
             working: vec![true; n],
             trajectories: robots.iter().map(|&r| vec![r]).collect(),
-            memory: MemoryBudget::new(limit),
+            memory,
             path_lengths: vec![0.0; n],
             moves: vec![0; n],
             unreachable: vec![false; n],
@@ -663,10 +667,6 @@ impl Simulator {
             needed: e.used + e.wanted,
             limit: e.limit,
         };
-        if self.memory.used() == 0 {
-            // The first tick: what the lists already hold.
-            self.memory.charge(old, TRAJECTORIES).map_err(full)?;
-        }
         self.memory.charge(new, TRAJECTORIES).map_err(full)?;
         for t in &mut self.trajectories {
             t.reserve_exact(len);

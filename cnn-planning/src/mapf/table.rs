@@ -137,12 +137,14 @@ enum Distances {
 impl GoalTable {
     /// The bytes one table takes on `map`.
     pub fn bytes_per_table(map: &GridMap) -> usize {
-        let width = if map.free_count() < usize::from(u16::MAX) {
-            2
-        } else {
-            4
-        };
+        let width = if Self::narrow(map.free_count()) { 2 } else { 4 };
         width * map.free_count()
+    }
+
+    /// Whether the distances on a map of `free` free cells fit 2 bytes (no path is longer
+    /// than the free cells, and `u16::MAX` marks the unreachable).
+    fn narrow(free: usize) -> bool {
+        free < usize::from(u16::MAX)
     }
 
     /// The tables of `goals` (vertices of `graph`, the graph of `map`), refused with
@@ -184,7 +186,7 @@ impl GoalTable {
             .iter()
             .map(|g| distinct.binary_search(g).unwrap_or(0) as u32)
             .collect();
-        let dist = if Self::bytes_per_table(map) == 2 * vertices {
+        let dist = if Self::narrow(vertices) {
             Distances::Short(Self::fill(&diffusion, graph, &distinct, exec, u16::MAX)?)
         } else {
             Distances::Long(Self::fill(&diffusion, graph, &distinct, exec, u32::MAX)?)
