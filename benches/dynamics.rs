@@ -190,16 +190,27 @@ fn blobs(n: usize, seed: u64) -> Array2<f64> {
 
 fn whole_runs(c: &mut Criterion) {
     use cnn::templates::{Recipe, RunOptions, Schedule};
-    let mut group = c.benchmark_group("image_runs");
+    // EDGE at 4096², every cell every step against each cell through blocks of steps (what
+    // `Schedule::Auto` picks for it): the same outputs, checked before timing.
+    let mut group = c.benchmark_group("image_4096");
     group.sample_size(10);
     let edge = Recipe::lookup("EDGE").unwrap();
     let big = blobs(4096, 7);
-    group.bench_function("edge_4096_dense", |b| {
-        b.iter(|| {
-            edge.run_with(big.view(), None, &RunOptions::default())
-                .unwrap()
-        })
-    });
+    let dense = RunOptions::default().with_schedule(Schedule::Dense);
+    let cells = RunOptions::default().with_schedule(Schedule::Uncoupled);
+    let d = edge.run_with(big.view(), None, &dense).unwrap();
+    let u = edge.run_with(big.view(), None, &cells).unwrap();
+    assert_eq!(d.output.mapv(|v| v > 0.0), u.output.mapv(|v| v > 0.0));
+    assert_eq!(d.steps, u.steps);
+    drop((d, u));
+    for (id, options) in [("edge_dense", dense), ("edge_uncoupled", cells)] {
+        group.bench_function(id, |b| {
+            b.iter(|| edge.run_with(big.view(), None, &options).unwrap())
+        });
+    }
+    group.finish();
+    let mut group = c.benchmark_group("image_runs");
+    group.sample_size(10);
     let hole = Recipe::lookup("HOLE").unwrap();
     let image = blobs(512, 8);
     let options = RunOptions::default();

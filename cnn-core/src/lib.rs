@@ -37,7 +37,9 @@ pub use error::{CoreError, RunError};
 pub use execution::Execution;
 pub use memory::{MemoryBudget, MemoryExceeded, MemoryLimit, ParseMemoryLimitError, show_bytes};
 pub use neighbourhood::{Custom, Moore, Neighbourhood, Offsets, VonNeumann};
-pub use network::{ChuaYang, Continuous, Discrete, Integrator, Network, NetworkBuilder, Wavefront};
+pub use network::{
+    ChuaYang, Continuous, Discrete, Integrator, Network, NetworkBuilder, Uncoupled, Wavefront,
+};
 pub use nonlinear::{Argument, Interaction, Interpolation, Operand, Piecewise};
 pub use ordered::{Ordered, Repair};
 pub use output::Output;

@@ -297,6 +297,19 @@ pub struct Report {
 }
 
 impl Report {
+    /// The report of a run that did not watch the output: `steps` taken, the last step's
+    /// `residual`, ended by `ended` at simulated time `time`.
+    pub fn unwatched(steps: usize, residual: f64, ended: Ended, time: f64) -> Self {
+        Report {
+            steps,
+            residual,
+            converged: ended == Ended::Tolerance,
+            ended,
+            time,
+            output_changed: None,
+        }
+    }
+
     /// What did not hold at the end of a run that reached its step limit under `stop`: the
     /// residual against the tolerance, and the output's last change against its window when
     /// the rule watched it: `residual 0.5 > tolerance 0.0001, and the output changed at time

@@ -356,10 +356,10 @@ pub struct RunOptions {
 /// Which cells a continuous-time run steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Schedule {
-    /// The wavefront integrator where it applies and pays: one layer of linear templates
-    /// with the saturation, Euler or RK4 at a step of at most 1, a feedback that reads a
-    /// neighbour (a template that can propagate, such as HOLE), and a stop rule without an
-    /// output window. Every cell every step otherwise.
+    /// For one layer of linear templates with the saturation, Euler or RK4 at a step of at
+    /// most 1, and a stop rule without an output window: the wavefront integrator where the
+    /// feedback reads a neighbour (a template that can propagate, such as HOLE), the
+    /// uncoupled one where it reads only the cell (EDGE). Every cell every step otherwise.
     #[default]
     Auto,
     /// Every cell every step ([`cnn_core::Continuous`]).
@@ -367,6 +367,9 @@ pub enum Schedule {
     /// Only the cells that can still change ([`cnn_core::Wavefront`]); an error where it
     /// does not apply.
     Wavefront,
+    /// Each cell through many steps at a time, for cells that read no neighbour
+    /// ([`cnn_core::Uncoupled`]); an error where it does not apply.
+    Uncoupled,
 }
 
 /// The rule that ends a run before its step limit (the step limit and a set time aside).

@@ -564,7 +564,10 @@ impl Program {
     /// [`Program::run`] (or, with `partial`, [`Program::run_partial`]) calling `observer`
     /// after every step with the run's [`Progress`]: to report progress on long runs, record
     /// frames, or end the run early with `ControlFlow::Break(())` (the outcome then says
-    /// [`cnn_core::Ended::Observer`]).
+    /// [`cnn_core::Ended::Observer`]). The uncoupled integrator ([`Schedule::Uncoupled`],
+    /// which [`Schedule::Auto`] picks for templates whose cells read no neighbour) takes its
+    /// cells through blocks of up to 32 steps, and is observed after every block; ask for
+    /// [`Schedule::Dense`] to see every step.
     ///
     /// # Errors
     /// As for [`Program::run`] and [`Program::run_partial`].
@@ -679,48 +682,60 @@ impl Program {
             })
     }
 
-    /// Whether a continuous-time run under `stop` takes the wavefront integrator
-    /// ([`cnn_core::Wavefront`]): as [`Schedule::Wavefront`] asks, or for [`Schedule::Auto`]
-    /// when the program is one layer of linear templates with the saturation, integrated by
-    /// Euler or RK4 at a step of at most 1, whose feedback reads a neighbour (a template that
-    /// can propagate), and the rule watches no output window.
+    /// Which integrator a continuous-time run under `stop` takes: as `options.schedule`
+    /// asks, or for [`Schedule::Auto`], when the rule watches no output window and the
+    /// program is one layer of linear templates with the saturation, integrated by Euler or
+    /// RK4 at a step of at most 1 (below 1 for Euler's uncoupled cells), the wavefront
+    /// integrator where its feedback reads a neighbour (a template that can propagate) and
+    /// the uncoupled one where it reads only the cell itself. The dense one otherwise.
     ///
     /// # Errors
-    /// [`TemplateError::Core`] for [`Schedule::Wavefront`] with an output window.
-    fn runs_wavefront(&self, options: &RunOptions, stop: &Stop) -> Result<bool, TemplateError> {
-        let eligible = || {
-            let [layer] = self.layers.as_slice() else {
-                return false;
-            };
-            use cnn_core::Template;
+    /// [`TemplateError::Core`] for [`Schedule::Wavefront`] or [`Schedule::Uncoupled`] with
+    /// an output window.
+    fn stepping(&self, options: &RunOptions, stop: &Stop) -> Result<Schedule, TemplateError> {
+        use cnn_core::{Integrator, Template};
+        let linear = |layer: &Layer| {
             layer.interactions.is_empty()
                 && layer.delayed.is_empty()
                 && layer.fixed.is_none()
                 && self.output == Output::Saturation
-                && matches!(
-                    options.integrator,
-                    cnn_core::Integrator::Euler | cnn_core::Integrator::Rk4
-                )
+                && matches!(options.integrator, Integrator::Euler | Integrator::Rk4)
                 && options.dt <= 1.0
-                && layer.feedback.iter().any(|(_, a)| {
-                    a.offsets()
-                        .iter()
-                        .zip(a.weight_values())
-                        .any(|(o, &w)| w != 0.0 && o.iter().any(|&d| d != 0))
-                })
         };
-        match options.schedule {
-            Schedule::Dense => Ok(false),
-            Schedule::Auto => Ok(stop.output_window().is_none() && eligible()),
-            Schedule::Wavefront if stop.output_window().is_some() => {
-                Err(cnn_core::CoreError::Unsupported {
-                    what: "the wavefront integrator",
-                    reason: "it does not watch an output window",
-                }
-                .into())
+        let reads_neighbour = |layer: &Layer| {
+            layer.feedback.iter().any(|(_, a)| {
+                a.offsets()
+                    .iter()
+                    .zip(a.weight_values())
+                    .any(|(o, &w)| w != 0.0 && o.iter().any(|&d| d != 0))
+            })
+        };
+        let auto = match self.layers.as_slice() {
+            [layer] if linear(layer) && reads_neighbour(layer) => Schedule::Wavefront,
+            [layer]
+                if linear(layer)
+                    && layer.feedback.len() <= 1
+                    && !(options.integrator == Integrator::Euler && options.dt >= 1.0) =>
+            {
+                Schedule::Uncoupled
             }
-            Schedule::Wavefront => Ok(true),
+            _ => Schedule::Dense,
+        };
+        let what = match options.schedule {
+            Schedule::Auto if stop.output_window().is_some() => return Ok(Schedule::Dense),
+            Schedule::Auto => return Ok(auto),
+            Schedule::Dense => return Ok(Schedule::Dense),
+            Schedule::Wavefront => "the wavefront integrator",
+            Schedule::Uncoupled => "the uncoupled integrator",
+        };
+        if stop.output_window().is_some() {
+            return Err(cnn_core::CoreError::Unsupported {
+                what,
+                reason: "it does not watch an output window",
+            }
+            .into());
         }
+        Ok(options.schedule)
     }
 
     /// Steps `network` under `stop`: in discrete time, or integrated as `options` say.
@@ -761,21 +776,36 @@ impl Program {
             let mut sim = network.discrete();
             let report = settled(sim.run_observed(stop, |s, r| observed(&mut observer, s, r)))?;
             (sim.view().to_owned(), report)
-        } else if self.runs_wavefront(options, stop)? {
-            let mut sim = network.wavefront(options.integrator, options.dt)?;
-            let report = settled(sim.run_observed(stop, |s, r| {
-                observer(&Progress {
-                    steps: s.steps(),
-                    time: s.time(),
-                    residual: r,
-                    states: &|| s.state().insert_axis(ndarray::Axis(0)).into_dyn(),
-                })
-            }))?;
-            (sim.state().insert_axis(ndarray::Axis(0)).into_dyn(), report)
         } else {
-            let mut sim = network.continuous(options.integrator, options.dt)?;
-            let report = settled(sim.run_observed(stop, |s, r| observed(&mut observer, s, r)))?;
-            (sim.view().to_owned(), report)
+            // The one-layer schedules: the same calls on two simulator types.
+            macro_rules! one_layer {
+                ($sim:expr) => {{
+                    let mut sim = $sim?;
+                    let report = settled(sim.run_observed(stop, |s, r| {
+                        observer(&Progress {
+                            steps: s.steps(),
+                            time: s.time(),
+                            residual: r,
+                            states: &|| s.state().insert_axis(ndarray::Axis(0)).into_dyn(),
+                        })
+                    }))?;
+                    (sim.state().insert_axis(ndarray::Axis(0)).into_dyn(), report)
+                }};
+            }
+            match self.stepping(options, stop)? {
+                Schedule::Wavefront => {
+                    one_layer!(network.wavefront(options.integrator, options.dt))
+                }
+                Schedule::Uncoupled => {
+                    one_layer!(network.uncoupled(options.integrator, options.dt))
+                }
+                _ => {
+                    let mut sim = network.continuous(options.integrator, options.dt)?;
+                    let report =
+                        settled(sim.run_observed(stop, |s, r| observed(&mut observer, s, r)))?;
+                    (sim.view().to_owned(), report)
+                }
+            }
         };
         self.outcome(states.view(), report)
     }

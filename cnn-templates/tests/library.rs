@@ -462,58 +462,76 @@ fn every_recipe_is_found_by_name_and_documented() {
     ));
 }
 
-/// Every recipe the wavefront integrator runs gives the dense integrator's output on random
-/// images, pixel for pixel; the others are refused by name (or run the dense way by default).
+/// Every recipe the wavefront and uncoupled integrators run gives the dense integrator's
+/// output on random images, pixel for pixel; the others are refused by name (or run the
+/// dense way by default).
 #[test]
-fn the_wavefront_schedule_gives_the_dense_output_for_every_recipe() {
+fn the_sparse_schedules_give_the_dense_output_for_every_recipe() {
     use cnn_templates::Schedule;
-    let mut rng = cnn_testkit::Rng::new(3);
-    let mut ran = Vec::new();
-    for recipe in cnn_templates::LIBRARY {
-        for _ in 0..3 {
-            let u = Array2::from_shape_fn((17, 19), |_| if rng.unit() < 0.45 { 1.0 } else { -1.0 });
-            let second =
-                Array2::from_shape_fn((17, 19), |_| if rng.unit() < 0.1 { 1.0 } else { -1.0 });
-            let second = recipe
-                .program()
-                .unwrap()
-                .needs_second()
-                .then_some(second.view());
-            let options = RunOptions::default().with_execution(cnn_core::Execution::Serial);
-            let dense = recipe.run_with(u.view(), second, &options.with_schedule(Schedule::Dense));
-            let wave = recipe.run_with(
-                u.view(),
-                second,
-                &options.with_schedule(Schedule::Wavefront),
-            );
-            let (dense, wave) = match (dense, wave) {
-                (_, Err(TemplateError::Core(cnn_core::CoreError::Unsupported { .. }))) => break,
-                (Ok(d), Ok(w)) => (d, w),
-                (Err(_), Err(_)) => continue,
-                (d, w) => panic!(
-                    "{}: dense {:?}, wavefront {:?}",
+    for schedule in [Schedule::Wavefront, Schedule::Uncoupled] {
+        let mut rng = cnn_testkit::Rng::new(3);
+        let mut ran = Vec::new();
+        for recipe in cnn_templates::LIBRARY {
+            for _ in 0..3 {
+                let u =
+                    Array2::from_shape_fn((17, 19), |_| if rng.unit() < 0.45 { 1.0 } else { -1.0 });
+                let second =
+                    Array2::from_shape_fn((17, 19), |_| if rng.unit() < 0.1 { 1.0 } else { -1.0 });
+                let second = recipe
+                    .program()
+                    .unwrap()
+                    .needs_second()
+                    .then_some(second.view());
+                let options = RunOptions::default().with_execution(cnn_core::Execution::Serial);
+                let dense =
+                    recipe.run_with(u.view(), second, &options.with_schedule(Schedule::Dense));
+                let sparse = recipe.run_with(u.view(), second, &options.with_schedule(schedule));
+                let (dense, sparse) = match (dense, sparse) {
+                    (_, Err(TemplateError::Core(cnn_core::CoreError::Unsupported { .. }))) => {
+                        break;
+                    }
+                    (Ok(d), Ok(w)) => (d, w),
+                    (Err(_), Err(_)) => continue,
+                    (d, w) => panic!(
+                        "{} {schedule:?}: dense {:?}, sparse {:?}",
+                        recipe.name,
+                        d.err(),
+                        w.err()
+                    ),
+                };
+                assert_eq!(
+                    dense.output.mapv(|v| v > 0.0),
+                    sparse.output.mapv(|v| v > 0.0),
+                    "{} {schedule:?}",
+                    recipe.name
+                );
+                // The wavefront bounds its sleepers' residual from above, and may settle a
+                // few steps later; the uncoupled integrator has their residual in closed
+                // form, within rounding of the dense one's.
+                let late = if schedule == Schedule::Wavefront {
+                    5
+                } else {
+                    1
+                };
+                assert!(
+                    sparse.steps + 1 >= dense.steps && sparse.steps <= dense.steps + late,
+                    "{} {schedule:?}: {} steps against {}",
                     recipe.name,
-                    d.err(),
-                    w.err()
-                ),
-            };
-            assert_eq!(
-                dense.output.mapv(|v| v > 0.0),
-                wave.output.mapv(|v| v > 0.0),
-                "{}",
-                recipe.name
-            );
-            assert!(
-                wave.steps >= dense.steps && wave.steps <= dense.steps + 5,
-                "{}",
-                recipe.name
-            );
-            ran.push(recipe.name);
+                    sparse.steps,
+                    dense.steps
+                );
+                ran.push(recipe.name);
+            }
         }
+        ran.dedup();
+        let expected = if schedule == Schedule::Wavefront {
+            "HOLE"
+        } else {
+            "EDGE"
+        };
+        assert!(ran.contains(&expected), "{schedule:?}: {ran:?}");
+        assert!(ran.len() >= 5, "{schedule:?}: {ran:?}");
     }
-    ran.dedup();
-    assert!(ran.contains(&"HOLE"), "{ran:?}");
-    assert!(ran.len() >= 5, "{ran:?}");
 }
 
 /// HOLE against morphology: the black of its output is the input's black with every white

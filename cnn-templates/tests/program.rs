@@ -123,7 +123,9 @@ fn the_outcome_writes_a_thresholded_png() {
 fn an_observed_run_shows_every_step_and_can_be_ended() {
     let edge = Recipe::lookup("EDGE").unwrap().program().unwrap();
     let image = Array2::from_shape_fn((6, 7), |(i, j)| if (i + j) % 3 == 0 { 1.0 } else { -1.0 });
-    let options = RunOptions::default().with_execution(cnn_core::Execution::Serial);
+    let options = RunOptions::default()
+        .with_execution(cnn_core::Execution::Serial)
+        .with_schedule(cnn_templates::Schedule::Dense);
     let mut seen = Vec::new();
     let out = edge
         .run_observed(image.view(), None, &options, false, |p| {
@@ -151,4 +153,31 @@ fn an_observed_run_shows_every_step_and_can_be_ended() {
         .run_partial(image.view(), None, &options.with_max_steps(5))
         .unwrap();
     assert_eq!(five.state, out.state);
+    // EDGE's cells read no neighbour: by default they are taken through blocks of steps, and
+    // the observer sees the end of each block, where it can end the run.
+    let mut blocks = Vec::new();
+    let options = RunOptions::default().with_execution(cnn_core::Execution::Serial);
+    let out = edge
+        .run_observed(image.view(), None, &options, false, |p| {
+            blocks.push(p.steps);
+            std::ops::ControlFlow::Break(())
+        })
+        .unwrap();
+    assert_eq!(blocks, [32]);
+    assert_eq!(
+        (out.report.ended, out.steps),
+        (cnn_core::Ended::Observer, 32)
+    );
+    let dense = edge
+        .run_partial(
+            image.view(),
+            None,
+            &options
+                .with_schedule(cnn_templates::Schedule::Dense)
+                .with_max_steps(32),
+        )
+        .unwrap();
+    for (p, q) in out.state.iter().zip(&dense.state) {
+        assert!((p - q).abs() <= 1e-12 * q.abs().max(1.0), "{p} against {q}");
+    }
 }

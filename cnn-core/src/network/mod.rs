@@ -6,10 +6,12 @@ mod banded;
 mod builder;
 mod integrate;
 mod terms;
+mod uncoupled;
 mod wavefront;
 
 pub use builder::NetworkBuilder;
 pub use integrate::{Continuous, Discrete, Integrator};
+pub use uncoupled::Uncoupled;
 pub use wavefront::Wavefront;
 
 use crate::boundary::{Boundaries, Boundary};

@@ -40,9 +40,19 @@ pub struct Wavefront<T, D> {
     x: Vec<T>,
     /// For each cell, the step its sleep began, or `AWAKE`.
     since: Vec<u32>,
-    /// The awake cells, and each one's index in the output halo.
+    /// The awake cells, each one's index in the output halo, and (so that a step reads them
+    /// in turn rather than across the lattice) its state, kept equal to `x`'s, and its bias.
     awake: Vec<u32>,
     pads: Vec<u32>,
+    xs: Vec<T>,
+    bs: Vec<T>,
+    /// The awake cells that the last step found may leave saturation in the next one.
+    leaving: Vec<u32>,
+    /// Buffers a step reuses: the awake states before it, whether each cell's output moved
+    /// at some stage, and the cells whose output changed.
+    old: Vec<T>,
+    moved: Vec<bool>,
+    changed: Vec<u32>,
     /// Bit `c`: cell `c` is at least the template's radius from every edge, so that it and
     /// its readers need no boundary.
     deep: Vec<u64>,
@@ -136,15 +146,21 @@ impl<T: Real, D: Dimension> Network<T, D> {
         let x: Vec<T> = layer.initial.clone();
         let n = x.len();
         let (deep, _) = geom.deep_cells();
-        let pads = (0..n).map(|c| geom.padded_index(c) as u32).collect();
         let mut net = self;
         net.fill(&x, 0.0);
-        Ok(Wavefront {
+        let mut wave = Wavefront {
+            xs: Vec::new(),
+            bs: Vec::new(),
+            leaving: Vec::new(),
+            old: Vec::new(),
+            moved: Vec::new(),
+            changed: Vec::new(),
             net,
             x,
-            since: vec![AWAKE; n],
-            awake: (0..n as u32).collect(),
-            pads,
+            // Every cell asleep since the start, until the scan below wakes it.
+            since: vec![0; n],
+            awake: Vec::new(),
+            pads: Vec::new(),
             deep,
             hot: vec![AWAKE; n],
             k: Default::default(),
@@ -160,7 +176,24 @@ impl<T: Real, D: Dimension> Network<T, D> {
             exact: true,
             unsorted: false,
             scratch: Scratch::default(),
-        })
+        };
+        // The cells that could sleep from the start do (the first step's look ahead wakes
+        // the readers of any that may move); the others are awake, in lattice order.
+        for cell in 0..n {
+            let pad = wave.net.halos[0].geom.padded_index(cell);
+            let (x, c) = (wave.x[cell], wave.target_at(cell, pad));
+            let side = if x > T::zero() { T::one() } else { -T::one() };
+            if x.abs() >= T::one() && side * c >= T::one() {
+                wave.sleepers = wave.sleepers.max((x - c).abs().to_f64().ln());
+            } else {
+                wave.since[cell] = AWAKE;
+                wave.awake.push(cell as u32);
+                wave.pads.push(pad as u32);
+                wave.xs.push(x);
+                wave.bs.push(wave.net.layers[0].bias[cell]);
+            }
+        }
+        Ok(wave)
     }
 }
 
@@ -181,6 +214,16 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
             .fold(self.net.layers[0].bias[cell], |s, &(tap, w)| {
                 s + w * data[(p + tap) as usize]
             })
+    }
+
+    /// [`Wavefront::target_at`] for the awake cell in slot `slot`, from its own bias.
+    #[inline(always)]
+    fn target_slot(&self, slot: usize, pad: usize) -> T {
+        let data = &self.net.halos[0].data;
+        let p = pad as isize;
+        self.taps.iter().fold(self.bs[slot], |s, &(tap, w)| {
+            s + w * data[(p + tap) as usize]
+        })
     }
 
     #[inline(always)]
@@ -227,12 +270,15 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         let pad = self.net.halos[0].geom.padded_index(cell);
         let c = self.target_at(cell, pad);
         let n = (self.steps - since as usize) as i32;
-        self.x[cell] = c + (self.x[cell] - c) * self.factor.powi(n);
+        let x = c + (self.x[cell] - c) * self.factor.powi(n);
+        self.x[cell] = x;
         self.since[cell] = AWAKE;
         self.exact = false;
         self.unsorted = true;
         self.awake.push(cell as u32);
         self.pads.push(pad as u32);
+        self.xs.push(x);
+        self.bs.push(self.net.layers[0].bias[cell]);
     }
 
     /// One step of the awake cells; returns the largest `|Δx| / dt` among them, and lists in
@@ -243,6 +289,9 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
             k.resize(m, T::zero());
         }
         changed.clear();
+        let mut moved = std::mem::take(&mut self.moved);
+        moved.clear();
+        moved.resize(m, false);
         let dt = self.dt;
         let half = dt / (T::one() + T::one());
         let stages: &[T] = match self.integrator {
@@ -250,22 +299,21 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
             _ => &[half, half, dt],
         };
         let sat = |v: T| Output::Saturation.apply(v);
-        let mut moved = vec![false; m];
         // Stage s: k_s = c − (x + h_s·k_{s−1}) for every awake cell, then the stage outputs.
         for s in 0..=stages.len() {
             for slot in 0..m {
-                let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
+                let pad = self.pads[slot] as usize;
                 let xs = match s {
-                    0 => self.x[cell],
-                    _ => self.x[cell] + stages[s - 1] * self.k[s - 1][slot],
+                    0 => self.xs[slot],
+                    _ => self.xs[slot] + stages[s - 1] * self.k[s - 1][slot],
                 };
-                self.k[s][slot] = self.target_at(cell, pad) - xs;
+                self.k[s][slot] = self.target_slot(slot, pad) - xs;
             }
             if s < stages.len() {
                 for (slot, moved) in moved.iter_mut().enumerate() {
                     let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
-                    let y = sat(self.x[cell] + stages[s] * self.k[s][slot]);
-                    *moved |= y != sat(self.x[cell]);
+                    let y = sat(self.xs[slot] + stages[s] * self.k[s][slot]);
+                    *moved |= y != sat(self.xs[slot]);
                     self.publish(cell, pad, y);
                 }
             }
@@ -275,12 +323,13 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         let mut largest: f64 = 0.0;
         for slot in 0..m {
             let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
-            let old = self.x[cell];
+            let old = self.xs[slot];
             let k = &self.k;
             let new = match self.integrator {
                 Integrator::Euler => old + dt * k[0][slot],
                 _ => old + sixth * (k[0][slot] + two * k[1][slot] + two * k[2][slot] + k[3][slot]),
             };
+            self.xs[slot] = new;
             self.x[cell] = new;
             largest = largest.max((new - old).abs().to_f64());
             let y = sat(new);
@@ -289,6 +338,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
             }
             self.publish(cell, pad, y);
         }
+        self.moved = moved;
         largest / self.dt.to_f64()
     }
 
@@ -316,46 +366,50 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         asleep
     }
 
-    /// Before a step: the saturated awake cells that may leave saturation within it (a
-    /// forward-Euler guess with half a step to spare) wake their sleeping readers, so that
-    /// the step is rarely taken twice.
+    /// Whether an awake cell at state `x` whose target is `c` may leave saturation within
+    /// the next step: a forward-Euler guess with half a step to spare.
+    #[inline(always)]
+    fn may_leave(&self, x: T, c: T) -> bool {
+        let guess = x + self.dt * real::<T>(1.5) * (c - x);
+        x.abs() >= T::one() && (guess.abs() < T::one() || (guess > T::zero()) != (x > T::zero()))
+    }
+
+    /// Before a step: the saturated awake cells that may leave saturation within it wake
+    /// their sleeping readers, so that the step is rarely taken twice. The cells are those
+    /// the last step's [`Wavefront::fall_asleep`] listed (all awake cells before the first).
     fn foresee(&mut self) {
-        let reach = self.dt * real::<T>(1.5);
-        let mut leaving = Vec::new();
-        for slot in 0..self.awake.len() {
-            let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
-            let x = self.x[cell];
-            let guess = x + reach * (self.target_at(cell, pad) - x);
-            if x.abs() >= T::one()
-                && (guess.abs() < T::one() || (guess > T::zero()) != (x > T::zero()))
-            {
-                leaving.push(cell);
+        let mut leaving = std::mem::take(&mut self.leaving);
+        if self.steps == 0 {
+            leaving.clear();
+            for slot in 0..self.awake.len() {
+                let c = self.target_slot(slot, self.pads[slot] as usize);
+                if self.may_leave(self.xs[slot], c) {
+                    leaving.push(self.awake[slot]);
+                }
             }
         }
         let mut readers = Vec::new();
-        for cell in leaving {
-            self.for_each_reader(cell, &mut |q| readers.push(q));
+        for &cell in &leaving {
+            self.for_each_reader(cell as usize, &mut |q| readers.push(q));
         }
         for q in readers {
             self.wake(q);
         }
+        leaving.clear();
+        self.leaving = leaving;
     }
 
     /// The awake cells in lattice order, for the caches (after cells woke; falling asleep
     /// keeps the order).
     fn sort_awake(&mut self) {
         self.unsorted = false;
-        let mut pairs: Vec<(u32, u32)> = self
-            .awake
-            .iter()
-            .copied()
-            .zip(self.pads.iter().copied())
-            .collect();
-        pairs.sort_unstable();
-        for (slot, (cell, pad)) in pairs.into_iter().enumerate() {
-            self.awake[slot] = cell;
-            self.pads[slot] = pad;
-        }
+        let mut order: Vec<u32> = (0..self.awake.len() as u32).collect();
+        order.sort_unstable_by_key(|&slot| self.awake[slot as usize]);
+        let permute = |v: &[u32]| order.iter().map(|&s| v[s as usize]).collect::<Vec<_>>();
+        self.awake = permute(&self.awake);
+        self.pads = permute(&self.pads);
+        self.xs = order.iter().map(|&s| self.xs[s as usize]).collect();
+        self.bs = order.iter().map(|&s| self.bs[s as usize]).collect();
     }
 
     /// Undoes a step of the awake cells: their states `old` and outputs restored.
@@ -363,33 +417,42 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         for (slot, &x) in old.iter().enumerate() {
             let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
             self.x[cell] = x;
+            self.xs[slot] = x;
             self.publish(cell, pad, Output::Saturation.apply(x));
         }
     }
 
     /// After a step: the awake cells whose output can no longer change, and whose inputs did
-    /// not change in the step, fall asleep.
+    /// not change in the step, fall asleep; of the others, those that may leave saturation
+    /// in the next step are listed for [`Wavefront::foresee`].
     fn fall_asleep(&mut self) {
         let ln_r = self.factor.to_f64().ln();
         let step = self.steps as u32 - 1;
         let mut kept = 0;
         for slot in 0..self.awake.len() {
             let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
-            let x = self.x[cell];
-            let c = self.target_at(cell, pad);
+            let x = self.xs[slot];
+            let c = self.target_slot(slot, pad);
             let side = if x > T::zero() { T::one() } else { -T::one() };
             if self.hot[cell] != step && x.abs() >= T::one() && side * c >= T::one() {
                 self.since[cell] = self.steps as u32;
                 let key = (x - c).abs().to_f64().ln() - self.steps as f64 * ln_r;
                 self.sleepers = self.sleepers.max(key);
             } else {
+                if self.may_leave(x, c) {
+                    self.leaving.push(cell as u32);
+                }
                 self.awake[kept] = cell as u32;
                 self.pads[kept] = pad as u32;
+                self.xs[kept] = x;
+                self.bs[kept] = self.bs[slot];
                 kept += 1;
             }
         }
         self.awake.truncate(kept);
         self.pads.truncate(kept);
+        self.xs.truncate(kept);
+        self.bs.truncate(kept);
     }
 
     /// A bound on the sleepers' residual at the current step: each relaxes by the factor R a
@@ -420,13 +483,15 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
     /// ([`Wavefront::run_until_stable`] replaces the bound by their exact residual when only
     /// it keeps a run going).
     pub fn step(&mut self) -> f64 {
-        let mut changed = Vec::new();
+        let mut changed = std::mem::take(&mut self.changed);
+        let mut old = std::mem::take(&mut self.old);
         self.foresee();
         if self.unsorted {
             self.sort_awake();
         }
         loop {
-            let old: Vec<T> = self.awake.iter().map(|&c| self.x[c as usize]).collect();
+            old.clear();
+            old.extend_from_slice(&self.xs);
             self.last_awake = self.step_awake(&mut changed);
             // A sleeper read an output that moved: the step is taken again with it awake,
             // so that every cell sees what the dense integrator's would.
@@ -434,6 +499,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
                 break;
             }
         }
+        (self.changed, self.old) = (changed, old);
         self.steps += 1;
         self.fall_asleep();
         self.last_awake.max(self.sleeping_residual())
@@ -460,13 +526,8 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         mut observer: impl FnMut(&Self, f64) -> std::ops::ControlFlow<()>,
     ) -> Result<Report, RunError> {
         let mut residual = f64::INFINITY;
-        let report = |this: &Self, steps, residual, ended: Ended| Report {
-            steps,
-            residual,
-            converged: ended == Ended::Tolerance,
-            ended,
-            time: this.time(),
-            output_changed: None,
+        let report = |this: &Self, steps, residual, ended: Ended| {
+            Report::unwatched(steps, residual, ended, this.time())
         };
         for taken in 1..=stop.max_steps() {
             residual = self.step();
@@ -511,6 +572,10 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
 
     /// The state of every cell now (the sleepers' brought up to date), shaped as the lattice.
     pub fn state(&self) -> ndarray::Array<T, D> {
+        // R^(steps − since) for every `since`, once.
+        let powers: Vec<T> = (0..=self.steps)
+            .map(|k| self.factor.powi(k.min(i32::MAX as usize) as i32))
+            .collect();
         // A new array is in standard order: its cells in turn are the flat cells.
         let mut state = ndarray::Array::from_elem(self.net.dim.clone(), T::zero());
         for (cell, v) in state.iter_mut().enumerate() {
@@ -518,8 +583,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
                 AWAKE => self.x[cell],
                 since => {
                     let c = self.target(cell);
-                    let n = (self.steps - since as usize) as i32;
-                    c + (self.x[cell] - c) * self.factor.powi(n)
+                    c + (self.x[cell] - c) * powers[self.steps - since as usize]
                 }
             };
         }
