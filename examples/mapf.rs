@@ -2,8 +2,8 @@
 //!
 //! ```text
 //! cargo run --release --example mapf -- MAP.map SCEN.scen --agents N --csv OUT.csv \
-//!     [--moves 4|8] [--max-ticks T] [--search lacam|local] [--memory-limit BYTES] [--no-swap] \
-//!     [--gif OUT.gif]
+//!     [--moves 4|8] [--max-ticks T] [--search lacam|local] [--time-limit S] \
+//!     [--refiner lns|lacam] [--memory-limit BYTES] [--no-swap] [--gif OUT.gif]
 //! ```
 //!
 //! Agent k takes row k of the scen file (k < N). One diffusion field per goal comes from the
@@ -13,6 +13,14 @@
 //! `agents N, solved S/N, makespan M, sum of costs C`, with `-` for the makespan and the sum of
 //! costs when not every agent reached its goal; the line before says what ended the run.
 //! stderr ends with the peak memory of the process (on Linux).
+//!
+//! `--time-limit S` makes the search anytime: it keeps its first solution and refines it
+//! until S seconds have passed since the search began (`--refiner lns`, the default:
+//! large-neighbourhood search, groups of agents planned again by space-time A*; or
+//! `--refiner lacam`: LaCAM*, the search continued); `--time-limit 0`, the default, returns
+//! the first solution. Each better plan prints a progress line on stderr
+//! with the elapsed time, its sum of costs and the lower bound; the line before the last says
+//! whether the plan was proved optimal (in the sum of loss) before the time ran out.
 //!
 //! `--memory-limit` (default 2 GiB; `512M`, `4G`, …) bounds what the goals' tables and the
 //! search hold together: a run that would pass it ends and says so, with exit code 1, and
@@ -26,7 +34,7 @@
 mod common;
 
 use clap::Parser;
-use cnn::planning::mapf::{Mapf, MapfConfig, MapfOutcome, MapfPlan, Moves, Search};
+use cnn::planning::mapf::{Mapf, MapfConfig, MapfOutcome, MapfPlan, Moves, Refiner, Search};
 use cnn::planning::{Coord, GridMap, PlanningError, check_scenario_map, read_scenarios};
 use cnn::render;
 use std::path::PathBuf;
@@ -40,7 +48,8 @@ use std::time::{Duration, Instant};
 #[command(
     name = "mapf",
     override_usage = "mapf MAP.map SCEN.scen --agents N [--csv OUT.csv] [--moves 4|8] \
-[--max-ticks T] [--search lacam|local] [--memory-limit BYTES] [--no-swap] [--gif OUT.gif]"
+[--max-ticks T] [--search lacam|local] [--time-limit S] [--refiner lns|lacam] \
+[--memory-limit BYTES] [--no-swap] [--gif OUT.gif]"
 )]
 struct Args {
     /// The map (Moving AI format).
@@ -71,6 +80,13 @@ struct Args {
     /// M, G or T.
     #[arg(long, value_name = "BYTES", value_parser = common::memory_limit, default_value = "2G")]
     memory_limit: cnn::MemoryLimit,
+    /// Seconds to refine the first solution in (LaCAM*); 0 returns the first solution.
+    #[arg(long, value_name = "S", value_parser = seconds, default_value = "0")]
+    time_limit: Duration,
+    /// How the time limit refines the first solution: lns (groups of agents planned again)
+    /// or lacam (LaCAM*, the search continued).
+    #[arg(long, value_name = "R", value_parser = refiner, default_value = "lns")]
+    refiner: Refiner,
     /// PIBT without the swap (agents facing each other in a corridor only push).
     #[arg(long)]
     no_swap: bool,
@@ -81,6 +97,21 @@ fn positive(v: &str) -> Result<usize, String> {
         .ok()
         .filter(|&n| n > 0)
         .ok_or_else(|| format!("takes a positive integer, not {v:?}"))
+}
+
+fn seconds(v: &str) -> Result<Duration, String> {
+    v.parse::<f64>()
+        .ok()
+        .and_then(|s| Duration::try_from_secs_f64(s).ok())
+        .ok_or_else(|| format!("takes a number of seconds, 0 or more, not {v:?}"))
+}
+
+fn refiner(v: &str) -> Result<Refiner, String> {
+    match v {
+        "lns" => Ok(Refiner::Lns),
+        "lacam" => Ok(Refiner::Lacam),
+        other => Err(format!("--refiner is lns or lacam, not {other:?}")),
+    }
 }
 
 fn moves(v: &str) -> Result<Moves, String> {
@@ -163,18 +194,28 @@ fn run(args: &Args) -> Result<bool, String> {
         .with_search(args.search)
         .with_max_ticks(args.max_ticks)
         .with_memory_limit(args.memory_limit)
-        .with_swap(!args.no_swap);
+        .with_swap(!args.no_swap)
+        .with_time_limit(args.time_limit)
+        .with_refiner(args.refiner);
     let mut last = Instant::now();
+    let mut best = None;
     let unit = match args.search {
         Search::Local => "ticks",
         _ => "configurations",
     };
-    let plan = mapf.solve(&config, |done| {
-        if last.elapsed() > Duration::from_secs(1) {
+    let plan = mapf.solve(&config, |p| {
+        let better = p.sum_of_costs.is_some() && p.sum_of_costs != best;
+        if better || last.elapsed() > Duration::from_secs(1) {
             last = Instant::now();
+            best = p.sum_of_costs;
+            let soc = p
+                .sum_of_costs
+                .map_or(String::new(), |c| format!(", sum of costs {c}"));
             eprintln!(
-                "mapf: {done} {unit}, {:.1} s",
-                started.elapsed().as_secs_f64()
+                "mapf: {:.2} s, {} {unit}{soc}, lower bound {}",
+                p.elapsed.as_secs_f64(),
+                p.work,
+                p.lower_bound
             );
         }
     });
@@ -204,6 +245,16 @@ fn run(args: &Args) -> Result<bool, String> {
             }
         ),
         _ => "stopped".to_string(),
+    };
+    let outcome = match (plan.optimal, args.time_limit.is_zero()) {
+        (true, _) => format!("{outcome}, proved optimal in the sum of loss"),
+        (false, false) if plan.outcome == MapfOutcome::Solved => {
+            format!(
+                "{outcome}, refined for {:.1} s",
+                args.time_limit.as_secs_f64()
+            )
+        }
+        _ => outcome,
     };
     println!(
         "{outcome} in {:.3} s; lower bound of the sum of costs {}; {} held at most",

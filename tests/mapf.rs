@@ -200,6 +200,72 @@ fn every_benchmark_instance_is_solved_validly_and_no_worse_than_plain_pibt() {
     eprintln!("plain PIBT did not finish within 2000 ticks on: {peer_failed:?}");
 }
 
+/// `--time-limit` refines the first solution within its time: the CSV replays validly, the
+/// sum of costs is lower than the first solution's, and stderr follows the progress. Bad
+/// values are refused.
+#[test]
+fn a_time_limit_refines_the_plan() {
+    let dir = std::env::temp_dir().join(format!("cnn-mapf-anytime-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (map_path, scen_path) = (
+        data("random-32-32-10.map"),
+        data("random-32-32-10-random-1.scen"),
+    );
+    let (free, _, cols) = read_map(&map_path);
+    let pairs = read_scen(&scen_path, 200);
+    let mut first = None;
+    for (limit, refiner) in [("0", "lns"), ("1", "lns"), ("1", "lacam")] {
+        let csv = dir.join(format!("anytime-{limit}-{refiner}.csv"));
+        let started = std::time::Instant::now();
+        let out = example("mapf")
+            .args([&map_path, &scen_path, "--agents", "200", "--csv"])
+            .arg(&csv)
+            .args(["--time-limit", limit, "--refiner", refiner])
+            .output()
+            .unwrap();
+        let took = started.elapsed().as_secs_f64();
+        assert!(
+            out.status.success(),
+            "{limit} {refiner}: {}",
+            text(&out.stderr)
+        );
+        let (makespan, soc) = check(&std::fs::read_to_string(&csv).unwrap(), &free, cols, &pairs);
+        let stdout = text(&out.stdout);
+        assert_eq!(
+            stdout.lines().last().unwrap(),
+            format!("agents 200, solved 200/200, makespan {makespan}, sum of costs {soc}")
+        );
+        let stderr = text(&out.stderr);
+        assert!(
+            stderr.contains(&format!("sum of costs {soc}, lower bound")),
+            "{limit} {refiner}: {stderr}"
+        );
+        match first {
+            None => first = Some(soc),
+            Some(f) if refiner == "lns" => {
+                assert!(soc < f, "lns: {soc} against the first solution's {f}");
+                assert!(
+                    took >= 1.0,
+                    "lns ended after {took} s, before its time limit"
+                );
+            }
+            Some(f) => assert!(soc <= f, "lacam: {soc} against {f}"),
+        }
+    }
+    for (flag, bad) in [
+        ("--time-limit", "-1"),
+        ("--time-limit", "soon"),
+        ("--refiner", "cbs"),
+    ] {
+        let out = example("mapf")
+            .args([&map_path, &scen_path, "--agents", "5", flag, bad])
+            .output()
+            .unwrap();
+        refused(&out, bad);
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 /// A run that does not bring every agent to its goal exits 1, says what ended it, and gives
 /// no makespan or sum of costs.
 #[test]

@@ -3,11 +3,12 @@
 //! costs by their definition, and errors that name the robot.
 
 use cnn_core::Execution;
-use cnn_planning::mapf::{Mapf, MapfConfig, MapfOutcome, MapfPlan, Moves, Search};
+use cnn_planning::mapf::{Mapf, MapfConfig, MapfOutcome, MapfPlan, Moves, Refiner, Search};
 use cnn_planning::strategy::map_with_free_cells;
 use cnn_planning::{Coord, GridMap, PlanningError};
 use ndarray::Array2;
 use proptest::prelude::*;
+use std::time::Duration;
 
 fn steps(moves: Moves) -> Vec<(isize, isize)> {
     let mut s = vec![(-1, 0), (1, 0), (0, -1), (0, 1)];
@@ -104,6 +105,127 @@ proptest! {
             prop_assert_eq!(plan.solved(), 6);
             prop_assert!(plan.sum_of_costs().unwrap() >= mapf.lower_bound());
             prop_assert_eq!(plan.positions(plan.ticks()).unwrap(), goals);
+        }
+    }
+}
+
+/// The sum of loss of a plan, from its positions: for each tick and robot, 1 unless the
+/// robot is on its goal before and after the tick.
+fn sum_of_loss(plan: &MapfPlan, goals: &[Coord]) -> usize {
+    (1..=plan.ticks())
+        .map(|t| {
+            let (a, b) = (plan.positions(t - 1).unwrap(), plan.positions(t).unwrap());
+            (0..goals.len())
+                .filter(|&k| a[k] != goals[k] || b[k] != goals[k])
+                .count()
+        })
+        .sum()
+}
+
+/// The least sum of loss of any plan, by Dijkstra over the joint configurations (every
+/// combination of waits and 4-moves without a shared cell or a swap): the oracle of LaCAM*.
+fn optimal_loss(map: &GridMap, starts: &[Coord], goals: &[Coord]) -> Option<usize> {
+    let moves = |&(i, j): &Coord| -> Vec<Coord> {
+        [(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)]
+            .into_iter()
+            .map(|(di, dj): (isize, isize)| {
+                ((i as isize + di) as usize, (j as isize + dj) as usize)
+            })
+            .filter(|&c| map.contains(c) && map.is_free(c))
+            .collect()
+    };
+    let successors = |now: &Vec<Coord>| -> Vec<(Vec<Coord>, usize)> {
+        let mut out = vec![Vec::new()];
+        for k in 0..now.len() {
+            out = out
+                .into_iter()
+                .flat_map(|partial: Vec<Coord>| {
+                    moves(&now[k]).into_iter().filter_map(move |c| {
+                        let clash = partial
+                            .iter()
+                            .enumerate()
+                            .any(|(j, &d)| d == c || (d == now[k] && c == now[j]));
+                        (!clash).then(|| [partial.clone(), vec![c]].concat())
+                    })
+                })
+                .collect();
+        }
+        out.into_iter()
+            .map(|next| {
+                let loss = (0..now.len())
+                    .filter(|&k| now[k] != goals[k] || next[k] != goals[k])
+                    .count();
+                (next, loss)
+            })
+            .collect()
+    };
+    pathfinding::prelude::dijkstra(&starts.to_vec(), successors, |c| c == goals).map(|(_, c)| c)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// Given the time, LaCAM* ends by proving its plan optimal in the sum of loss, and the
+    /// plan's loss (recomputed from its positions) is the joint-space Dijkstra's.
+    #[test]
+    fn lacam_star_finds_the_optimal_sum_of_loss(
+        (map, cells) in map_with_free_cells(3..6, 3..6, 0.2, 6),
+    ) {
+        let (starts, goals) = cells.split_at(3);
+        let Ok(mapf) = Mapf::new(&map, starts, goals, Moves::Four, Execution::Serial) else {
+            return Ok(());
+        };
+        let config = MapfConfig::default()
+            .with_time_limit(Duration::from_secs(120))
+            .with_refiner(Refiner::Lacam)
+            .with_max_ticks(60);
+        let plan = mapf.solve(&config, |_| {});
+        let oracle = optimal_loss(&map, starts, goals);
+        if plan.outcome != MapfOutcome::Solved {
+            prop_assert!(oracle.is_none(), "{:?} with an optimum {:?}", plan.outcome, oracle);
+            return Ok(());
+        }
+        check(&plan, &map, starts, Moves::Four);
+        prop_assert!(plan.optimal);
+        prop_assert_eq!(Some(sum_of_loss(&plan, goals)), oracle);
+    }
+
+    /// Refined plans are valid, reach every goal, and cost no more than the first solution;
+    /// the observer hears of every lower sum of costs, ending with the plan's own.
+    #[test]
+    fn refined_plans_are_valid_and_no_worse(
+        (map, cells) in map_with_free_cells(6..14, 6..14, 0.2, 24),
+        lns in any::<bool>(),
+    ) {
+        let (starts, goals) = cells.split_at(12);
+        let Ok(mapf) = Mapf::new(&map, starts, goals, Moves::Four, Execution::Serial) else {
+            return Ok(());
+        };
+        let first = mapf.solve(&MapfConfig::default(), |_| {});
+        if first.outcome != MapfOutcome::Solved {
+            return Ok(());
+        }
+        let refiner = if lns { Refiner::Lns } else { Refiner::Lacam };
+        let config = MapfConfig::default()
+            .with_time_limit(Duration::from_millis(150))
+            .with_refiner(refiner);
+        let mut heard = Vec::new();
+        let plan = mapf.solve(&config, |p| {
+            if let Some(c) = p.sum_of_costs {
+                heard.push(c);
+            }
+        });
+        prop_assert_eq!(plan.outcome, MapfOutcome::Solved);
+        check(&plan, &map, starts, Moves::Four);
+        prop_assert_eq!(plan.positions(plan.ticks()).unwrap(), goals);
+        let soc = plan.sum_of_costs().unwrap();
+        prop_assert!(soc <= first.sum_of_costs().unwrap());
+        prop_assert!(soc >= mapf.lower_bound());
+        if lns {
+            // LNS lowers the sum of costs itself, and says so each time.
+            prop_assert_eq!(heard.first().copied(), first.sum_of_costs());
+            prop_assert_eq!(heard.last(), Some(&soc));
+            prop_assert!(heard.windows(2).all(|w| w[1] < w[0]), "{:?}", heard);
         }
     }
 }

@@ -1,10 +1,19 @@
 //! LaCAM (Okumura, AAAI 2023): a search over configurations that uses PIBT to generate each
-//! successor, so that an instance where the local rule alone would cycle for ever is solved.
+//! successor, so that an instance where the local rule alone would cycle for ever is solved;
+//! and LaCAM* (Okumura, IJCAI 2023), the same search continued after its first solution.
 //!
 //! This is the optional centralised layer of the MAPF planner: it keeps every configuration
 //! it has seen and backtracks over them. The moves themselves still come from the local rule
 //! on the distance fields; the search only constrains which agent goes where first when a
 //! configuration repeats.
+//!
+//! LaCAM* keeps, for every configuration, the cheapest way to it found so far (`g`, in the
+//! sum of loss: an agent costs 1 a tick unless it is on its goal before and after the tick)
+//! and the configurations it leads to. When a successor is one already seen, the costs below
+//! it are lowered where the new edge is cheaper (rewiring). Once a solution is known,
+//! configurations whose cost plus the sum of their agents' distances (`f = g + h`, a lower
+//! bound of every plan through them) is no less than the solution's are dropped. When none is
+//! left, the solution is optimal in the sum of loss.
 
 use super::pibt::Pibt;
 use super::table::{GoalTable, Graph};
@@ -27,6 +36,12 @@ struct Low {
 struct Node {
     config: Vec<u32>,
     parent: Option<usize>,
+    /// The cheapest sum of loss from the starts found so far, and the sum of the agents'
+    /// distances to their goals (a lower bound of the loss still to come).
+    g: u64,
+    h: u64,
+    /// The configurations this one leads to, as they were found.
+    successors: Vec<u32>,
     priorities: Vec<f64>,
     order: Vec<u32>,
     /// The low-level tree in the order it is searched (breadth first): `low[next..]` are
@@ -37,7 +52,13 @@ struct Node {
 }
 
 impl Node {
-    fn new(config: Vec<u32>, parent: Option<usize>, priorities: Vec<f64>, depth: usize) -> Self {
+    fn new(
+        config: Vec<u32>,
+        parent: Option<usize>,
+        (g, h): (u64, u64),
+        priorities: Vec<f64>,
+        depth: usize,
+    ) -> Self {
         let order = order_of(&priorities);
         let root = Low {
             parent: 0,
@@ -48,6 +69,9 @@ impl Node {
         Node {
             config,
             parent,
+            g,
+            h,
+            successors: Vec::new(),
             priorities,
             order,
             low: vec![root],
@@ -63,19 +87,38 @@ impl Node {
 }
 
 /// What a search did: the configurations it kept (and how many of them lie below the depth
-/// limit, so that they may have successors) and the low-level nodes (constraints) it made.
+/// limit, so that they may have successors), the low-level nodes (constraints) it made, and
+/// the solutions it found (each cheaper than the one before).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub(crate) struct Work {
     pub configurations: usize,
     pub below_limit: usize,
     pub constraints: usize,
+    pub solutions: usize,
+}
+
+/// What the search tells its observer: the configurations kept, and the sum of loss of the
+/// best solution so far with the plan's sum of costs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Searched {
+    pub configurations: usize,
+    pub best: Option<(u64, usize)>,
+}
+
+/// When the search stops: at its first solution, or once `deadline` has passed (having found
+/// one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Until {
+    First,
+    Deadline(std::time::Instant),
 }
 
 /// How a search ended.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) enum Found {
-    /// The configurations from the starts to the goals.
-    Solution(Vec<Vec<u32>>),
+    /// The configurations from the starts to the goals, and whether the search proved that no
+    /// plan has a smaller sum of loss (within the depth limit).
+    Solution(Vec<Vec<u32>>, bool),
     /// Every reachable configuration (within the depth limit) was tried.
     Exhausted,
     /// The node budget ran out.
@@ -89,6 +132,47 @@ pub(crate) fn next_priorities(old: &[f64], config: &[u32], goals: &[u32]) -> Vec
         .zip(config.iter().zip(goals))
         .map(|(&p, (&c, &g))| if c == g { p - p.floor() } else { p + 1.0 })
         .collect()
+}
+
+/// The sum of loss of the tick from `from` to `to`: the agents not on their goal before or
+/// after it.
+fn loss(from: &[u32], to: &[u32], goals: &[u32]) -> u64 {
+    from.iter()
+        .zip(to)
+        .zip(goals)
+        .filter(|&((a, b), g)| a != g || b != g)
+        .count() as u64
+}
+
+/// The sum of the agents' distances to their goals.
+fn distances(table: &GoalTable, config: &[u32]) -> u64 {
+    config
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| u64::from(table.dist(k, v)))
+        .sum()
+}
+
+/// The sum of costs of the plan that ends at node `id`: each agent's tick after which it
+/// stays on its goal, read from the end back (`off`, one flag an agent, is scratch).
+fn sum_of_costs(nodes: &[Node], id: usize, goals: &[u32], off: &mut [bool]) -> usize {
+    off.fill(false);
+    let mut left = goals.len();
+    let mut sum = 0;
+    let mut at = Some(id);
+    let mut tick = path_len(nodes, id);
+    while let (Some(i), true) = (at, left > 0) {
+        tick -= 1;
+        for (k, (&v, &g)) in nodes[i].config.iter().zip(goals).enumerate() {
+            if v != g && !off[k] {
+                off[k] = true;
+                left -= 1;
+                sum += tick + 1;
+            }
+        }
+        at = nodes[i].parent;
+    }
+    sum
 }
 
 /// Agents by decreasing priority.
@@ -114,8 +198,15 @@ fn table_bytes(capacity: usize, entry: usize) -> usize {
 }
 
 /// Runs the search from `starts` to `goals` (flat cells). `max_depth` bounds the length of a
-/// solution in ticks; `max_nodes` the configurations kept; `budget` the bytes held. `progress`
-/// is called with the number of configurations every 4 096 of them.
+/// solution in ticks; `max_nodes` the configurations kept; `budget` the bytes held; `until`
+/// when to stop (the first solution is always waited for). `progress` is called every 4 096
+/// configurations and at every better solution.
+///
+/// After the first solution the search goes on as LaCAM* (see the module's docs) until the
+/// deadline, the node budget or the end of the configurations; the best solution found is
+/// returned in each case. Every configuration is then charged 4 bytes more for each of its
+/// successors. Stopping at the first solution, the search is plain LaCAM: it keeps no
+/// successors and rewires nothing.
 ///
 /// A configuration at the depth limit has no successor to keep, so it is a dead end: its
 /// low-level nodes are never made. (They were, once: each visit of such a configuration
@@ -140,17 +231,19 @@ pub(crate) fn search(
     initial_priorities: Vec<f64>,
     (seed, swap): (u64, bool),
     (max_depth, max_nodes): (usize, usize),
+    until: Until,
     budget: &mut MemoryBudget,
-    progress: &mut dyn FnMut(usize),
+    progress: &mut dyn FnMut(Searched),
     work: &mut Work,
 ) -> Result<Found, MemoryExceeded> {
     let n = starts.len();
     // PIBT's buffers, and the scratch of one step: a configuration, its priorities and order,
     // and the constraints of one low-level node.
     budget.charge(
-        Pibt::bytes(graph.vertices(), n) + Node::heap_bytes(n) + 8 * n,
+        Pibt::bytes(graph.vertices(), n) + Node::heap_bytes(n) + 9 * n,
         NODES,
     )?;
+    let mut off = vec![false; n];
     let mut pibt = Pibt::new(graph.vertices(), n, seed, swap);
     let mut nodes: Vec<Node> = Vec::new();
     let mut seen: HashMap<Vec<u32>, usize> = HashMap::new();
@@ -182,21 +275,43 @@ pub(crate) fn search(
         nodes.push(node);
         Ok(id)
     };
-    let root = Node::new(starts.to_vec(), None, initial_priorities, 0);
+    let h0 = distances(table, starts);
+    let root = Node::new(starts.to_vec(), None, (0, h0), initial_priorities, 0);
     add(&mut nodes, &mut seen, budget, root)?;
     budget.reserve_one(&mut open, NODES)?;
     open.push(0);
     work.configurations = 1;
     work.below_limit = usize::from(max_depth > 0);
     work.constraints = 1;
+    // The configuration of the goals once it is found, and the loss of the best solution
+    // reported.
+    let mut goal: Option<usize> = None;
+    let mut best: Option<(u64, usize)> = None;
+    let mut rewire: Vec<usize> = Vec::new();
+    let mut ended = false;
     while let Some(&top) = open.last() {
-        if nodes[top].config == goals {
-            let len = path_len(&nodes, top);
-            budget.charge(
-                len * (size_of_val(starts) + size_of::<Vec<u32>>()),
-                "the plan",
-            )?;
-            return Ok(Found::Solution(path_to(&nodes, top)));
+        if goal.is_none() && nodes[top].config == goals {
+            goal = Some(top);
+        }
+        if let Some(gid) = goal {
+            if best.is_none_or(|(loss, _)| nodes[gid].g < loss) {
+                best = Some((nodes[gid].g, sum_of_costs(&nodes, gid, goals, &mut off)));
+                work.solutions += 1;
+                progress(Searched {
+                    configurations: nodes.len(),
+                    best,
+                });
+            }
+            match until {
+                Until::First => break,
+                Until::Deadline(at) if std::time::Instant::now() >= at => break,
+                Until::Deadline(_) => {}
+            }
+            // No plan through this configuration can be cheaper than the one known.
+            if nodes[top].g + nodes[top].h >= nodes[gid].g {
+                open.pop();
+                continue;
+            }
         }
         let node = &mut nodes[top];
         if node.depth >= max_depth || node.next == node.low.len() {
@@ -243,30 +358,86 @@ pub(crate) fn search(
             continue;
         };
         if let Some(&known) = seen.get(&config) {
+            // Plain LaCAM, stopping at its first solution, needs no costs.
+            if until == Until::First {
+                budget.reserve_one(&mut open, NODES)?;
+                open.push(known);
+                continue;
+            }
+            budget.reserve_one(&mut nodes[top].successors, NODES)?;
+            nodes[top].successors.push(known as u32);
+            // Lower the costs below `top` where the new edge gives a cheaper way; with a
+            // solution known, a configuration made cheaper than it is searched again.
+            rewire.clear();
+            rewire.push(top);
+            let mut k = 0;
+            while k < rewire.len() {
+                let from = rewire[k];
+                k += 1;
+                for s in 0..nodes[from].successors.len() {
+                    let to = nodes[from].successors[s] as usize;
+                    let g = nodes[from].g + loss(&nodes[from].config, &nodes[to].config, goals);
+                    if g < nodes[to].g {
+                        let depth = nodes[from].depth + 1;
+                        let node = &mut nodes[to];
+                        (node.g, node.parent, node.depth) = (g, Some(from), depth);
+                        let f = g + node.h;
+                        budget.reserve_one(&mut rewire, NODES)?;
+                        rewire.push(to);
+                        if goal.is_some_and(|gid| f < nodes[gid].g) {
+                            budget.reserve_one(&mut open, NODES)?;
+                            open.push(to);
+                        }
+                    }
+                }
+            }
             budget.reserve_one(&mut open, NODES)?;
             open.push(known);
             continue;
         }
         if nodes.len() >= max_nodes {
-            return Ok(Found::Budget);
+            ended = true;
+            break;
         }
         let priorities = next_priorities(&node.priorities, &config, goals);
         let depth = node.depth + 1;
+        let g = node.g + loss(&node.config, &config, goals);
+        let h = distances(table, &config);
         let id = add(
             &mut nodes,
             &mut seen,
             budget,
-            Node::new(config, Some(top), priorities, depth),
+            Node::new(config, Some(top), (g, h), priorities, depth),
         )?;
+        if until != Until::First {
+            budget.reserve_one(&mut nodes[top].successors, NODES)?;
+            nodes[top].successors.push(id as u32);
+        }
         work.configurations += 1;
         work.below_limit += usize::from(depth < max_depth);
         budget.reserve_one(&mut open, NODES)?;
         open.push(id);
         if nodes.len().is_multiple_of(4096) {
-            progress(nodes.len());
+            progress(Searched {
+                configurations: nodes.len(),
+                best,
+            });
         }
     }
-    Ok(Found::Exhausted)
+    match goal {
+        Some(gid) => {
+            let len = path_len(&nodes, gid);
+            budget.charge(
+                len * (size_of_val(starts) + size_of::<Vec<u32>>()),
+                "the plan",
+            )?;
+            // Optimal when every configuration that might lead to a cheaper plan was tried.
+            let optimal = open.is_empty() && !ended;
+            Ok(Found::Solution(path_to(&nodes, gid), optimal))
+        }
+        None if ended => Ok(Found::Budget),
+        None => Ok(Found::Exhausted),
+    }
 }
 
 fn path_len(nodes: &[Node], mut id: usize) -> usize {

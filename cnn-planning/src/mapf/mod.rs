@@ -17,6 +17,19 @@
 //! generates, which backtracks when one repeats. It is complete: every solvable instance is
 //! solved, given the node budget. [`Search::Local`] runs the local rule alone, tick by tick.
 //!
+//! With a time limit ([`MapfConfig::time_limit`]) the search is anytime: the first solution
+//! is kept as soon as it is found, and the rest of the time refines it
+//! ([`MapfConfig::refiner`]). [`Refiner::Lns`] (the default) is large-neighbourhood search
+//! (Li et al., IJCAI 2021): a few agents at a time are planned again by space-time A*
+//! against the others' paths, and kept when their sum of costs is lower.
+//! [`Refiner::Lacam`] is LaCAM* (Okumura, IJCAI 2023), the same search continued with
+//! rewiring, which lowers the plan's sum of loss (the ticks in which an agent is not resting
+//! on its goal) and, given the time, proves it optimal ([`MapfPlan::optimal`]): the choice
+//! for small instances. The observer of [`Mapf::solve`] hears of every better plan.
+//!
+//! This module is the one place in the crate that searches: the behaviours of the paper
+//! move their robots on fields alone.
+//!
 //! The rules are the benchmark's: 4-connected unit moves or waits, no two robots in one cell
 //! (vertex conflict), no two robots swapping along an edge (edge conflict). [`Moves::Eight`]
 //! is the paper's 8-connected rule (diagonals may pass between two blocked cells). A robot's
@@ -42,6 +55,7 @@
 //! ```
 
 mod lacam;
+mod lns;
 mod pibt;
 mod table;
 
@@ -52,6 +66,7 @@ use cnn_core::{Execution, MemoryBudget, MemoryExceeded, MemoryLimit};
 use lacam::Found;
 use pibt::Pibt;
 use std::mem::size_of;
+use std::time::{Duration, Instant};
 use table::{GoalTable, Graph, UNREACHABLE};
 
 /// Which moves a robot may make in a tick (besides waiting).
@@ -75,6 +90,19 @@ pub enum Search {
     Local,
 }
 
+/// How a solution is refined in the time that is left ([`MapfConfig::time_limit`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[non_exhaustive]
+pub enum Refiner {
+    /// Large-neighbourhood search: groups of 8 agents, drawn at random or round a late agent,
+    /// planned again by space-time A* and kept when their sum of costs is lower.
+    #[default]
+    Lns,
+    /// LaCAM*: the search goes on with rewiring; eventually optimal in the sum of loss, and
+    /// slow to improve on hundreds of agents.
+    Lacam,
+}
+
 /// Settings of a MAPF run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
@@ -93,6 +121,14 @@ pub struct MapfConfig {
     /// The most bytes the instance's tables and the search hold together (see
     /// [`Mapf::solve`]).
     pub memory: MemoryLimit,
+    /// How long the search may refine its plan, from the start of [`Mapf::solve`]: zero (the
+    /// default) returns the first solution; a longer limit goes on with LaCAM* until it has
+    /// passed. The first solution is always waited for, however long it takes (the node
+    /// budget and the memory limit bound that), so a run may end later than the limit.
+    /// The local rule takes no time limit.
+    pub time_limit: Duration,
+    /// How the time limit refines the first solution.
+    pub refiner: Refiner,
 }
 
 impl Default for MapfConfig {
@@ -104,6 +140,8 @@ impl Default for MapfConfig {
             seed: 0,
             swap: true,
             memory: MemoryLimit::DEFAULT,
+            time_limit: Duration::ZERO,
+            refiner: Refiner::Lns,
         }
     }
 }
@@ -144,6 +182,33 @@ impl MapfConfig {
         self.seed = seed;
         self
     }
+
+    /// With `limit` to refine the plan in (see [`MapfConfig::time_limit`]).
+    pub fn with_time_limit(mut self, limit: Duration) -> Self {
+        self.time_limit = limit;
+        self
+    }
+
+    /// With the refiner `refiner`.
+    pub fn with_refiner(mut self, refiner: Refiner) -> Self {
+        self.refiner = refiner;
+        self
+    }
+}
+
+/// What [`Mapf::solve`] tells its observer, every 4 096 configurations (or 256 ticks of the
+/// local rule) and at every better plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub struct MapfProgress {
+    /// The time since the start of the run.
+    pub elapsed: Duration,
+    /// The configurations the search keeps, or the ticks the local rule has taken.
+    pub work: usize,
+    /// The sum of costs of the best plan so far, once the search has one.
+    pub sum_of_costs: Option<usize>,
+    /// The sum of the robots' shortest-path lengths ([`Mapf::lower_bound`]).
+    pub lower_bound: usize,
 }
 
 /// How a run ended.
@@ -302,7 +367,7 @@ impl Mapf {
     }
 
     /// Plans the robots' moves. `progress` is called now and then with the work done so far
-    /// (ticks of the local rule, or configurations of the search).
+    /// and the best plan's sum of costs (see [`MapfProgress`]).
     ///
     /// Memory: the instance's own [`Mapf::bytes`] and what the run adds stay within
     /// [`MapfConfig::memory`]; past it the run ends as [`MapfOutcome::MemoryLimit`]. The local
@@ -310,7 +375,17 @@ impl Mapf {
     /// configuration, besides its low-level constraints (16 bytes each). Whatever the limit,
     /// a run holds the plan's frame, `16 N + 48` bytes: the starts, the goals and the
     /// priorities.
-    pub fn solve(&self, config: &MapfConfig, mut progress: impl FnMut(usize)) -> MapfPlan {
+    pub fn solve(&self, config: &MapfConfig, mut progress: impl FnMut(&MapfProgress)) -> MapfPlan {
+        let started = Instant::now();
+        let lower_bound = self.lower_bound();
+        let mut tell = |work: usize, sum_of_costs: Option<usize>| {
+            progress(&MapfProgress {
+                elapsed: started.elapsed(),
+                work,
+                sum_of_costs,
+                lower_bound,
+            })
+        };
         let n = self.robots();
         let mut budget = MemoryBudget::new(config.memory.less(self.bytes() as u64));
         let mut work = lacam::Work::default();
@@ -319,10 +394,12 @@ impl Mapf {
         let priorities: Vec<f64> = (0..n)
             .map(|k| (mix(config.seed, k as u64) >> 11) as f64 / (1u64 << 53) as f64)
             .collect();
+        let mut optimal = false;
         let (configs, outcome) = match config.search {
             _ if exceeded.is_some() => (vec![self.starts.clone()], MapfOutcome::MemoryLimit),
             Search::Local => {
-                let (configs, full) = self.local(config, priorities, &mut budget, &mut progress);
+                let (configs, full) =
+                    self.local(config, priorities, &mut budget, &mut |t| tell(t, None));
                 let outcome = match full {
                     Err(e) => {
                         exceeded = Some(e);
@@ -341,11 +418,43 @@ impl Mapf {
                     priorities,
                     (config.seed, config.swap),
                     (config.max_ticks, config.max_nodes),
+                    match (config.time_limit, config.refiner) {
+                        (limit, Refiner::Lacam) if !limit.is_zero() => {
+                            lacam::Until::Deadline(started + limit)
+                        }
+                        _ => lacam::Until::First,
+                    },
                     &mut budget,
-                    &mut progress,
+                    &mut |s| tell(s.configurations, s.best.map(|b| b.1)),
                     &mut work,
                 ) {
-                    Ok(Found::Solution(path)) => (path, MapfOutcome::Solved),
+                    Ok(Found::Solution(path, proved)) => {
+                        optimal = proved;
+                        let refine = config.refiner == Refiner::Lns && !config.time_limit.is_zero();
+                        let path = if refine {
+                            let configurations = work.configurations;
+                            match lns::refine(
+                                &self.graph,
+                                &self.table,
+                                &self.goals,
+                                &path,
+                                (config.seed, started + config.time_limit),
+                                &mut budget,
+                                &mut |sum| tell(configurations, Some(sum)),
+                            ) {
+                                Ok((better, _)) => better,
+                                // The refinement did not fit: the first solution stands, and
+                                // the plan says what filled the limit.
+                                Err(e) => {
+                                    exceeded = Some(e);
+                                    path
+                                }
+                            }
+                        } else {
+                            path
+                        };
+                        (path, MapfOutcome::Solved)
+                    }
                     // Exhausted with no configuration at the limit: every reachable one was
                     // tried, so the tick limit did not decide it.
                     Ok(Found::Exhausted) if work.below_limit == work.configurations => {
@@ -370,6 +479,7 @@ impl Mapf {
             goals: self.goals.iter().map(|&v| self.graph.flat(v)).collect(),
             cols: self.graph.cols,
             outcome,
+            optimal,
             memory: budget.peak() + self.bytes() as u64,
             exceeded,
         }
@@ -437,11 +547,17 @@ pub struct MapfPlan {
     cols: usize,
     /// How the run ended.
     pub outcome: MapfOutcome,
+    /// Whether the search proved the plan optimal in the sum of loss (the ticks in which a
+    /// robot is not resting on its goal; no longer than the sum of costs): LaCAM* ran out of
+    /// configurations that could lead to a cheaper plan within [`MapfConfig::max_ticks`]
+    /// before its time limit.
+    pub optimal: bool,
     /// The most bytes the instance and the run held at once, as charged against
     /// [`MapfConfig::memory`].
     pub memory: u64,
     /// For a run that ended as [`MapfOutcome::MemoryLimit`]: what filled the limit, what it
-    /// held and what more it asked for.
+    /// held and what more it asked for. For a solved run, what kept the refinement of
+    /// [`MapfConfig::time_limit`] from starting (the first solution is then the plan).
     pub exceeded: Option<MemoryExceeded>,
 }
 
@@ -550,6 +666,7 @@ mod tests {
                 vec![0.5; 4],
                 (1, true),
                 (depth, 100_000),
+                lacam::Until::First,
                 &mut MemoryBudget::new(MemoryLimit::DEFAULT),
                 &mut |_| {},
                 &mut work,
