@@ -15,12 +15,13 @@
 //! stderr ends with the peak memory of the process (on Linux).
 //!
 //! `--time-limit S` makes the search anytime: it keeps its first solution and refines it
-//! until S seconds have passed since the search began (`--refiner lns`, the default:
-//! large-neighbourhood search, groups of agents planned again by space-time A*; or
-//! `--refiner lacam`: LaCAM*, the search continued); `--time-limit 0`, the default, returns
-//! the first solution. Each better plan prints a progress line on stderr
-//! with the elapsed time, its sum of costs and the lower bound; the line before the last says
-//! whether the plan was proved optimal (in the sum of loss) before the time ran out.
+//! until S seconds have passed since the run began, the fields' time included, as LaCAM3
+//! counts its limit (`--refiner lns`, the default: large-neighbourhood search, groups of
+//! agents planned again by space-time A*; or `--refiner lacam`: LaCAM*, the search
+//! continued); `--time-limit 0`, the default, returns the first solution. Each better plan
+//! prints a progress line on stderr with the elapsed time, its sum of costs and the lower
+//! bound; the line before the last says whether the plan was proved optimal (in the sum of
+//! loss) before the time ran out.
 //!
 //! `--memory-limit` (default 2 GiB; `512M`, `4G`, …) bounds what the goals' tables and the
 //! search hold together: a run that would pass it ends and says so, with exit code 1, and
@@ -80,7 +81,8 @@ struct Args {
     /// M, G or T.
     #[arg(long, value_name = "BYTES", value_parser = common::memory_limit, default_value = "2G")]
     memory_limit: cnn::MemoryLimit,
-    /// Seconds to refine the first solution in (LaCAM*); 0 returns the first solution.
+    /// The run's time in seconds, the fields' included: what is left after the first
+    /// solution refines it; 0 returns the first solution.
     #[arg(long, value_name = "S", value_parser = seconds, default_value = "0")]
     time_limit: Duration,
     /// How the time limit refines the first solution: lns (groups of agents planned again)
@@ -195,7 +197,7 @@ fn run(args: &Args) -> Result<bool, String> {
         .with_max_ticks(args.max_ticks)
         .with_memory_limit(args.memory_limit)
         .with_swap(!args.no_swap)
-        .with_time_limit(args.time_limit)
+        .with_time_limit(args.time_limit.saturating_sub(started.elapsed()))
         .with_refiner(args.refiner);
     let mut last = Instant::now();
     let mut best = None;

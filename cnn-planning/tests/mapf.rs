@@ -367,9 +367,9 @@ fn bad_instances_name_the_robot() {
     ));
 }
 
-/// The instance proptest found where LaCAM's default budget runs out with seed 0 and no
-/// swap (it needs about 2 million configurations then): another tie-breaking seed solves it
-/// at once, and so does the swap; the budget's end is reported as such, never as a plan.
+/// An instance proptest found, solved with and without the swap and with other seeds; a
+/// node budget smaller than any plan's length (robot 2 is 13 moves from its goal, so every
+/// plan passes 14 configurations) ends as such, never as a plan.
 #[test]
 fn lacam_reports_its_budget_and_solves_with_another_seed() {
     let rows = [
@@ -393,12 +393,16 @@ fn lacam_reports_its_budget_and_solves_with_another_seed() {
     let swapped = mapf.solve(&MapfConfig::default().with_max_ticks(500), |_| {});
     assert_eq!(swapped.outcome, MapfOutcome::Solved);
     check(&swapped, &map, &starts, Moves::Four);
+    assert!(mapf.distance(2, starts[2]).unwrap() >= 13);
     let config = MapfConfig::default().with_max_ticks(500).with_swap(false);
-    let stuck = mapf.solve(&config.with_max_nodes(20_000), |_| {});
+    let stuck = mapf.solve(&config.with_max_nodes(13), |_| {});
     assert_eq!(stuck.outcome, MapfOutcome::NodeBudget);
     assert_eq!(stuck.ticks(), 0);
-    let plan = mapf.solve(&config.with_seed(2), |_| {});
-    assert_eq!(plan.outcome, MapfOutcome::Solved);
-    check(&plan, &map, &starts, Moves::Four);
-    assert_eq!(plan.positions(plan.ticks()).unwrap(), goals);
+    assert_eq!(stuck.sum_of_costs(), None);
+    for seed in [0, 2] {
+        let plan = mapf.solve(&config.with_seed(seed), |_| {});
+        assert_eq!(plan.outcome, MapfOutcome::Solved, "seed {seed}");
+        check(&plan, &map, &starts, Moves::Four);
+        assert_eq!(plan.positions(plan.ticks()).unwrap(), goals);
+    }
 }

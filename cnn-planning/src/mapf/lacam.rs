@@ -7,6 +7,9 @@
 //! on the distance fields; the search only constrains which agent goes where first when a
 //! configuration repeats.
 //!
+//! On one revisit in a thousand (drawn from the seed) the search goes back to the starts
+//! instead, as LaCAM3 does: a restart that leaves a tree of constraints stuck below a cycle.
+//!
 //! LaCAM* keeps, for every configuration, the cheapest way to it found so far (`g`, in the
 //! sum of loss: an agent costs 1 a tick unless it is on its goal before and after the tick)
 //! and the configurations it leads to. When a successor is one already seen, the costs below
@@ -358,6 +361,13 @@ pub(crate) fn search(
             continue;
         };
         if let Some(&known) = seen.get(&config) {
+            // Now and then the search starts again from the starts (LaCAM3 does so on one
+            // revisit in a thousand): a tree of constraints stuck deep below a cycle is left.
+            let known = if mix(seed ^ 0x5eed, calls).is_multiple_of(1000) {
+                0
+            } else {
+                known
+            };
             // Plain LaCAM, stopping at its first solution, needs no costs.
             if until == Until::First {
                 budget.reserve_one(&mut open, NODES)?;

@@ -391,8 +391,17 @@ impl Mapf {
         let mut work = lacam::Work::default();
         // The plan's frame: its goals and the starts, and the priorities.
         let mut exceeded = budget.charge(Self::frame_bytes(n), "the plan").err();
+        // Agents farther from their goals first (as LaCAM3 starts), ties broken by the seed;
+        // every priority below 1, so that the fractional part is a pure tie-breaker.
+        let far = (0..n)
+            .map(|k| self.table.dist(k, self.starts[k]))
+            .max()
+            .unwrap_or(0);
         let priorities: Vec<f64> = (0..n)
-            .map(|k| (mix(config.seed, k as u64) >> 11) as f64 / (1u64 << 53) as f64)
+            .map(|k| {
+                let tie = (mix(config.seed, k as u64) >> 11) as f64 / (1u64 << 53) as f64;
+                (f64::from(self.table.dist(k, self.starts[k])) + tie) / (f64::from(far) + 1.0)
+            })
             .collect();
         let mut optimal = false;
         let (configs, outcome) = match config.search {

@@ -126,7 +126,11 @@ impl Pibt {
             NONE
         };
         if partner != NONE {
-            self.candidates[first..].reverse();
+            // Backing away: the farthest cells first, and among them the free ones (a plain
+            // reversal would put the occupied cells first, and the pair would then push each
+            // other to and fro along the corridor's mouth for ever).
+            self.candidates[first..]
+                .sort_unstable_by_key(|&(d, busy, tie, _)| (std::cmp::Reverse(d), busy, tie));
         }
         let mut k = first;
         while k < self.candidates.len() {
@@ -192,8 +196,11 @@ impl Pibt {
             return NONE;
         }
         for &u in graph.neighbours(v) {
+            // k may have its move already: i must still back away (it is then not pulled).
+            // Skipping such a k left pairs at a corridor's mouth stepping in and out for
+            // ever: 300 agents on warehouse-10-20-10-2-1 ran out of configurations.
             let k = self.occupied_now[u as usize];
-            if k == NONE || k == j || self.next[k as usize] != NONE {
+            if k == NONE || k == j {
                 continue;
             }
             if self.swap_required(k as usize, i, v, best, graph, table)
