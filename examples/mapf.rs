@@ -17,8 +17,8 @@
 //! `--time-limit S` makes the search anytime: it keeps its first solution and refines it
 //! until S seconds have passed since the run began, the fields' time included, as LaCAM3
 //! counts its limit (`--refiner lns`, the default: large-neighbourhood search, groups of
-//! agents planned again by space-time A*; or `--refiner lacam`: LaCAM*, the search
-//! continued); `--time-limit 0`, the default, returns the first solution. Each better plan
+//! agents planned again by SIPP, A* over safe intervals; or `--refiner lacam`: LaCAM*, the
+//! search continued); `--time-limit 0`, the default, returns the first solution. Each better plan
 //! prints a progress line on stderr with the elapsed time, its sum of costs and the lower
 //! bound; the line before the last says whether the plan was proved optimal (in the sum of
 //! loss) before the time ran out.

@@ -71,6 +71,13 @@ fn read_scen(path: &str, n: usize) -> Vec<(Cell, Cell)> {
 /// Replays the CSV: tick 0 at the starts, 4-connected moves or waits onto free cells, no
 /// vertex or edge conflict, everyone on the goal at the end. Returns (makespan, sum of costs).
 fn check(csv: &str, free: &[bool], cols: usize, pairs: &[(Cell, Cell)]) -> (usize, usize) {
+    let (makespan, soc, _) = replay(csv, free, cols, pairs);
+    (makespan, soc)
+}
+
+/// [`check`], with the plan's sum of loss too (for each tick and robot, 1 unless the robot is
+/// on its goal before and after the tick).
+fn replay(csv: &str, free: &[bool], cols: usize, pairs: &[(Cell, Cell)]) -> (usize, usize, usize) {
     let n = pairs.len();
     let mut ticks: Vec<Vec<Option<Cell>>> = Vec::new();
     for line in csv.lines().skip(1) {
@@ -133,7 +140,15 @@ fn check(csv: &str, free: &[bool], cols: usize, pairs: &[(Cell, Cell)]) -> (usiz
     }
     let goals: Vec<Cell> = pairs.iter().map(|p| p.1).collect();
     let (soc, makespan) = pibt::sum_of_costs(&configs, &goals);
-    (makespan, soc)
+    let loss = configs
+        .windows(2)
+        .map(|w| {
+            (0..n)
+                .filter(|&k| w[0][k] != goals[k] || w[1][k] != goals[k])
+                .count()
+        })
+        .sum();
+    (makespan, soc, loss)
 }
 
 /// The instances of the issue, with the plain-PIBT peer beside them.
@@ -229,7 +244,8 @@ fn a_time_limit_refines_the_plan() {
             "{limit} {refiner}: {}",
             text(&out.stderr)
         );
-        let (makespan, soc) = check(&std::fs::read_to_string(&csv).unwrap(), &free, cols, &pairs);
+        let (makespan, soc, loss) =
+            replay(&std::fs::read_to_string(&csv).unwrap(), &free, cols, &pairs);
         let stdout = text(&out.stdout);
         assert_eq!(
             stdout.lines().last().unwrap(),
@@ -240,16 +256,17 @@ fn a_time_limit_refines_the_plan() {
             stderr.contains(&format!("sum of costs {soc}, lower bound")),
             "{limit} {refiner}: {stderr}"
         );
+        // Each refiner lowers what it optimises: LNS the sum of costs, LaCAM* the sum of loss.
         match first {
-            None => first = Some(soc),
-            Some(f) if refiner == "lns" => {
+            None => first = Some((soc, loss)),
+            Some((f, _)) if refiner == "lns" => {
                 assert!(soc < f, "lns: {soc} against the first solution's {f}");
                 assert!(
                     took >= 1.0,
                     "lns ended after {took} s, before its time limit"
                 );
             }
-            Some(f) => assert!(soc <= f, "lacam: {soc} against {f}"),
+            Some((_, f)) => assert!(loss <= f, "lacam: loss {loss} against {f}"),
         }
     }
     for (flag, bad) in [

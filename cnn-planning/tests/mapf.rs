@@ -190,8 +190,9 @@ proptest! {
         prop_assert_eq!(Some(sum_of_loss(&plan, goals)), oracle);
     }
 
-    /// Refined plans are valid, reach every goal, and cost no more than the first solution;
-    /// the observer hears of every lower sum of costs, ending with the plan's own.
+    /// Refined plans are valid, reach every goal, and cost no more than the first solution
+    /// in what their refiner optimises; LNS's observer hears of every lower sum of costs,
+    /// ending with the plan's own.
     #[test]
     fn refined_plans_are_valid_and_no_worse(
         (map, cells) in map_with_free_cells(6..14, 6..14, 0.2, 24),
@@ -219,9 +220,16 @@ proptest! {
         check(&plan, &map, starts, Moves::Four);
         prop_assert_eq!(plan.positions(plan.ticks()).unwrap(), goals);
         let soc = plan.sum_of_costs().unwrap();
-        prop_assert!(soc <= first.sum_of_costs().unwrap());
         prop_assert!(soc >= mapf.lower_bound());
-        if lns {
+        // Each refiner lowers what it optimises: LNS the sum of costs, LaCAM* the sum of
+        // loss (its sum of costs may then rise: a robot on its goal early that steps off
+        // later costs less loss than one that arrives late).
+        prop_assert!(sum_of_loss(&plan, goals) <= sum_of_loss(&first, goals));
+        if !lns {
+            return Ok(());
+        }
+        prop_assert!(soc <= first.sum_of_costs().unwrap());
+        {
             // LNS lowers the sum of costs itself, and says so each time.
             prop_assert_eq!(heard.first().copied(), first.sum_of_costs());
             prop_assert_eq!(heard.last(), Some(&soc));

@@ -1,8 +1,9 @@
 //! Large-neighbourhood search (Li, Chen, Harabor, Stuckey and Koenig, IJCAI 2021): a plan's
 //! sum of costs lowered a few agents at a time. The paths of a small group of agents are
 //! taken out, and each agent of the group is planned again, one after the other, by
-//! space-time A* against the paths of all the others; the new paths are kept when their sum
-//! of costs is lower, else the old ones go back. Groups are drawn at random, or round an
+//! SIPP, A* over the intervals in which each cell is free of the others (Phillips and
+//! Likhachev, ICRA 2011), against the paths of all the others; the new paths are kept when
+//! their sum of costs is lower, else the old ones go back. Groups are drawn at random, or round an
 //! agent that is late (its cost above its distance), with the agents its path meets.
 //!
 //! This is search, as the rest of `mapf` is: the distance tables of the goals' fields are its
@@ -12,34 +13,80 @@ use super::table::{GoalTable, Graph};
 use crate::random::mix;
 use cnn_core::{MemoryBudget, MemoryExceeded};
 use std::cmp::Reverse;
-use std::collections::{BinaryHeap, HashMap, HashSet};
+use std::collections::{BinaryHeap, HashMap};
+use std::hash::{BuildHasherDefault, Hasher};
 use std::mem::size_of;
 use std::time::Instant;
 
 /// The agents replanned together.
 const GROUP: usize = 8;
-/// The most states one agent's space-time A* visits before it gives up.
+/// The most states the search of one agent makes before it gives up.
 const MAX_STATES: usize = 100_000;
 
 const WHAT: &str = "the refinement of the plan";
+
+/// A hasher for the keys here, which are integers already well spread in their low bits
+/// (cells) and high bits (ticks): one multiply, instead of SipHash's rounds, which took a
+/// quarter of the refinement's time. The keys come from the plan, not from outside, so
+/// they need no defence against chosen collisions.
+#[derive(Debug, Default, Clone, Copy)]
+struct KeyHasher(u64);
+
+impl Hasher for KeyHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+
+    fn write_u32(&mut self, x: u32) {
+        self.write_u64(u64::from(x));
+    }
+
+    fn write_u64(&mut self, x: u64) {
+        let x = (self.0 ^ x ^ (x >> 29)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        self.0 = x ^ (x >> 32);
+    }
+
+    fn finish(&self) -> u64 {
+        self.0
+    }
+}
+
+type Fast = BuildHasherDefault<KeyHasher>;
 
 /// The key of cell `v` at tick `t`.
 fn key(t: usize, v: u32) -> u64 {
     (t as u64) << 32 | u64::from(v)
 }
 
+const NONE: u32 = u32::MAX;
+
 /// A plan as each agent's path up to its cost (the tick from which it rests on its goal),
-/// with the cells the paths hold at every tick.
+/// with the ticks at which the paths hold each cell.
 struct Paths<'a> {
     graph: &'a Graph,
     table: &'a GoalTable,
     goals: &'a [u32],
     paths: Vec<Vec<u32>>,
-    /// The agent in each (tick, cell) of its path, the last cell included.
-    held: HashMap<u64, u32>,
-    /// For each vertex that is an agent's goal: that agent (it rests there from the end of
-    /// its path on).
-    goal_of: HashMap<u32, u32>,
+    /// For every vertex, the (tick, agent) of the paths through it, by tick; a path's last
+    /// cell is included.
+    visits: Vec<Vec<(u32, u32)>>,
+    /// For every vertex, the agent whose goal it is (it rests there from the end of its path
+    /// on), or `NONE`.
+    goal_of: Vec<u32>,
+}
+
+/// A state of the search of one agent: a cell, the safe interval `lo..=hi` of ticks in which
+/// it is free (its number `id` among the cell's intervals), the tick the agent arrives, and
+/// the state it came from.
+#[derive(Debug, Clone, Copy)]
+struct State {
+    v: u32,
+    id: u32,
+    hi: usize,
+    t: usize,
+    parent: u32,
 }
 
 impl<'a> Paths<'a> {
@@ -53,13 +100,16 @@ impl<'a> Paths<'a> {
                 configs[..=cost].iter().map(|c| c[k]).collect()
             })
             .collect();
-        let goal_of = goals.iter().zip(0..).map(|(&g, k)| (g, k)).collect();
+        let mut goal_of = vec![NONE; graph.vertices()];
+        for (k, &g) in goals.iter().enumerate() {
+            goal_of[g as usize] = k as u32;
+        }
         let mut paths = Paths {
             graph,
             table,
             goals,
             paths,
-            held: HashMap::new(),
+            visits: vec![Vec::new(); graph.vertices()],
             goal_of,
         };
         for k in 0..goals.len() {
@@ -68,7 +118,7 @@ impl<'a> Paths<'a> {
         paths
     }
 
-    /// The entries the table of held cells takes for `configs`.
+    /// The (tick, cell) entries of the paths of `configs`.
     fn entries(configs: &[Vec<u32>], goals: &[u32]) -> usize {
         (0..goals.len())
             .map(|k| {
@@ -91,76 +141,160 @@ impl<'a> Paths<'a> {
 
     fn hold(&mut self, k: usize) {
         for (t, &v) in self.paths[k].iter().enumerate() {
-            self.held.insert(key(t, v), k as u32);
+            let list = &mut self.visits[v as usize];
+            let i = list.partition_point(|&(s, _)| (s as usize) < t);
+            list.insert(i, (t as u32, k as u32));
         }
     }
 
     fn release(&mut self, k: usize) {
         for (t, &v) in self.paths[k].iter().enumerate() {
-            self.held.remove(&key(t, v));
+            let list = &mut self.visits[v as usize];
+            let i = list.partition_point(|&(s, _)| (s as usize) < t);
+            if let Some(j) = list[i..].iter().position(|&(_, a)| a as usize == k) {
+                list.remove(i + j);
+            }
         }
+    }
+
+    /// The tick from which an agent (other than those taken out) rests on `v` for good.
+    fn rest(&self, v: u32, out: &[bool]) -> Option<usize> {
+        let k = self.goal_of[v as usize];
+        (k != NONE && !out[k as usize]).then(|| self.cost(k as usize))
     }
 
     /// The agent (other than those taken out) in `v` at tick `t`.
     fn occupant(&self, v: u32, t: usize, out: &[bool]) -> Option<usize> {
-        if let Some(&k) = self.held.get(&key(t, v)) {
+        let list = &self.visits[v as usize];
+        let i = list.partition_point(|&(s, _)| (s as usize) < t);
+        if let Some(&(s, k)) = list.get(i)
+            && s as usize == t
+        {
             return Some(k as usize);
         }
-        let &k = self.goal_of.get(&v)?;
-        let k = k as usize;
-        (!out[k] && t >= self.cost(k)).then_some(k)
+        self.rest(v, out)
+            .filter(|&r| t >= r)
+            .map(|_| self.goal_of[v as usize] as usize)
     }
 
-    /// Whether an agent may rest on `goal` from tick `t` on: no other agent passes it later.
-    fn free_from(&self, goal: u32, t: usize, until: usize) -> bool {
-        (t..=until).all(|s| !self.held.contains_key(&key(s, goal)))
+    /// The safe intervals of `v` (maximal runs of ticks in which no other agent holds it)
+    /// that reach `from..=to`, as `(lo, hi, id)`; `hi` is `usize::MAX` for the last one when
+    /// no agent rests on `v`.
+    fn safe(
+        &self,
+        v: u32,
+        from: usize,
+        to: usize,
+        out: &[bool],
+        into: &mut Vec<(usize, usize, u32)>,
+    ) {
+        into.clear();
+        let list = &self.visits[v as usize];
+        // Held for good from `rest` on.
+        let rest = self.rest(v, out).unwrap_or(usize::MAX);
+        let mut i = list.partition_point(|&(s, _)| (s as usize) < from);
+        // The interval that holds `from` (or the first after it) begins after visit i - 1.
+        let mut lo = if i == 0 {
+            0
+        } else {
+            list[i - 1].0 as usize + 1
+        };
+        while lo <= to && lo < rest {
+            // It ends before the next visit, or before the rest.
+            let stop = list
+                .get(i)
+                .map_or(usize::MAX, |&(s, _)| s as usize)
+                .min(rest);
+            if stop > lo {
+                let hi = if stop == usize::MAX { stop } else { stop - 1 };
+                if hi >= from {
+                    into.push((lo, hi, i as u32));
+                }
+            }
+            if i >= list.len() || stop == rest {
+                break;
+            }
+            lo = list[i].0 as usize + 1;
+            i += 1;
+        }
     }
 
-    /// The cheapest path of agent `k` against the others' (space-time A* on its goal's
-    /// distances), or `None` when none arrives within `limit` ticks or `MAX_STATES` states.
-    fn plan(&self, k: usize, out: &[bool], until: usize, limit: usize) -> Option<Vec<u32>> {
+    /// The cheapest path of agent `k` against the others' that costs at most `bound`, or
+    /// `None` when none does (or the search passes `MAX_STATES` states): SIPP, A* over the
+    /// cells' safe intervals (Phillips and Likhachev, 2011) on the agent's goal distances.
+    /// The agent must reach its goal in the goal's last interval, so that it can rest there.
+    fn plan(&self, k: usize, out: &[bool], bound: usize) -> Option<Vec<u32>> {
         let (start, goal) = (self.paths[k][0], self.goals[k]);
-        // States: (cell, tick, parent).
-        let mut states: Vec<(u32, u32, u32)> = vec![(start, 0, u32::MAX)];
-        let mut seen: HashSet<u64> = HashSet::new();
-        let mut open = BinaryHeap::new();
         let h = |v: u32| self.table.dist(k, v) as usize;
+        let mut segments = Vec::new();
+        self.safe(start, 0, 0, out, &mut segments);
+        let &(_, hi, id) = segments.first()?;
+        let mut states = vec![State {
+            v: start,
+            id,
+            hi,
+            t: 0,
+            parent: NONE,
+        }];
+        let mut best: HashMap<u64, usize, Fast> = HashMap::default();
+        best.insert(key(id as usize, start), 0);
+        let mut open = BinaryHeap::new();
         open.push(Reverse((h(start), Reverse(0usize), 0u32)));
-        seen.insert(key(0, start));
-        while let Some(Reverse((_, Reverse(t), id))) = open.pop() {
-            let (v, _, _) = states[id as usize];
-            if v == goal && self.free_from(goal, t, until) {
+        while let Some(Reverse((_, Reverse(t), at))) = open.pop() {
+            let s = states[at as usize];
+            if best.get(&key(s.id as usize, s.v)).is_some_and(|&b| b < t) {
+                continue;
+            }
+            if s.v == goal && s.hi == usize::MAX {
                 let mut path = vec![0; t + 1];
-                let mut at = id;
-                while at != u32::MAX {
-                    let (v, t, parent) = states[at as usize];
-                    path[t as usize] = v;
-                    at = parent;
+                let mut at = at;
+                let mut end = t + 1;
+                while at != NONE {
+                    let s = states[at as usize];
+                    path[s.t..end].fill(s.v);
+                    end = s.t;
+                    at = s.parent;
                 }
                 return Some(path);
             }
-            if t >= limit || states.len() >= MAX_STATES {
-                continue;
+            if states.len() >= MAX_STATES {
+                return None;
             }
-            for &u in self.graph.neighbours(v).iter().chain(std::iter::once(&v)) {
-                let next = t + 1;
-                if self.occupant(u, next, out).is_some() || !seen.insert(key(next, u)) {
-                    continue;
+            // Leave v at a tick in t..=hi, so arrive next door in t + 1..=hi + 1.
+            let last = s.hi.saturating_add(1);
+            for &u in self.graph.neighbours(s.v) {
+                self.safe(u, t + 1, last, out, &mut segments);
+                for &(lo, hi, id) in &segments {
+                    let mut arrive = lo.max(t + 1);
+                    // No swap: the agent leaving u for v as we leave v for u.
+                    while arrive <= hi.min(last)
+                        && self
+                            .occupant(u, arrive - 1, out)
+                            .is_some_and(|x| self.at(x, arrive) == s.v)
+                    {
+                        arrive += 1;
+                    }
+                    if arrive > hi.min(last) || arrive + h(u) > bound {
+                        continue;
+                    }
+                    let slot = best.entry(key(id as usize, u)).or_insert(usize::MAX);
+                    if *slot <= arrive {
+                        continue;
+                    }
+                    *slot = arrive;
+                    states.push(State {
+                        v: u,
+                        id,
+                        hi,
+                        t: arrive,
+                        parent: at,
+                    });
+                    open.push(Reverse((
+                        arrive + h(u),
+                        Reverse(arrive),
+                        (states.len() - 1) as u32,
+                    )));
                 }
-                // No swap along the edge: the agent in u now must not be moving into v.
-                if u != v
-                    && self
-                        .occupant(u, t, out)
-                        .is_some_and(|b| self.at(b, next) == v)
-                {
-                    continue;
-                }
-                states.push((u, next as u32, id));
-                open.push(Reverse((
-                    next + h(u),
-                    Reverse(next),
-                    (states.len() - 1) as u32,
-                )));
             }
         }
         None
@@ -171,8 +305,9 @@ impl<'a> Paths<'a> {
 /// `deadline`, and returns the plan as configurations again, with the number of groups whose
 /// new paths were kept. `progress` hears of every lower sum of costs.
 ///
-/// Memory: the table of held cells, about 17 bytes a tick of every agent's path, and one A*
-/// search's states are charged to `budget` first.
+/// Memory: the visits of the cells, 8 bytes a tick of every agent's path (twice, for the
+/// lists' growth) and 28 bytes a cell, and one search's states are charged to `budget`
+/// first.
 ///
 /// # Errors
 /// [`MemoryExceeded`] when they would not fit; the plan is then left as it was.
@@ -187,11 +322,13 @@ pub(crate) fn refine(
 ) -> Result<(Vec<Vec<u32>>, usize), MemoryExceeded> {
     let n = goals.len();
     let entries = Paths::entries(configs, goals);
-    // The held cells (a hash table's entry and control byte, at most 8/7 full, doubled as it
-    // grows), the paths, and one search's states, seen set and heap.
-    let bytes = 2 * entries * (size_of::<(u64, u32)>() + 1) * 8 / 7
+    // The visits (doubled for the lists' growth) and the lists themselves, the goals of the
+    // cells, the paths, and one search's states, best arrivals (a hash table's entry and
+    // control byte, at most 8/7 full, doubled as it grows) and heap.
+    let bytes = 2 * entries * size_of::<(u32, u32)>()
+        + graph.vertices() * (size_of::<Vec<(u32, u32)>>() + size_of::<u32>())
         + entries * size_of::<u32>()
-        + MAX_STATES * (size_of::<(u32, u32, u32)>() + 2 * (size_of::<u64>() + 1) + 24);
+        + MAX_STATES * (size_of::<State>() + 2 * (size_of::<(u64, usize)>() + 1) * 8 / 7 + 24);
     budget.charge(bytes, WHAT)?;
     let mut paths = Paths::new(graph, table, goals, configs);
     let mut out = vec![false; n];
@@ -238,15 +375,21 @@ pub(crate) fn refine(
         let mut after = 0;
         let mut planned = Vec::with_capacity(order.len());
         let mut ok = true;
+        // The least the agents still to plan can cost: their distances.
+        let mut rest: usize = order
+            .iter()
+            .map(|&k| table.dist(k, paths.paths[k][0]) as usize)
+            .sum();
         for &k in &order {
-            let until = (0..n)
-                .filter(|&j| !out[j])
-                .map(|j| paths.cost(j))
-                .max()
-                .unwrap_or(0);
-            let limit = until + table.dist(k, paths.paths[k][0]) as usize + 64;
-            match paths.plan(k, &out, until, limit) {
-                Some(path) if after + path.len() - 1 < before => {
+            let least = table.dist(k, paths.paths[k][0]) as usize;
+            rest -= least;
+            // The group must cost less than before: k at most what the others leave.
+            let Some(bound) = before.checked_sub(after + rest + 1) else {
+                ok = false;
+                break;
+            };
+            match paths.plan(k, &out, bound) {
+                Some(path) => {
                     after += path.len() - 1;
                     paths.paths[k] = path;
                     paths.hold(k);

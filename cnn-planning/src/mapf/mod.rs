@@ -20,8 +20,9 @@
 //! With a time limit ([`MapfConfig::time_limit`]) the search is anytime: the first solution
 //! is kept as soon as it is found, and the rest of the time refines it
 //! ([`MapfConfig::refiner`]). [`Refiner::Lns`] (the default) is large-neighbourhood search
-//! (Li et al., IJCAI 2021): a few agents at a time are planned again by space-time A*
-//! against the others' paths, and kept when their sum of costs is lower.
+//! (Li et al., IJCAI 2021): a few agents at a time are planned again by SIPP (A* over the
+//! intervals in which each cell is free) against the others' paths, and kept when their sum
+//! of costs is lower.
 //! [`Refiner::Lacam`] is LaCAM* (Okumura, IJCAI 2023), the same search continued with
 //! rewiring, which lowers the plan's sum of loss (the ticks in which an agent is not resting
 //! on its goal) and, given the time, proves it optimal ([`MapfPlan::optimal`]): the choice
@@ -95,11 +96,14 @@ pub enum Search {
 #[non_exhaustive]
 pub enum Refiner {
     /// Large-neighbourhood search: groups of 8 agents, drawn at random or round a late agent,
-    /// planned again by space-time A* and kept when their sum of costs is lower.
+    /// planned again by SIPP (A* over safe intervals) and kept when their sum of costs is
+    /// lower.
     #[default]
     Lns,
     /// LaCAM*: the search goes on with rewiring; eventually optimal in the sum of loss, and
-    /// slow to improve on hundreds of agents.
+    /// slow to improve on hundreds of agents. It lowers the sum of loss, and the sum of
+    /// costs may rise with it (a robot that reaches its goal early and steps off it later
+    /// costs less loss than one that arrives late).
     Lacam,
 }
 
