@@ -18,8 +18,10 @@ use std::hash::{BuildHasherDefault, Hasher};
 use std::mem::size_of;
 use std::time::Instant;
 
-/// The agents replanned together.
-const GROUP: usize = 8;
+/// The agents replanned together: 16 did better than 4, 8 or 32 after 10 s on most maps of
+/// `benches/lacam3.py` (larger groups find the improvements that need several agents to
+/// move aside at once; smaller ones cost less each).
+const GROUP: usize = 16;
 /// The most states the search of one agent makes before it gives up.
 const MAX_STATES: usize = 100_000;
 

@@ -95,7 +95,7 @@ pub enum Search {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 #[non_exhaustive]
 pub enum Refiner {
-    /// Large-neighbourhood search: groups of 8 agents, drawn at random or round a late agent,
+    /// Large-neighbourhood search: groups of 16 agents, drawn at random or round a late agent,
     /// planned again by SIPP (A* over safe intervals) and kept when their sum of costs is
     /// lower.
     #[default]
