@@ -178,7 +178,9 @@ proptest! {
         let config = MapfConfig::default()
             .with_time_limit(Duration::from_secs(120))
             .with_refiner(Refiner::Lacam)
-            .with_max_ticks(60);
+            // Deeper than any path of configurations (3 robots on at most 36 cells): the
+            // depth limit never cuts the search, so an empty open list is a proof.
+            .with_max_ticks(50_000);
         let plan = mapf.solve(&config, |_| {});
         let oracle = optimal_loss(&map, starts, goals);
         if plan.outcome != MapfOutcome::Solved {

@@ -292,6 +292,8 @@ pub(crate) fn search(
     let mut best: Option<(u64, usize)> = None;
     let mut rewire: Vec<usize> = Vec::new();
     let mut ended = false;
+    // Whether the depth limit cut the search, so that an empty open list proves nothing.
+    let mut cut = false;
     while let Some(&top) = open.last() {
         if goal.is_none() && nodes[top].config == goals {
             goal = Some(top);
@@ -317,6 +319,9 @@ pub(crate) fn search(
             }
         }
         let node = &mut nodes[top];
+        // A configuration left unexpanded at the depth limit may have led to a cheaper plan
+        // (within the limit, had a rewiring made it shallower): the proof is lost.
+        cut |= node.depth >= max_depth && node.next < node.low.len();
         if node.depth >= max_depth || node.next == node.low.len() {
             budget.release(node.low.capacity() * size_of::<Low>());
             node.low = Vec::new();
@@ -363,7 +368,7 @@ pub(crate) fn search(
         if let Some(&known) = seen.get(&config) {
             // Now and then the search starts again from the starts (LaCAM3 does so on one
             // revisit in a thousand): a tree of constraints stuck deep below a cycle is left.
-            let known = if mix(seed ^ 0x5eed, calls).is_multiple_of(1000) {
+            let next = if mix(seed ^ 0x5eed, calls).is_multiple_of(1000) {
                 0
             } else {
                 known
@@ -371,11 +376,13 @@ pub(crate) fn search(
             // Plain LaCAM, stopping at its first solution, needs no costs.
             if until == Until::First {
                 budget.reserve_one(&mut open, NODES)?;
-                open.push(known);
+                open.push(next);
                 continue;
             }
-            budget.reserve_one(&mut nodes[top].successors, NODES)?;
-            nodes[top].successors.push(known as u32);
+            if !nodes[top].successors.contains(&(known as u32)) {
+                budget.reserve_one(&mut nodes[top].successors, NODES)?;
+                nodes[top].successors.push(known as u32);
+            }
             // Lower the costs below `top` where the new edge gives a cheaper way; with a
             // solution known, a configuration made cheaper than it is searched again.
             rewire.clear();
@@ -387,8 +394,11 @@ pub(crate) fn search(
                 for s in 0..nodes[from].successors.len() {
                     let to = nodes[from].successors[s] as usize;
                     let g = nodes[from].g + loss(&nodes[from].config, &nodes[to].config, goals);
-                    if g < nodes[to].g {
-                        let depth = nodes[from].depth + 1;
+                    let depth = nodes[from].depth + 1;
+                    if g < nodes[to].g && depth > max_depth {
+                        // A cheaper way, but too long: the proof of optimality is lost.
+                        cut = true;
+                    } else if g < nodes[to].g {
                         let node = &mut nodes[to];
                         (node.g, node.parent, node.depth) = (g, Some(from), depth);
                         let f = g + node.h;
@@ -402,7 +412,7 @@ pub(crate) fn search(
                 }
             }
             budget.reserve_one(&mut open, NODES)?;
-            open.push(known);
+            open.push(next);
             continue;
         }
         if nodes.len() >= max_nodes {
@@ -441,8 +451,17 @@ pub(crate) fn search(
                 len * (size_of_val(starts) + size_of::<Vec<u32>>()),
                 "the plan",
             )?;
+            // A last improvement, by a rewiring just before the open list ran out.
+            if best.is_none_or(|(loss, _)| nodes[gid].g < loss) {
+                best = Some((nodes[gid].g, sum_of_costs(&nodes, gid, goals, &mut off)));
+                work.solutions += 1;
+                progress(Searched {
+                    configurations: nodes.len(),
+                    best,
+                });
+            }
             // Optimal when every configuration that might lead to a cheaper plan was tried.
-            let optimal = open.is_empty() && !ended;
+            let optimal = open.is_empty() && !ended && !cut;
             Ok(Found::Solution(path_to(&nodes, gid), optimal))
         }
         None if ended => Ok(Found::Budget),

@@ -259,9 +259,6 @@ impl<'a> Paths<'a> {
                 }
                 return Some(path);
             }
-            if states.len() >= MAX_STATES {
-                return None;
-            }
             // Leave v at a tick in t..=hi, so arrive next door in t + 1..=hi + 1.
             let last = s.hi.saturating_add(1);
             for &u in self.graph.neighbours(s.v) {
@@ -284,6 +281,9 @@ impl<'a> Paths<'a> {
                         continue;
                     }
                     *slot = arrive;
+                    if states.len() >= MAX_STATES {
+                        return None;
+                    }
                     states.push(State {
                         v: u,
                         id,
@@ -326,11 +326,13 @@ pub(crate) fn refine(
     let entries = Paths::entries(configs, goals);
     // The visits (doubled for the lists' growth) and the lists themselves, the goals of the
     // cells, the paths, and one search's states, best arrivals (a hash table's entry and
-    // control byte, at most 8/7 full, doubled as it grows) and heap.
+    // control byte, at most 8/7 full, doubled as it grows) and heap, doubled again for the
+    // growth of the lists; and the old paths of a group, kept while it is planned.
     let bytes = 2 * entries * size_of::<(u32, u32)>()
         + graph.vertices() * (size_of::<Vec<(u32, u32)>>() + size_of::<u32>())
         + entries * size_of::<u32>()
-        + MAX_STATES * (size_of::<State>() + 2 * (size_of::<(u64, usize)>() + 1) * 8 / 7 + 24);
+        + 2 * MAX_STATES * (size_of::<State>() + 2 * (size_of::<(u64, usize)>() + 1) * 8 / 7 + 24)
+        + GROUP * configs.len() * size_of::<u32>();
     budget.charge(bytes, WHAT)?;
     let mut paths = Paths::new(graph, table, goals, configs);
     let mut out = vec![false; n];

@@ -423,6 +423,7 @@ impl Mapf {
                 (configs, outcome)
             }
             Search::Lacam => {
+                let before = budget.used();
                 match lacam::search(
                     &self.graph,
                     &self.table,
@@ -443,7 +444,13 @@ impl Mapf {
                 ) {
                     Ok(Found::Solution(path, proved)) => {
                         optimal = proved;
-                        let refine = config.refiner == Refiner::Lns && !config.time_limit.is_zero();
+                        // The search's configurations are gone: only the plan stays charged.
+                        let plan = (path.len() * (4 * n + size_of::<Vec<u32>>())) as u64;
+                        let held = budget.used().saturating_sub(before + plan);
+                        budget.release(held as usize);
+                        let refine = config.refiner == Refiner::Lns
+                            && !config.time_limit.is_zero()
+                            && Instant::now() < started + config.time_limit;
                         let path = if refine {
                             let configurations = work.configurations;
                             match lns::refine(
@@ -562,8 +569,9 @@ pub struct MapfPlan {
     pub outcome: MapfOutcome,
     /// Whether the search proved the plan optimal in the sum of loss (the ticks in which a
     /// robot is not resting on its goal; no longer than the sum of costs): LaCAM* ran out of
-    /// configurations that could lead to a cheaper plan within [`MapfConfig::max_ticks`]
-    /// before its time limit.
+    /// configurations that could lead to a cheaper plan before its time limit, and
+    /// [`MapfConfig::max_ticks`] never cut its search short (no configuration was left at the
+    /// depth limit, and no cheaper way was refused for its length).
     pub optimal: bool,
     /// The most bytes the instance and the run held at once, as charged against
     /// [`MapfConfig::memory`].
