@@ -178,6 +178,27 @@ fn sum_of_costs(nodes: &[Node], id: usize, goals: &[u32], off: &mut [bool]) -> u
     sum
 }
 
+/// Reports the solution at node `gid` to `progress` when it is cheaper than `best`, the best
+/// so far (its sum of loss and sum of costs), and makes it the best.
+fn improved(
+    nodes: &[Node],
+    gid: usize,
+    goals: &[u32],
+    off: &mut [bool],
+    best: &mut Option<(u64, usize)>,
+    work: &mut Work,
+    progress: &mut dyn FnMut(Searched),
+) {
+    if best.is_none_or(|(loss, _)| nodes[gid].g < loss) {
+        *best = Some((nodes[gid].g, sum_of_costs(nodes, gid, goals, off)));
+        work.solutions += 1;
+        progress(Searched {
+            configurations: nodes.len(),
+            best: *best,
+        });
+    }
+}
+
 /// Agents by decreasing priority.
 pub(crate) fn order_of(priorities: &[f64]) -> Vec<u32> {
     let mut order: Vec<u32> = (0..priorities.len() as u32).collect();
@@ -299,14 +320,7 @@ pub(crate) fn search(
             goal = Some(top);
         }
         if let Some(gid) = goal {
-            if best.is_none_or(|(loss, _)| nodes[gid].g < loss) {
-                best = Some((nodes[gid].g, sum_of_costs(&nodes, gid, goals, &mut off)));
-                work.solutions += 1;
-                progress(Searched {
-                    configurations: nodes.len(),
-                    best,
-                });
-            }
+            improved(&nodes, gid, goals, &mut off, &mut best, work, progress);
             match until {
                 Until::First => break,
                 Until::Deadline(at) if std::time::Instant::now() >= at => break,
@@ -452,14 +466,7 @@ pub(crate) fn search(
                 "the plan",
             )?;
             // A last improvement, by a rewiring just before the open list ran out.
-            if best.is_none_or(|(loss, _)| nodes[gid].g < loss) {
-                best = Some((nodes[gid].g, sum_of_costs(&nodes, gid, goals, &mut off)));
-                work.solutions += 1;
-                progress(Searched {
-                    configurations: nodes.len(),
-                    best,
-                });
-            }
+            improved(&nodes, gid, goals, &mut off, &mut best, work, progress);
             // Optimal when every configuration that might lead to a cheaper plan was tried.
             let optimal = open.is_empty() && !ended && !cut;
             Ok(Found::Solution(path_to(&nodes, gid), optimal))
