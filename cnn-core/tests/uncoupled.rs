@@ -13,7 +13,7 @@ use proptest::prelude::*;
 use std::ops::ControlFlow;
 
 mod common;
-use common::network;
+use common::{assert_unsupported as unsupported, network};
 
 /// EDGE (CANDY's edge detector): a centre weight of 1, a Laplacian control and bias −1.
 fn edge() -> (CloningTemplate<f64>, CloningTemplate<f64>, f64) {
@@ -130,20 +130,25 @@ fn serial_and_parallel_runs_are_equal_bit_for_bit() {
     );
 }
 
-/// EDGE on discs: the dense run's outputs and its closed-form solution, every cell asleep.
-#[test]
-fn edge_marks_the_edges_of_the_discs_as_the_dense_run_does() {
+/// EDGE on input `u` from x(0) = 0, with a zero boundary.
+fn edge_from_zero(u: &Array2<f64>) -> cnn_core::Network<f64, ndarray::Ix2> {
     let (a, b, z) = edge();
-    let u = discs(96);
-    let net = network(
+    network(
         &a,
         &b,
         z,
-        &u,
+        u,
         Array2::zeros(u.raw_dim()),
         Boundary::Fixed(0.0),
         Output::Saturation,
-    );
+    )
+}
+
+/// EDGE on discs: the dense run's outputs and its closed-form solution, every cell asleep.
+#[test]
+fn edge_marks_the_edges_of_the_discs_as_the_dense_run_does() {
+    let u = discs(96);
+    let net = edge_from_zero(&u);
     let stop = Stop::new(1e-4, 10_000).unwrap();
     let mut dense = net.clone().continuous(Integrator::Rk4, 0.1).unwrap();
     let d = dense.run_until_stable(&stop).unwrap();
@@ -172,17 +177,8 @@ fn edge_marks_the_edges_of_the_discs_as_the_dense_run_does() {
 /// dense run's states at that step.
 #[test]
 fn a_set_time_the_step_limit_and_the_observer_end_runs_where_they_say() {
-    let (a, b, z) = edge();
     let u = discs(40);
-    let net = network(
-        &a,
-        &b,
-        z,
-        &u,
-        Array2::zeros(u.raw_dim()),
-        Boundary::Fixed(0.0),
-        Output::Saturation,
-    );
+    let net = edge_from_zero(&u);
     let dense_at = |steps: usize| {
         let mut dense = net.clone().continuous(Integrator::Rk4, 0.1).unwrap();
         dense.run_for(steps, |_, _| {}).unwrap();
@@ -226,13 +222,6 @@ fn a_set_time_the_step_limit_and_the_observer_end_runs_where_they_say() {
 fn networks_it_does_not_cover_are_refused_by_name() {
     let (a, b, z) = edge();
     let u = Array2::from_elem((4, 4), -1.0);
-    let unsupported = |r: Result<_, CoreError>, reason: &str| match r {
-        Err(e @ CoreError::Unsupported { .. }) => {
-            assert!(e.to_string().contains(reason), "{e}")
-        }
-        Err(e) => panic!("expected Unsupported, got {e}"),
-        Ok(_) => panic!("expected Unsupported"),
-    };
     let net = |a: &CloningTemplate<f64>, output| {
         network(a, &b, z, &u, u.clone(), Boundary::Fixed(0.0), output)
     };

@@ -11,7 +11,7 @@ use ndarray::Array2;
 use proptest::prelude::*;
 
 mod common;
-use common::network;
+use common::{assert_unsupported as unsupported, network};
 
 /// HOLE (Chua and Yang's hole filler): everything black at the start, white spreading in
 /// from a white edge through the white of the input.
@@ -126,13 +126,6 @@ fn hole_fills_holes_waking_only_its_front() {
 fn networks_it_does_not_cover_are_refused_by_name() {
     let (a, b, z) = hole();
     let u = Array2::from_elem((4, 4), -1.0);
-    let unsupported = |r: Result<_, CoreError>, reason: &str| match r {
-        Err(e @ CoreError::Unsupported { .. }) => {
-            assert!(e.to_string().contains(reason), "{e}")
-        }
-        Err(e) => panic!("expected Unsupported, got {e}"),
-        Ok(_) => panic!("expected Unsupported"),
-    };
     let net = network(
         &a,
         &b,

@@ -16,12 +16,13 @@
 //! rest for good. So most cells of a binary image cost a few steps, whatever the run's length.
 
 use super::integrate::Rk4;
+use super::wavefront::{powers, relaxation};
 use super::{Integrator, Network};
 use crate::cell::{Real, real};
 use crate::error::{CoreError, RunError};
 use crate::execution::{Execution, max_residual};
 use crate::kernel::TapWeight;
-use crate::output::{Output, saturate};
+use crate::output::saturate;
 use crate::run::{Ended, Report, Stop};
 use ndarray::Dimension;
 use std::ops::ControlFlow;
@@ -186,10 +187,8 @@ impl<T: Real, D: Dimension> Network<T, D> {
             what: "the uncoupled integrator",
             reason,
         };
-        let factor = match integrator {
-            Integrator::Euler => 1.0 - dt,
-            Integrator::Rk4 => 1.0 - dt + dt * dt / 2.0 - dt * dt * dt / 6.0 + dt.powi(4) / 24.0,
-            _ => return Err(unsupported("it steps with Euler or RK4")),
+        let Some(factor) = relaxation(integrator, dt) else {
+            return Err(unsupported("it steps with Euler or RK4"));
         };
         let most = if integrator == Integrator::Euler {
             dt < 1.0
@@ -199,17 +198,9 @@ impl<T: Real, D: Dimension> Network<T, D> {
         if !(dt.is_finite() && dt > 0.0 && most) {
             return Err(CoreError::InvalidTimeStep { dt });
         }
+        self.check_one_linear_layer(unsupported)?;
         let mut net = self;
-        let layer = match net.layers.as_mut_slice() {
-            [layer] => layer,
-            _ => return Err(unsupported("it steps one layer")),
-        };
-        if layer.nonlinear || !net.delays.is_empty() || !net.state_halos.is_empty() {
-            return Err(unsupported("it steps linear templates"));
-        }
-        if layer.output != Output::Saturation {
-            return Err(unsupported("it reads the standard saturation"));
-        }
+        let layer = &mut net.layers[0];
         let weight = match layer.links.as_slice() {
             [] => T::zero(),
             [link] if link.from == 0 && link.pointwise() => match link.kernel.weights.as_slice() {
@@ -531,10 +522,7 @@ impl<T: Real, D: Dimension> Uncoupled<T, D> {
 
     /// The state of every cell now (the sleepers' brought up to date), shaped as the lattice.
     pub fn state(&self) -> ndarray::Array<T, D> {
-        // R^(steps − since) for every `since`, once.
-        let powers: Vec<T> = (0..=self.steps)
-            .map(|k| self.kernel.factor.powi(k.min(i32::MAX as usize) as i32))
-            .collect();
+        let powers = powers(self.kernel.factor, self.steps);
         let mut state = ndarray::Array::from_elem(self.dim.clone(), T::zero());
         // A new array is in standard order: its cells in turn are the flat cells.
         for (c, v) in state.iter_mut().enumerate() {

@@ -23,6 +23,47 @@ use crate::output::Output;
 use crate::run::{Ended, Report, Stop};
 use ndarray::Dimension;
 
+/// The factor `R` by which one step of `integrator` at `dt` multiplies `x − c` in
+/// `x' = −x + c` (a saturated cell whose inputs hold), so that `x_n − c = R^n·(x_0 − c)`:
+/// `1 − dt` for Euler, RK4's fourth-order polynomial in `dt`; `None` for other integrators.
+pub(super) fn relaxation(integrator: Integrator, dt: f64) -> Option<f64> {
+    match integrator {
+        Integrator::Euler => Some(1.0 - dt),
+        Integrator::Rk4 => {
+            Some(1.0 - dt + dt * dt / 2.0 - dt * dt * dt / 6.0 + dt * dt * dt * dt / 24.0)
+        }
+        _ => None,
+    }
+}
+
+impl<T: Real, D: Dimension> Network<T, D> {
+    /// What both sparse integrators need of a network: one layer of linear, undelayed
+    /// templates with the standard saturation; else the error `unsupported` makes of the
+    /// reason.
+    pub(super) fn check_one_linear_layer(
+        &self,
+        unsupported: impl Fn(&'static str) -> CoreError,
+    ) -> Result<(), CoreError> {
+        let [layer] = self.layers.as_slice() else {
+            return Err(unsupported("it steps one layer"));
+        };
+        if layer.nonlinear || !self.delays.is_empty() || !self.state_halos.is_empty() {
+            return Err(unsupported("it steps linear templates"));
+        }
+        if layer.output != Output::Saturation {
+            return Err(unsupported("it reads the standard saturation"));
+        }
+        Ok(())
+    }
+}
+
+/// `R^k` for every `k` in `0..=steps`: what a sleeper asleep for `k` steps has relaxed by.
+pub(super) fn powers<T: Real>(factor: T, steps: usize) -> Vec<T> {
+    (0..=steps)
+        .map(|k| factor.powi(k.min(i32::MAX as usize) as i32))
+        .collect()
+}
+
 /// Why a network cannot be stepped by the wavefront integrator.
 fn unsupported(reason: &'static str) -> CoreError {
     CoreError::Unsupported {
@@ -101,20 +142,13 @@ impl<T: Real, D: Dimension> Network<T, D> {
         if !(dt.is_finite() && dt > 0.0 && dt <= 1.0) {
             return Err(CoreError::InvalidTimeStep { dt });
         }
-        if !matches!(integrator, Integrator::Euler | Integrator::Rk4) {
+        let Some(factor) = relaxation(integrator, dt) else {
             return Err(unsupported("it steps with Euler or RK4"));
-        }
-        let [layer] = self.layers.as_slice() else {
-            return Err(unsupported("it steps one layer"));
         };
-        if layer.nonlinear || !self.delays.is_empty() || !self.state_halos.is_empty() {
-            return Err(unsupported("it steps linear templates"));
-        }
+        self.check_one_linear_layer(unsupported)?;
+        let layer = &self.layers[0];
         if layer.fixed.is_some() {
             return Err(unsupported("it has no fixed-state mask"));
-        }
-        if layer.output != Output::Saturation {
-            return Err(unsupported("it reads the standard saturation"));
         }
         let mut taps = Vec::new();
         let mut all = Vec::new();
@@ -138,11 +172,6 @@ impl<T: Real, D: Dimension> Network<T, D> {
         }
         // Every link's taps: a layer may read itself through several feedback templates.
         let offsets = crate::Offsets::new(geom.shape.len(), &all).ok();
-        let h = dt;
-        let factor = match integrator {
-            Integrator::Euler => 1.0 - h,
-            _ => 1.0 - h + h * h / 2.0 - h * h * h / 6.0 + h * h * h * h / 24.0,
-        };
         let x: Vec<T> = layer.initial.clone();
         let n = x.len();
         let (deep, _) = geom.deep_cells();
@@ -572,10 +601,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
 
     /// The state of every cell now (the sleepers' brought up to date), shaped as the lattice.
     pub fn state(&self) -> ndarray::Array<T, D> {
-        // R^(steps − since) for every `since`, once.
-        let powers: Vec<T> = (0..=self.steps)
-            .map(|k| self.factor.powi(k.min(i32::MAX as usize) as i32))
-            .collect();
+        let powers = powers(self.factor, self.steps);
         // A new array is in standard order: its cells in turn are the flat cells.
         let mut state = ndarray::Array::from_elem(self.net.dim.clone(), T::zero());
         for (cell, v) in state.iter_mut().enumerate() {

@@ -1,6 +1,6 @@
 //! What the engine's test files share.
 
-use cnn_core::{Boundaries, Boundary, ChuaYang, CloningTemplate, Execution, Output};
+use cnn_core::{Boundaries, Boundary, ChuaYang, CloningTemplate, CoreError, Execution, Output};
 use ndarray::Array2;
 
 /// The Chua–Yang network of `a`, `b`, `z` on input `u` from `x0`, serial, with the state
@@ -30,4 +30,16 @@ pub fn network(
         Execution::Serial,
     )
     .unwrap()
+}
+
+/// Asserts that `r` is [`CoreError::Unsupported`] and that its message says `reason`.
+#[allow(dead_code)] // only the files of the sparse integrators refuse networks
+pub fn assert_unsupported<S>(r: Result<S, CoreError>, reason: &str) {
+    match r {
+        Err(e @ CoreError::Unsupported { .. }) => {
+            assert!(e.to_string().contains(reason), "{e}")
+        }
+        Err(e) => panic!("expected Unsupported, got {e}"),
+        Ok(_) => panic!("expected Unsupported"),
+    }
 }

@@ -19,6 +19,7 @@
 //! left, the solution is optimal in the sum of loss.
 
 use super::pibt::Pibt;
+use super::plan_bytes;
 use super::table::{GoalTable, Graph};
 use crate::random::mix;
 use cnn_core::{MemoryBudget, MemoryExceeded};
@@ -90,22 +91,20 @@ impl Node {
 }
 
 /// What a search did: the configurations it kept (and how many of them lie below the depth
-/// limit, so that they may have successors), the low-level nodes (constraints) it made, and
-/// the solutions it found (each cheaper than the one before).
+/// limit, so that they may have successors) and the low-level nodes (constraints) it made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub(crate) struct Work {
     pub configurations: usize,
     pub below_limit: usize,
     pub constraints: usize,
-    pub solutions: usize,
 }
 
-/// What the search tells its observer: the configurations kept, and the sum of loss of the
-/// best solution so far with the plan's sum of costs.
+/// What the search tells its observer: the configurations kept, and the sum of costs of the
+/// best solution so far.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct Searched {
     pub configurations: usize,
-    pub best: Option<(u64, usize)>,
+    pub sum_of_costs: Option<usize>,
 }
 
 /// When the search stops: at its first solution, or once `deadline` has passed (having found
@@ -186,15 +185,14 @@ fn improved(
     goals: &[u32],
     off: &mut [bool],
     best: &mut Option<(u64, usize)>,
-    work: &mut Work,
     progress: &mut dyn FnMut(Searched),
 ) {
     if best.is_none_or(|(loss, _)| nodes[gid].g < loss) {
-        *best = Some((nodes[gid].g, sum_of_costs(nodes, gid, goals, off)));
-        work.solutions += 1;
+        let sum_of_costs = sum_of_costs(nodes, gid, goals, off);
+        *best = Some((nodes[gid].g, sum_of_costs));
         progress(Searched {
             configurations: nodes.len(),
-            best: *best,
+            sum_of_costs: Some(sum_of_costs),
         });
     }
 }
@@ -261,6 +259,7 @@ pub(crate) fn search(
     work: &mut Work,
 ) -> Result<Found, MemoryExceeded> {
     let n = starts.len();
+    let held_before = budget.used();
     // PIBT's buffers, and the scratch of one step: a configuration, its priorities and order,
     // and the constraints of one low-level node.
     budget.charge(
@@ -320,7 +319,7 @@ pub(crate) fn search(
             goal = Some(top);
         }
         if let Some(gid) = goal {
-            improved(&nodes, gid, goals, &mut off, &mut best, work, progress);
+            improved(&nodes, gid, goals, &mut off, &mut best, progress);
             match until {
                 Until::First => break,
                 Until::Deadline(at) if std::time::Instant::now() >= at => break,
@@ -454,26 +453,27 @@ pub(crate) fn search(
         if nodes.len().is_multiple_of(4096) {
             progress(Searched {
                 configurations: nodes.len(),
-                best,
+                sum_of_costs: best.map(|b| b.1),
             });
         }
     }
-    match goal {
+    let found = match goal {
         Some(gid) => {
-            let len = path_len(&nodes, gid);
-            budget.charge(
-                len * (size_of_val(starts) + size_of::<Vec<u32>>()),
-                "the plan",
-            )?;
+            let plan = plan_bytes(path_len(&nodes, gid), n);
+            budget.charge(plan, "the plan")?;
             // A last improvement, by a rewiring just before the open list ran out.
-            improved(&nodes, gid, goals, &mut off, &mut best, work, progress);
+            improved(&nodes, gid, goals, &mut off, &mut best, progress);
             // Optimal when every configuration that might lead to a cheaper plan was tried.
             let optimal = open.is_empty() && !ended && !cut;
-            Ok(Found::Solution(path_to(&nodes, gid), optimal))
+            (Found::Solution(path_to(&nodes, gid), optimal), plan)
         }
-        None if ended => Ok(Found::Budget),
-        None => Ok(Found::Exhausted),
-    }
+        None if ended => (Found::Budget, 0),
+        None => (Found::Exhausted, 0),
+    };
+    // The configurations, their table and the open list go as the search returns: only the
+    // plan stays charged.
+    budget.release((budget.used() - held_before) as usize - found.1);
+    Ok(found.0)
 }
 
 fn path_len(nodes: &[Node], mut id: usize) -> usize {

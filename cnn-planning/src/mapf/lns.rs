@@ -2,14 +2,15 @@
 //! sum of costs lowered a few agents at a time. The paths of a small group of agents are
 //! taken out, and each agent of the group is planned again, one after the other, by
 //! SIPP, A* over the intervals in which each cell is free of the others (Phillips and
-//! Likhachev, ICRA 2011), against the paths of all the others; the new paths are kept when
-//! their sum of costs is lower, else the old ones go back. Groups are drawn at random, or round an
-//! agent that is late (its cost above its distance), with the agents its path meets.
+//! Likhachev, ICRA 2011); the new paths are kept when their sum of costs is lower, else the
+//! old ones go back. Groups are drawn at random, or round an agent that is late (its cost
+//! above its distance), with the agents its path meets.
 //!
 //! This is search, as the rest of `mapf` is: the distance tables of the goals' fields are its
 //! heuristic, and nothing else of the paper's behaviours uses it.
 
 use super::table::{GoalTable, Graph};
+use super::{cost, plan_bytes};
 use crate::random::mix;
 use cnn_core::{MemoryBudget, MemoryExceeded};
 use std::cmp::Reverse;
@@ -28,7 +29,7 @@ const MAX_STATES: usize = 100_000;
 const WHAT: &str = "the refinement of the plan";
 
 /// A hasher for the keys here, which are integers already well spread in their low bits
-/// (cells) and high bits (ticks): one multiply, instead of SipHash's rounds, which took a
+/// (cells) and high bits (the numbers of their safe intervals): one multiply, instead of SipHash's rounds, which took a
 /// quarter of the refinement's time. The keys come from the plan, not from outside, so
 /// they need no defence against chosen collisions.
 #[derive(Debug, Default, Clone, Copy)]
@@ -57,9 +58,9 @@ impl Hasher for KeyHasher {
 
 type Fast = BuildHasherDefault<KeyHasher>;
 
-/// The key of cell `v` at tick `t`.
-fn key(t: usize, v: u32) -> u64 {
-    (t as u64) << 32 | u64::from(v)
+/// The key of safe interval `id` of cell `v`.
+fn key(id: u32, v: u32) -> u64 {
+    u64::from(id) << 32 | u64::from(v)
 }
 
 const NONE: u32 = u32::MAX;
@@ -92,15 +93,18 @@ struct State {
 }
 
 impl<'a> Paths<'a> {
-    fn new(graph: &'a Graph, table: &'a GoalTable, goals: &'a [u32], configs: &[Vec<u32>]) -> Self {
-        let paths: Vec<Vec<u32>> = (0..goals.len())
-            .map(|k| {
-                let cost = configs
-                    .iter()
-                    .rposition(|c| c[k] != goals[k])
-                    .map_or(0, |t| t + 1);
-                configs[..=cost].iter().map(|c| c[k]).collect()
-            })
+    /// The paths of `configs`, cut at the agents' `costs`.
+    fn new(
+        graph: &'a Graph,
+        table: &'a GoalTable,
+        goals: &'a [u32],
+        configs: &[Vec<u32>],
+        costs: &[usize],
+    ) -> Self {
+        let paths: Vec<Vec<u32>> = costs
+            .iter()
+            .enumerate()
+            .map(|(k, &cost)| configs[..=cost].iter().map(|c| c[k]).collect())
             .collect();
         let mut goal_of = vec![NONE; graph.vertices()];
         for (k, &g) in goals.iter().enumerate() {
@@ -118,18 +122,6 @@ impl<'a> Paths<'a> {
             paths.hold(k);
         }
         paths
-    }
-
-    /// The (tick, cell) entries of the paths of `configs`.
-    fn entries(configs: &[Vec<u32>], goals: &[u32]) -> usize {
-        (0..goals.len())
-            .map(|k| {
-                configs
-                    .iter()
-                    .rposition(|c| c[k] != goals[k])
-                    .map_or(1, |t| t + 2)
-            })
-            .sum()
     }
 
     fn cost(&self, k: usize) -> usize {
@@ -239,12 +231,12 @@ impl<'a> Paths<'a> {
             parent: NONE,
         }];
         let mut best: HashMap<u64, usize, Fast> = HashMap::default();
-        best.insert(key(id as usize, start), 0);
+        best.insert(key(id, start), 0);
         let mut open = BinaryHeap::new();
         open.push(Reverse((h(start), Reverse(0usize), 0u32)));
         while let Some(Reverse((_, Reverse(t), at))) = open.pop() {
             let s = states[at as usize];
-            if best.get(&key(s.id as usize, s.v)).is_some_and(|&b| b < t) {
+            if best.get(&key(s.id, s.v)).is_some_and(|&b| b < t) {
                 continue;
             }
             if s.v == goal && s.hi == usize::MAX {
@@ -276,7 +268,7 @@ impl<'a> Paths<'a> {
                     if arrive > hi.min(last) || arrive + h(u) > bound {
                         continue;
                     }
-                    let slot = best.entry(key(id as usize, u)).or_insert(usize::MAX);
+                    let slot = best.entry(key(id, u)).or_insert(usize::MAX);
                     if *slot <= arrive {
                         continue;
                     }
@@ -304,8 +296,8 @@ impl<'a> Paths<'a> {
 }
 
 /// Lowers the sum of costs of the solution `configs` (every agent ends on its goal) until
-/// `deadline`, and returns the plan as configurations again, with the number of groups whose
-/// new paths were kept. `progress` hears of every lower sum of costs.
+/// `deadline`, and returns the plan as configurations again. `progress` hears of every lower
+/// sum of costs.
 ///
 /// Memory: the visits of the cells, 8 bytes a tick of every agent's path (twice, for the
 /// lists' growth) and 28 bytes a cell, and one search's states are charged to `budget`
@@ -321,9 +313,11 @@ pub(crate) fn refine(
     (seed, deadline): (u64, Instant),
     budget: &mut MemoryBudget,
     progress: &mut dyn FnMut(usize),
-) -> Result<(Vec<Vec<u32>>, usize), MemoryExceeded> {
+) -> Result<Vec<Vec<u32>>, MemoryExceeded> {
     let n = goals.len();
-    let entries = Paths::entries(configs, goals);
+    let costs: Vec<usize> = (0..n).map(|k| cost(configs, goals, k)).collect();
+    // A path holds its cells from tick 0 to its cost.
+    let entries: usize = costs.iter().map(|c| c + 1).sum();
     // The visits (doubled for the lists' growth) and the lists themselves, the goals of the
     // cells, the paths, and one search's states, best arrivals (a hash table's entry and
     // control byte, at most 8/7 full, doubled as it grows) and heap, doubled again for the
@@ -332,12 +326,13 @@ pub(crate) fn refine(
         + graph.vertices() * (size_of::<Vec<(u32, u32)>>() + size_of::<u32>())
         + entries * size_of::<u32>()
         + 2 * MAX_STATES * (size_of::<State>() + 2 * (size_of::<(u64, usize)>() + 1) * 8 / 7 + 24)
-        + GROUP * configs.len() * size_of::<u32>();
+        + GROUP * configs.len() * size_of::<u32>()
+        + costs.len() * size_of::<usize>();
     budget.charge(bytes, WHAT)?;
-    let mut paths = Paths::new(graph, table, goals, configs);
+    let mut sum: usize = costs.iter().sum();
+    let mut paths = Paths::new(graph, table, goals, configs, &costs);
+    drop(costs);
     let mut out = vec![false; n];
-    let mut kept = 0;
-    let mut sum: usize = (0..n).map(|k| paths.cost(k)).sum();
     let mut draw = 0u64;
     let mut random = |bound: usize| -> usize {
         draw += 1;
@@ -354,15 +349,10 @@ pub(crate) fn refine(
                 break;
             }
             let a = late[random(late.len())];
-            around(&paths, a, &mut random)
+            around(&paths, a, &out, &mut random)
         } else {
-            let mut group: Vec<usize> = Vec::with_capacity(GROUP);
-            while group.len() < GROUP.min(n) {
-                let k = random(n);
-                if !group.contains(&k) {
-                    group.push(k);
-                }
-            }
+            let mut group = Vec::with_capacity(GROUP);
+            fill_at_random(&mut group, n, &mut random);
             group
         };
         let before: usize = group.iter().map(|&k| paths.cost(k)).sum();
@@ -407,7 +397,6 @@ pub(crate) fn refine(
             }
         }
         if ok {
-            kept += 1;
             sum = sum - before + after;
             progress(sum);
         } else {
@@ -424,25 +413,38 @@ pub(crate) fn refine(
         }
     }
     let makespan = (0..n).map(|k| paths.cost(k)).max().unwrap_or(0);
-    budget.charge(
-        (makespan + 1) * (std::mem::size_of_val(goals) + size_of::<Vec<u32>>()),
-        "the plan",
-    )?;
+    budget.charge(plan_bytes(makespan + 1, n), "the plan")?;
     let configs = (0..=makespan)
         .map(|t| (0..n).map(|k| paths.at(k, t)).collect())
         .collect();
-    Ok((configs, kept))
+    Ok(configs)
+}
+
+/// Adds distinct agents of `0..n`, drawn at random, until `group` holds `GROUP` of them (or
+/// all `n`).
+fn fill_at_random(group: &mut Vec<usize>, n: usize, random: &mut dyn FnMut(usize) -> usize) {
+    while group.len() < GROUP.min(n) {
+        let k = random(n);
+        if !group.contains(&k) {
+            group.push(k);
+        }
+    }
 }
 
 /// A group round the late agent `a`: `a`, the agents beside its path (one move away, at the
-/// same tick), and random ones to make up the number.
-fn around(paths: &Paths<'_>, a: usize, random: &mut dyn FnMut(usize) -> usize) -> Vec<usize> {
+/// same tick), and random ones to make up the number. `out` marks no agent (none is taken
+/// out between groups).
+fn around(
+    paths: &Paths<'_>,
+    a: usize,
+    out: &[bool],
+    random: &mut dyn FnMut(usize) -> usize,
+) -> Vec<usize> {
     let n = paths.goals.len();
-    let none = vec![false; n];
     let mut group = vec![a];
     'walk: for (t, &v) in paths.paths[a].iter().enumerate() {
         for &u in paths.graph.neighbours(v) {
-            if let Some(b) = paths.occupant(u, t, &none)
+            if let Some(b) = paths.occupant(u, t, out)
                 && !group.contains(&b)
             {
                 group.push(b);
@@ -452,11 +454,6 @@ fn around(paths: &Paths<'_>, a: usize, random: &mut dyn FnMut(usize) -> usize) -
             }
         }
     }
-    while group.len() < GROUP.min(n) {
-        let k = random(n);
-        if !group.contains(&k) {
-            group.push(k);
-        }
-    }
+    fill_at_random(&mut group, n, random);
     group
 }

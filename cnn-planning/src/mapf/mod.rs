@@ -381,6 +381,8 @@ impl Mapf {
     /// priorities.
     pub fn solve(&self, config: &MapfConfig, mut progress: impl FnMut(&MapfProgress)) -> MapfPlan {
         let started = Instant::now();
+        // When a time limit ends the refinement of the first solution.
+        let deadline = (!config.time_limit.is_zero()).then(|| started + config.time_limit);
         let lower_bound = self.lower_bound();
         let mut tell = |work: usize, sum_of_costs: Option<usize>| {
             progress(&MapfProgress {
@@ -423,7 +425,6 @@ impl Mapf {
                 (configs, outcome)
             }
             Search::Lacam => {
-                let before = budget.used();
                 match lacam::search(
                     &self.graph,
                     &self.table,
@@ -432,37 +433,30 @@ impl Mapf {
                     priorities,
                     (config.seed, config.swap),
                     (config.max_ticks, config.max_nodes),
-                    match (config.time_limit, config.refiner) {
-                        (limit, Refiner::Lacam) if !limit.is_zero() => {
-                            lacam::Until::Deadline(started + limit)
-                        }
+                    match (deadline, config.refiner) {
+                        (Some(at), Refiner::Lacam) => lacam::Until::Deadline(at),
                         _ => lacam::Until::First,
                     },
                     &mut budget,
-                    &mut |s| tell(s.configurations, s.best.map(|b| b.1)),
+                    &mut |s| tell(s.configurations, s.sum_of_costs),
                     &mut work,
                 ) {
                     Ok(Found::Solution(path, proved)) => {
                         optimal = proved;
-                        // The search's configurations are gone: only the plan stays charged.
-                        let plan = (path.len() * (4 * n + size_of::<Vec<u32>>())) as u64;
-                        let held = budget.used().saturating_sub(before + plan);
-                        budget.release(held as usize);
-                        let refine = config.refiner == Refiner::Lns
-                            && !config.time_limit.is_zero()
-                            && Instant::now() < started + config.time_limit;
-                        let path = if refine {
+                        let lns = deadline
+                            .filter(|&at| config.refiner == Refiner::Lns && Instant::now() < at);
+                        let path = if let Some(deadline) = lns {
                             let configurations = work.configurations;
                             match lns::refine(
                                 &self.graph,
                                 &self.table,
                                 &self.goals,
                                 &path,
-                                (config.seed, started + config.time_limit),
+                                (config.seed, deadline),
                                 &mut budget,
                                 &mut |sum| tell(configurations, Some(sum)),
                             ) {
-                                Ok((better, _)) => better,
+                                Ok(better) => better,
                                 // The refinement did not fit: the first solution stands, and
                                 // the plan says what filled the limit.
                                 Err(e) => {
@@ -558,6 +552,20 @@ impl Mapf {
     }
 }
 
+/// Robot `k`'s cost in the plan `configs`: the tick after which it stays on its goal for
+/// good (one more than the last tick for a robot that does not end on it).
+fn cost(configs: &[Vec<u32>], goals: &[u32], k: usize) -> usize {
+    configs
+        .iter()
+        .rposition(|c| c[k] != goals[k])
+        .map_or(0, |t| t + 1)
+}
+
+/// The bytes of a plan of `configs` configurations of `n` robots.
+fn plan_bytes(configs: usize, n: usize) -> usize {
+    configs * (n * size_of::<u32>() + size_of::<Vec<u32>>())
+}
+
 /// A plan: every robot's cell at every tick, tick 0 the starts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MapfPlan {
@@ -610,13 +618,7 @@ impl MapfPlan {
     /// the plan's last tick for a robot that does not end on it).
     pub fn costs(&self) -> Vec<usize> {
         (0..self.goals.len())
-            .map(|k| {
-                let last_off = self.configs.iter().rposition(|c| c[k] != self.goals[k]);
-                match last_off {
-                    None => 0,
-                    Some(t) => t + 1,
-                }
-            })
+            .map(|k| cost(&self.configs, &self.goals, k))
             .collect()
     }
 
