@@ -1,6 +1,5 @@
 //! One diffusion field of a behaviour, built once per simulator and kept from tick to tick.
 
-use crate::behaviour::{Inputs, Reach};
 use crate::error::{Coord, PlanningError};
 use crate::field::{Diffusion, Field, FieldMode};
 use cnn_core::{ActiveSet, MaxPlusRule, Ordered, Repair, Stepper};
@@ -37,6 +36,26 @@ enum Solver {
         sim: Box<ActiveSet<f64, Ix2, MaxPlusRule<f64>>>,
         steps: usize,
     },
+}
+
+/// How far a field is read: robots ascend it where their own value is at least `level`,
+/// and ascend layer `fallback` elsewhere (see [`Inputs::reach`](crate::Inputs::reach)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reach {
+    /// The lowest value read.
+    pub level: f64,
+    /// The layer robots below it ascend.
+    pub fallback: usize,
+}
+
+/// The inputs a layer is brought to: the overrides a behaviour wrote ([`crate::Inputs`]),
+/// as `(cell, value)` in the order written, and the reach.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Wanted<'a> {
+    pub(crate) gain: &'a [(Coord, f64)],
+    pub(crate) floor: &'a [(Coord, f64)],
+    pub(crate) held: &'a [(Coord, f64)],
+    pub(crate) reach: Option<Reach>,
 }
 
 /// What one update of a layer did.
@@ -125,10 +144,10 @@ impl Layer {
         })
     }
 
-    /// Brings the solver's inputs to `inputs`, editing only the cells that differ.
+    /// Brings the solver's inputs to `wanted`, editing only the cells that differ.
     pub(crate) fn apply(
         &mut self,
-        inputs: &Inputs,
+        wanted: Wanted<'_>,
         diffusion: &Diffusion,
     ) -> Result<(), PlanningError> {
         let map = diffusion.map();
@@ -144,9 +163,9 @@ impl Layer {
         for kind in [Kind::Gain, Kind::Floor, Kind::Held] {
             edits.clear();
             let (wanted, old) = match kind {
-                Kind::Gain => (inputs.gains(), &mut self.gain),
-                Kind::Floor => (inputs.floors(), &mut self.floor),
-                Kind::Held => (inputs.helds(), &mut self.held),
+                Kind::Gain => (wanted.gain, &mut self.gain),
+                Kind::Floor => (wanted.floor, &mut self.floor),
+                Kind::Held => (wanted.held, &mut self.held),
             };
             // What a cell without an override holds: the map's u, v = 0, not held (−∞).
             let base = |q: usize| match kind {
@@ -186,7 +205,7 @@ impl Layer {
             }
         }
         self.edits = edits;
-        let reach = inputs.reach_set();
+        let reach = wanted.reach;
         if reach.map(|r| r.level) != self.reach.map(|r| r.level) {
             // A lower level needs cells the last bounded solve did not settle.
             self.level_moved = true;
@@ -219,7 +238,7 @@ impl Layer {
         })
     }
 
-    /// Where the field is read ([`Inputs::reach`]), `None` for everywhere.
+    /// Where the field is read ([`Inputs::reach`](crate::Inputs::reach)), `None` for everywhere.
     pub(crate) fn reach(&self) -> Option<Reach> {
         self.reach
     }

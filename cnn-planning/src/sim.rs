@@ -1,10 +1,13 @@
 //! The simulator: robots moving on the fields of a behaviour, by the paper's readout rule.
 
-use crate::behaviour::{Behaviour, FormationReport, Inputs, World};
+use crate::behaviour::{Behaviour, Layers};
 use crate::error::{Coord, PlanningError};
 use crate::field::{Diagonals, Diffusion, Field, FieldMode, dilate};
-use crate::layer::{Layer, LayerUpdate};
+use crate::inputs::Inputs;
+use crate::layer::{Layer, LayerUpdate, Reach};
 use crate::map::{GridMap, MapOrigin};
+use crate::report::{Outcome, RobotReport, RunReport};
+use crate::world::World;
 use cnn_core::{MemoryBudget, MemoryLimit, Moore};
 use cnn_templates::{CellSize, DistanceTemplate, Metric};
 use ndarray::Array2;
@@ -125,91 +128,6 @@ impl SimConfig {
 
 const TRAJECTORIES: &str = "the trajectories";
 
-/// Why a run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[non_exhaustive]
-pub enum Outcome {
-    /// It has not ended: the report was asked for between ticks.
-    Running,
-    /// Nothing moves any more and nothing will: no robot moved in the last tick, no field
-    /// changed, and the behaviour is at rest.
-    Settled,
-    /// It reached [`SimConfig::max_ticks`] while robots still moved.
-    TickLimit,
-    /// The observer of [`Simulator::run_with`] stopped it.
-    Stopped,
-    /// One more tick would have passed [`SimConfig::memory`] (robots still moved).
-    MemoryLimit,
-}
-
-/// What happened to one robot in a run.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RobotReport {
-    /// The length of its path: the sum of its moves' distances.
-    pub path_length: f64,
-    /// How many moves it made.
-    pub moves: usize,
-    /// Whether it reached what its behaviour asks of it ([`Behaviour::reached`]).
-    pub reached: bool,
-    /// Whether it stopped working during the run.
-    pub failed: bool,
-    /// Whether the goal could not be reached from its start (layer [`Behaviour::goal_layer`]
-    /// read 0 there at tick 0), so it never set off towards it.
-    pub unreachable: bool,
-    /// Whether, at the end, it has not reached its aim and cannot: the other robots wall off
-    /// every free cell of it (for behaviours whose robots are obstacles to each other, eqs.
-    /// 12 and 14: the surrounded goal's N_r, a formation's free slots).
-    pub walled_off: bool,
-    /// Whether, in the last tick, it was beyond the reach of its field ([`crate::Inputs::reach`])
-    /// and ascended the fallback field: a robot that has not reached its aim and is not walled
-    /// off may find its way with a larger reach.
-    pub beyond_reach: bool,
-}
-
-/// What a run produced.
-#[derive(Debug, Clone, PartialEq)]
-#[non_exhaustive]
-pub struct RunReport {
-    /// Ticks taken.
-    pub steps: usize,
-    /// Why the run ended.
-    pub outcome: Outcome,
-    /// Per robot.
-    pub robots: Vec<RobotReport>,
-    /// Ticks at which two robots shared a cell, counted per pair (must be 0), recomputed from
-    /// the trajectories.
-    pub vertex_collisions: usize,
-    /// Moves in which two robots swapped cells, counted per pair (must be 0).
-    pub swap_collisions: usize,
-    /// The leader, for behaviours that have one.
-    pub leader: Option<usize>,
-    /// For formations: the total distance between the working followers and the slots under
-    /// the best assignment, at the end (`None` without a leader).
-    pub formation_error: Option<f64>,
-    /// For formations: the first tick from which every follower stood on a slot (or every slot
-    /// held a follower) to the end.
-    pub time_to_form: Option<usize>,
-    /// For formations: every slot's fate and every follower's.
-    pub formation: Option<FormationReport>,
-}
-
-impl RunReport {
-    /// Vertex plus swap collisions.
-    pub fn collisions(&self) -> usize {
-        self.vertex_collisions + self.swap_collisions
-    }
-
-    /// How many robots reached their aim.
-    pub fn reached(&self) -> usize {
-        self.robots.iter().filter(|r| r.reached).count()
-    }
-
-    /// Whether the run ended because nothing moves any more.
-    pub fn settled(&self) -> bool {
-        self.outcome == Outcome::Settled
-    }
-}
-
 /// What the last tick cost.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TickStats {
@@ -324,7 +242,8 @@ impl Simulator {
                 why: "a continual field needs at least one step per move",
             });
         }
-        if behaviour.layers() == 0 {
+        let fields = behaviour.layers().map_or(1, Layers::count);
+        if fields == 0 {
             return Err(PlanningError::Count {
                 what: "behaviour layers",
                 value: 0,
@@ -355,7 +274,7 @@ impl Simulator {
             }
             *slot = i as u32 + 1;
         }
-        let layers = (0..behaviour.layers())
+        let layers = (0..fields)
             .map(|_| Layer::new(&diffusion, config.mode))
             .collect::<Result<Vec<_>, _>>()?;
         let n = robots.len();
@@ -392,7 +311,7 @@ impl Simulator {
         };
         sim.behaviour.check(&world!(sim))?;
         sim.update_fields()?;
-        let goal_layer = sim.behaviour.goal_layer();
+        let goal_layer = sim.goal_layer();
         let world = world!(sim);
         for (i, &p) in sim.positions.iter().enumerate() {
             sim.unreachable[i] = world.path_length(goal_layer, p).is_none();
@@ -408,7 +327,7 @@ impl Simulator {
         for k in 0..self.layers.len() {
             self.inputs.clear();
             self.behaviour.inputs(k, &world!(self), &mut self.inputs)?;
-            self.layers[k].apply(&self.inputs, &self.diffusion)?;
+            self.layers[k].apply(self.inputs.wanted(), &self.diffusion)?;
             self.settle_set(k);
             let update = self.layers[k].update(&self.settle)?;
             changed |= update.changed;
@@ -440,7 +359,7 @@ impl Simulator {
         let cols = map.cols();
         let offsets = self.diffusion.distances().offsets();
         self.settle.clear();
-        let watched = self.behaviour.watched(k);
+        let watched = self.inputs.watched();
         let every = self.layers[k].reach().is_none();
         let robots = self
             .positions
@@ -448,7 +367,7 @@ impl Simulator {
             .zip(&self.working)
             .filter(|(_, w)| every && **w)
             .map(|(p, _)| p);
-        for &(i, j) in robots.chain(&watched) {
+        for &(i, j) in robots.chain(watched) {
             for o in offsets.iter() {
                 let (r, c) = (i.wrapping_add_signed(o[0]), j.wrapping_add_signed(o[1]));
                 if map.contains((r, c)) {
@@ -502,6 +421,11 @@ impl Simulator {
         &self.goal_track
     }
 
+    /// How many fields the behaviour diffuses (its [`Layers::count`], 1 without).
+    pub fn layers(&self) -> usize {
+        self.layers.len()
+    }
+
     /// Field `layer` as it stands, copied out (`None` for a layer the behaviour does not
     /// have).
     pub fn field(&self, layer: usize) -> Option<Field> {
@@ -512,13 +436,18 @@ impl Simulator {
     /// ([`crate::Inputs::reach`]): values at or above the level are exact, robots below it
     /// ascend the fallback. `None` for a field read everywhere, or a layer the behaviour does
     /// not have.
-    pub fn reach(&self, layer: usize) -> Option<crate::Reach> {
+    pub fn reach(&self, layer: usize) -> Option<Reach> {
         self.layers.get(layer).and_then(Layer::reach)
     }
 
-    /// The field towards the goal ([`Behaviour::goal_layer`]), copied out.
+    /// The field towards the goal ([`Layers::goal_layer`]), copied out.
     pub fn goal_field(&self) -> Option<Field> {
-        self.field(self.behaviour.goal_layer())
+        self.field(self.goal_layer())
+    }
+
+    /// The behaviour's field towards the goal: layer 0 unless its [`Layers`] name another.
+    fn goal_layer(&self) -> usize {
+        self.behaviour.layers().map_or(0, Layers::goal_layer)
     }
 
     /// The diffusion (map, template, G).
@@ -538,7 +467,7 @@ impl Simulator {
 
     /// The leader, if the behaviour has one.
     pub fn leader(&self) -> Option<usize> {
-        self.behaviour.leader()
+        self.behaviour.layers().and_then(Layers::leader)
     }
 
     /// Ticks so far.
@@ -576,11 +505,11 @@ impl Simulator {
             if !self.working[i] {
                 continue;
             }
-            let Some(l) = self
-                .behaviour
-                .layer_of(i, &world!(self))
-                .filter(|&l| l < self.layers.len())
-            else {
+            let layer = match self.behaviour.layers() {
+                Some(layers) => layers.layer_of(i, &world!(self)),
+                None => Some(0),
+            };
+            let Some(l) = layer.filter(|&l| l < self.layers.len()) else {
                 continue;
             };
             let mut potential = self.layers[l].open_value(self.positions[i]);
@@ -597,7 +526,7 @@ impl Simulator {
             self.potentials[i] = potential;
             self.order.push(i);
         }
-        let leader = self.behaviour.leader();
+        let leader = self.leader();
         let potentials = &self.potentials;
         self.order.sort_by(|&a, &b| {
             (Some(b) == leader)
@@ -626,16 +555,21 @@ impl Simulator {
             self.path_lengths[i] += cost;
             self.moves[i] += 1;
             moved += 1;
-            self.behaviour.moved(i, from, to);
+            if let Some(motion) = self.behaviour.motion() {
+                motion.moved(i, from, to);
+            }
         }
         for (t, &p) in self.trajectories.iter_mut().zip(&self.positions) {
             t.push(p);
         }
         self.goal_track.push(self.behaviour.goal());
-        self.behaviour.end_tick(&world!(self));
+        if let Some(motion) = self.behaviour.motion() {
+            motion.end_tick(&world!(self));
+        }
         self.stats.moved = moved;
         let continual = matches!(self.config.mode, FieldMode::Continual { .. });
-        self.quiet = moved == 0 && self.behaviour.at_rest() && !(continual && changed);
+        let at_rest = self.behaviour.motion().is_none_or(|m| m.at_rest());
+        self.quiet = moved == 0 && at_rest && !(continual && changed);
         Ok(moved)
     }
 
@@ -731,35 +665,34 @@ impl Simulator {
         let world = world!(self);
         let reached = self.behaviour.reached(&world);
         let (vertex, swap) = count_collisions(&self.trajectories);
-        let robots = (0..self.positions.len())
+        let outcome = match self.outcome {
+            Outcome::Running if self.quiet => Outcome::Settled,
+            Outcome::Running if self.tick >= self.config.max_ticks => Outcome::TickLimit,
+            o => o,
+        };
+        let extras = self.behaviour.extras(&world, outcome);
+        let robots: Vec<RobotReport> = (0..self.positions.len())
             .map(|i| RobotReport {
                 path_length: self.path_lengths[i],
                 moves: self.moves[i],
                 reached: reached.get(i).copied().unwrap_or(false),
                 failed: self.failures[i].is_some_and(|at| at <= self.tick),
                 unreachable: self.unreachable[i],
-                walled_off: false,
+                walled_off: extras.walled_off.get(i).copied().unwrap_or(false),
                 beyond_reach: self.beyond_reach[i],
             })
             .collect();
-        let outcome = match self.outcome {
-            Outcome::Running if self.quiet => Outcome::Settled,
-            Outcome::Running if self.tick >= self.config.max_ticks => Outcome::TickLimit,
-            o => o,
-        };
-        let mut report = RunReport {
+        RunReport {
             steps: self.tick,
             outcome,
             robots,
             vertex_collisions: vertex,
             swap_collisions: swap,
-            leader: None,
-            formation_error: None,
-            time_to_form: None,
-            formation: None,
-        };
-        self.behaviour.report(&world, &mut report);
-        report
+            leader: self.leader(),
+            formation_error: extras.formation_error,
+            time_to_form: extras.time_to_form,
+            formation: extras.formation,
+        }
     }
 
     /// Writes every robot's cell at every tick as CSV, `tick,robot,row,col`, tick 0 being the

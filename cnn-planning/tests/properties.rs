@@ -155,7 +155,7 @@ proptest! {
             fast.step().unwrap();
             exact.step().unwrap();
             prop_assert_eq!(fast.positions(), exact.positions(), "tick {}", tick);
-            for layer in 0..fast.behaviour().layers() {
+            for layer in 0..fast.layers() {
                 prop_assert_eq!(fast.reach(layer), exact.reach(layer));
                 let Some(r) = fast.reach(layer) else { continue };
                 let (a, b) = (fast.field(layer).unwrap(), exact.field(layer).unwrap());

@@ -64,7 +64,7 @@ pub enum TemplateError {
     },
     /// A `.tem` file that could not be read.
     #[error(transparent)]
-    Tem(#[from] crate::tem::TemError),
+    Tem(#[from] TemError),
     /// The engine rejected the template.
     #[error(transparent)]
     Core(#[from] CoreError),
@@ -115,4 +115,16 @@ pub enum TemplateError {
         /// Why.
         reason: String,
     },
+}
+
+/// Why a `.tem` file could not be read.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("line {line}: expected {expected}, found {found:?}")]
+pub struct TemError {
+    /// The 1-based line.
+    pub line: usize,
+    /// What the parser expected there.
+    pub expected: String,
+    /// What it found.
+    pub found: String,
 }

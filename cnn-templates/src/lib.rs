@@ -8,6 +8,7 @@ mod distance;
 mod error;
 mod image;
 mod library;
+mod options;
 mod program;
 mod rle;
 #[cfg(feature = "proptest")]
@@ -24,7 +25,8 @@ pub use crate::image::{
 pub use automata::{Elementary, Generations, LifeLike, Rule, RuleError};
 pub use distance::{CellSize, DistanceTemplate, Metric};
 pub use error::TemplateError;
-pub use library::{Initial, LIBRARY, Recipe, RunOptions, Schedule, Until};
+pub use library::{LIBRARY, Recipe};
+pub use options::{Initial, RunOptions, Schedule, Until};
 pub use program::{
     CHATTER_DT, CHATTER_WINDOW, Delay, Image, Layer, OUTPUT_BAND, Outcome, Program, Progress,
 };

@@ -4,7 +4,7 @@
 use crate::error::TemplateError;
 #[cfg(feature = "image")]
 use crate::image::{ImageError, PixelMode, write_png};
-use crate::library::{Initial, RunOptions, Schedule, Until};
+use crate::options::{Initial, RunOptions, Schedule, Until};
 use cnn_core::{
     Boundaries, Boundary, ChuaYang, CloningTemplate, Interaction, Network, NetworkBuilder, Output,
     Report, Stepper, StepperExt, Stop,

@@ -23,7 +23,7 @@
 //! layers are either all periodic or none. Nonlinear and delayed terms, and bands too thin
 //! to pay for the slabs computed twice, take the stage-by-stage step.
 
-use super::integrate::{Rk4, update_row};
+use super::update::{Rk4, update_row};
 use super::{Mode, Network, Rows, settle};
 use crate::boundary::Boundary;
 use crate::cell::Real;

@@ -7,6 +7,7 @@ mod builder;
 mod integrate;
 mod terms;
 mod uncoupled;
+mod update;
 mod wavefront;
 
 pub use builder::NetworkBuilder;

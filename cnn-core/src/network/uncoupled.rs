@@ -15,14 +15,15 @@
 //! change at every later step in closed form. A cell whose step leaves it where it was is at
 //! rest for good. So most cells of a binary image cost a few steps, whatever the run's length.
 
-use super::integrate::Rk4;
+use super::update::Rk4;
 use super::wavefront::{powers, relaxation};
 use super::{Integrator, Network};
 use crate::cell::{Real, real};
-use crate::error::{CoreError, RunError};
+use crate::error::CoreError;
 use crate::execution::{Execution, max_residual};
 use crate::kernel::TapWeight;
 use crate::output::saturate;
+use crate::run::RunError;
 use crate::run::{Ended, Report, Stop};
 use ndarray::Dimension;
 use std::ops::ControlFlow;

@@ -16,10 +16,11 @@
 
 use super::{Integrator, Network};
 use crate::cell::{Real, real};
-use crate::error::{CoreError, RunError};
+use crate::error::CoreError;
 use crate::grid::Scratch;
 use crate::kernel::TapWeight;
 use crate::output::Output;
+use crate::run::RunError;
 use crate::run::{Ended, Report, Stop};
 use ndarray::Dimension;
 

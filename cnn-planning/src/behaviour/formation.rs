@@ -1,98 +1,13 @@
 //! Moving in formation (the paper's §5, eqs. 15–16), with slots that adapt to the map.
 
-use super::{Behaviour, CommonGoal, Inputs, World, check_free, elect};
+use super::common::{check_free, check_reach, elect, reach_or_default, walled_off};
+use super::{Behaviour, CommonGoal, Extras, Layers, Motion};
 use crate::error::{Coord, PlanningError};
 use crate::formation::{Formation, assignment_error, check_epsilon};
-use crate::sim::{Outcome, RunReport};
+use crate::inputs::Inputs;
+use crate::report::{FollowerFate, FormationReport, Outcome, Regrouping, SlotProblem, SlotReport};
+use crate::world::World;
 use std::collections::HashSet;
-
-/// Why a slot of the formation could not stay where the formation puts it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum SlotProblem {
-    /// The slot falls outside the map.
-    OffMap,
-    /// The slot falls on an obstacle.
-    Obstacle,
-    /// The slot is free but the goal cannot be reached from it.
-    Unreachable,
-    /// The slot is free, but a wall stands between it and the leader (no straight line of
-    /// free cells): a robot there would not be with the team.
-    Hidden,
-}
-
-/// Where one slot of the formation is, and why it moved.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SlotReport {
-    /// Where the formation puts it, relative to the map (it may lie outside).
-    pub ideal: (isize, isize),
-    /// The cell it was given: the ideal one, the nearest cell that can hold it, or `None`
-    /// when no cell near enough could (the slot is dropped).
-    pub cell: Option<Coord>,
-    /// Why it is not on its ideal cell.
-    pub problem: Option<SlotProblem>,
-    /// The follower on it, if any.
-    pub robot: Option<usize>,
-}
-
-/// What became of one follower at the end of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum FollowerFate {
-    /// On slot `slot` (an index into [`FormationReport::slots`]).
-    InSlot {
-        /// The slot.
-        slot: usize,
-    },
-    /// It stopped working.
-    Failed,
-    /// The goal cannot be reached from where it is.
-    Unreachable,
-    /// Every slot that could be placed is held by another follower.
-    NoSlot,
-    /// A slot is free, but the other robots wall it off: every way there passes through
-    /// cells that robots hold, and robots are obstacles in the followers' field (eq. 14). A
-    /// line abreast as wide as a corridor, for one, seals it for the followers on the wrong
-    /// side.
-    WalledOff,
-    /// A slot is free, but the run ended at its tick limit before the robot got there.
-    TimedOut,
-    /// A slot is free, but the robot is stuck: no neighbour is better (other robots block the
-    /// way).
-    Stuck,
-}
-
-/// The formation at the end of a run: every slot's fate and every follower's, and how the
-/// formation held over time.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FormationReport {
-    /// The slots, nearest to the leader first.
-    pub slots: Vec<SlotReport>,
-    /// Every robot but the leader, with its fate.
-    pub followers: Vec<(usize, FollowerFate)>,
-    /// The formation's error over time: for every tick (index 0 is tick 1), how many of the
-    /// slots that could be held were not, after the tick's moves (the placed slots or the
-    /// working followers, whichever are fewer, less the followers on a slot). 0 when the
-    /// formation stood.
-    pub missing: Vec<usize>,
-    /// Every time the formation broke after it had first stood (a passage too narrow for it,
-    /// a turn), and when it stood again.
-    pub regroupings: Vec<Regrouping>,
-}
-
-/// One break of a formation that had stood: from the first tick it did not stand.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct Regrouping {
-    /// The first tick at which it did not stand.
-    pub broke: usize,
-    /// The first tick at which it stood again, `None` if it had not by the end.
-    pub formed: Option<usize>,
-}
-
-impl Regrouping {
-    /// How many ticks it took to form again, `None` if it had not by the end.
-    pub fn ticks(&self) -> Option<usize> {
-        self.formed.map(|f| f - self.broke)
-    }
-}
 
 /// The breaks in `missing` (index 0 is tick 1) after the first tick at 0.
 fn regroupings(missing: &[usize]) -> Vec<Regrouping> {
@@ -375,10 +290,6 @@ fn nearest(
 }
 
 impl Behaviour for InFormation {
-    fn layers(&self) -> usize {
-        2
-    }
-
     fn goal(&self) -> Coord {
         self.goal
     }
@@ -386,7 +297,7 @@ impl Behaviour for InFormation {
     fn check(&self, world: &World<'_>) -> Result<(), PlanningError> {
         check_free(world, "goal", self.goal)?;
         let followers = world.robots().len().saturating_sub(1);
-        super::check_reach(self.reach)?;
+        check_reach(self.reach)?;
         if let Formation::Custom(offsets) = &self.formation {
             if offsets.is_empty() && followers > 0 {
                 return Err(PlanningError::Formation {
@@ -453,33 +364,11 @@ impl Behaviour for InFormation {
                 lowest = lowest.min(v);
             }
         }
-        let reach = super::reach_or_default(self.reach, world);
+        let reach = reach_or_default(self.reach, world);
         if reach.is_finite() {
             inputs.reach(lowest - reach, 0)?;
         }
         Ok(())
-    }
-
-    fn layer_of(&self, robot: usize, _world: &World<'_>) -> Option<usize> {
-        Some(if Some(robot) == self.leader { 0 } else { 1 })
-    }
-
-    fn leader(&self) -> Option<usize> {
-        self.leader
-    }
-
-    fn moved(&mut self, robot: usize, from: Coord, to: Coord) {
-        if Some(robot) == self.leader {
-            self.heading = quantise(from, to);
-        }
-    }
-
-    fn end_tick(&mut self, world: &World<'_>) {
-        let held = self.occupants(world).iter().flatten().count();
-        let placed = self.slots.iter().filter(|s| s.cell.is_some()).count();
-        let followers = self.followers(world).len();
-        self.missing
-            .push(placed.min(followers).saturating_sub(held));
     }
 
     fn reached(&self, world: &World<'_>) -> Vec<bool> {
@@ -495,12 +384,15 @@ impl Behaviour for InFormation {
         out
     }
 
-    fn marks(&self) -> Vec<Coord> {
-        self.slots.iter().filter_map(|s| s.cell).collect()
+    fn layers(&self) -> Option<&dyn Layers> {
+        Some(self)
     }
 
-    fn report(&self, world: &World<'_>, report: &mut RunReport) {
-        report.leader = self.leader;
+    fn motion(&mut self) -> Option<&mut dyn Motion> {
+        Some(self)
+    }
+
+    fn extras(&self, world: &World<'_>, outcome: Outcome) -> Extras {
         let occupants = self.occupants(world);
         let mut slots = self.slots.clone();
         for (s, &r) in slots.iter_mut().zip(&occupants) {
@@ -513,7 +405,7 @@ impl Behaviour for InFormation {
             .filter_map(|(_, s)| s.cell)
             .collect();
         let free_slot = !free_cells.is_empty();
-        let walled = super::walled_off(world, &free_cells);
+        let walled = walled_off(world, &free_cells);
         let followers: Vec<(usize, FollowerFate)> = (0..world.robots().len())
             .filter(|&i| Some(i) != self.leader)
             .map(|i| {
@@ -527,7 +419,7 @@ impl Behaviour for InFormation {
                     FollowerFate::NoSlot
                 } else if walled[i] {
                     FollowerFate::WalledOff
-                } else if report.outcome == Outcome::TickLimit {
+                } else if outcome == Outcome::TickLimit {
                     FollowerFate::TimedOut
                 } else {
                     FollowerFate::Stuck
@@ -542,21 +434,60 @@ impl Behaviour for InFormation {
             .map(|i| at(world.robots()[i]))
             .collect();
         let cells: Vec<_> = slots.iter().filter_map(|s| s.cell).map(at).collect();
-        report.formation_error = self.leader.map(|_| assignment_error(&robots, &cells));
-        report.time_to_form = match self.missing.iter().rposition(|&m| m > 0) {
+        let time_to_form = match self.missing.iter().rposition(|&m| m > 0) {
             None if !self.missing.is_empty() => Some(1),
             Some(k) if k + 1 < self.missing.len() => Some(k + 2),
             _ => None,
         };
+        let mut walled_off = vec![false; world.robots().len()];
         for &(i, fate) in &followers {
-            report.robots[i].walled_off = fate == FollowerFate::WalledOff;
+            walled_off[i] = fate == FollowerFate::WalledOff;
         }
-        report.formation = Some(FormationReport {
-            slots,
-            followers,
-            missing: self.missing.clone(),
-            regroupings: regroupings(&self.missing),
-        });
+        Extras {
+            walled_off,
+            formation_error: self.leader.map(|_| assignment_error(&robots, &cells)),
+            time_to_form,
+            formation: Some(FormationReport {
+                slots,
+                followers,
+                missing: self.missing.clone(),
+                regroupings: regroupings(&self.missing),
+            }),
+        }
+    }
+
+    fn marks(&self) -> Vec<Coord> {
+        self.slots.iter().filter_map(|s| s.cell).collect()
+    }
+}
+
+impl Layers for InFormation {
+    fn count(&self) -> usize {
+        2
+    }
+
+    fn layer_of(&self, robot: usize, _world: &World<'_>) -> Option<usize> {
+        Some(if Some(robot) == self.leader { 0 } else { 1 })
+    }
+
+    fn leader(&self) -> Option<usize> {
+        self.leader
+    }
+}
+
+impl Motion for InFormation {
+    fn moved(&mut self, robot: usize, from: Coord, to: Coord) {
+        if Some(robot) == self.leader {
+            self.heading = quantise(from, to);
+        }
+    }
+
+    fn end_tick(&mut self, world: &World<'_>) {
+        let held = self.occupants(world).iter().flatten().count();
+        let placed = self.slots.iter().filter(|s| s.cell.is_some()).count();
+        let followers = self.followers(world).len();
+        self.missing
+            .push(placed.min(followers).saturating_sub(held));
     }
 }
 
@@ -570,7 +501,8 @@ fn quantise(from: Coord, to: Coord) -> (isize, isize) {
 
 #[cfg(test)]
 mod tests {
-    use super::{Regrouping, regroupings};
+    use super::regroupings;
+    use crate::report::Regrouping;
 
     #[test]
     fn breaks_count_only_after_the_formation_first_stood() {

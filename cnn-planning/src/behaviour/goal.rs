@@ -1,7 +1,10 @@
 //! A team with a common goal (the paper's §3 for one robot, §4 for a team: eqs. 8–10).
 
-use super::{Behaviour, Inputs, World, check_free};
+use super::Behaviour;
+use super::common::check_free;
 use crate::error::{Coord, PlanningError};
+use crate::inputs::Inputs;
+use crate::world::World;
 
 /// Every robot heads for one goal, on one field:
 ///

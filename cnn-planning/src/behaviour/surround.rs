@@ -1,8 +1,11 @@
 //! Surrounding a moving goal (the paper's §4.2, eqs. 13–14).
 
-use super::{Behaviour, Inputs, Occupancy, World, check_free};
+use super::common::{check_free, check_reach, reach_or_default, walled_off};
+use super::{Behaviour, Extras, Layers, Motion};
 use crate::error::{Coord, PlanningError};
-use crate::sim::RunReport;
+use crate::inputs::{Inputs, Occupancy};
+use crate::report::Outcome;
+use crate::world::World;
 use cnn_core::{Moore, Neighbourhood};
 
 /// How a moving goal moves (the paper's §4.2).
@@ -36,7 +39,7 @@ pub enum GoalMotion {
 ///
 /// **Gathering.** A robot farther than the *reach* from N_r(goal) (by path, through free cells
 /// that hold no robot) ascends a gathering field instead (the last layer, which is also
-/// [`Behaviour::goal_layer`]): eq. 13 around an *anchor*, the goal's cell when the field was
+/// [`Layers::goal_layer`]): eq. 13 around an *anchor*, the goal's cell when the field was
 /// last moved, with the robots at u = −1 as in eq. 9. The anchor follows the goal once the
 /// goal is more than a quarter of the reach from N_r(anchor). A far robot so heads for where
 /// the goal was, a few cells from where it is, until it comes within reach. That is what makes
@@ -90,12 +93,12 @@ impl Surround {
 
     /// The field of eqs. 13–14.
     fn main(&self) -> usize {
-        self.layers() - 2
+        self.count() - 2
     }
 
     /// The gathering field.
     fn gather(&self) -> usize {
-        self.layers() - 1
+        self.count() - 1
     }
 
     /// The cells of N_r(centre) but the centre, from the engine's [`Moore`] offsets (cells off
@@ -164,24 +167,13 @@ impl Surround {
 }
 
 impl Behaviour for Surround {
-    fn layers(&self) -> usize {
-        match self.motion {
-            GoalMotion::Scripted { .. } => 2,
-            GoalMotion::Evading { .. } => 3,
-        }
-    }
-
     fn goal(&self) -> Coord {
         self.goal
     }
 
-    fn goal_layer(&self) -> usize {
-        self.gather()
-    }
-
     fn check(&self, world: &World<'_>) -> Result<(), PlanningError> {
         check_free(world, "goal", self.goal)?;
-        super::check_reach(self.reach)?;
+        check_reach(self.reach)?;
         if self.radius == 0 {
             return Err(PlanningError::Setting {
                 what: "radius",
@@ -238,9 +230,11 @@ impl Behaviour for Surround {
             for &p in world.robots() {
                 inputs.floor(p, world.g())?;
             }
+            // The goal reads its field beside it.
+            inputs.watch(self.goal);
             return Ok(());
         }
-        let reach = super::reach_or_default(self.reach, world);
+        let reach = reach_or_default(self.reach, world);
         if layer == self.main() {
             self.step_goal(world);
             inputs.robots_as_obstacles(world)?;
@@ -256,44 +250,9 @@ impl Behaviour for Surround {
             self.anchor = self.goal;
         }
         inputs.robots_as_minus_one(world)?;
+        // The next tick's anchor check reads this field at the goal.
+        inputs.watch(self.goal);
         self.ring(world, self.anchor, inputs)
-    }
-
-    fn watched(&self, layer: usize) -> Vec<Coord> {
-        // The evading goal reads its field beside it; the next tick's anchor check reads the
-        // gathering field at the goal.
-        if (layer < self.main() && self.evades) || layer == self.gather() {
-            vec![self.goal]
-        } else {
-            Vec::new()
-        }
-    }
-
-    fn layer_of(&self, _robot: usize, _world: &World<'_>) -> Option<usize> {
-        Some(self.main())
-    }
-
-    fn at_rest(&self) -> bool {
-        match &self.motion {
-            GoalMotion::Scripted { path, .. } => !self.moved && self.script >= path.len(),
-            GoalMotion::Evading { .. } => !self.moved,
-        }
-    }
-
-    /// Which robots that are not in N_r(goal) are walled off from it (see
-    /// [`crate::RobotReport::walled_off`]): under eq. 14 the first robots to reach N_r stop on
-    /// its outer cells, and a ring of them seals the cells inside from the rest.
-    fn report(&self, world: &World<'_>, report: &mut RunReport) {
-        let reached = self.reached(world);
-        if reached.iter().all(|&r| r) {
-            return;
-        }
-        // The radius was checked with the behaviour, so its offsets exist.
-        let ring = self.ring_cells(self.goal).unwrap_or_default();
-        let walled = super::walled_off(world, &ring);
-        for (i, r) in report.robots.iter_mut().enumerate() {
-            r.walled_off = walled[i] && !reached[i] && world.working(i);
-        }
     }
 
     fn reached(&self, world: &World<'_>) -> Vec<bool> {
@@ -304,5 +263,59 @@ impl Behaviour for Surround {
                 world.working(i) && p.0.abs_diff(g.0).max(p.1.abs_diff(g.1)) <= self.radius
             })
             .collect()
+    }
+
+    fn layers(&self) -> Option<&dyn Layers> {
+        Some(self)
+    }
+
+    fn motion(&mut self) -> Option<&mut dyn Motion> {
+        Some(self)
+    }
+
+    /// Which robots that are not in N_r(goal) are walled off from it (see
+    /// [`crate::RobotReport::walled_off`]): under eq. 14 the first robots to reach N_r stop on
+    /// its outer cells, and a ring of them seals the cells inside from the rest.
+    fn extras(&self, world: &World<'_>, _outcome: Outcome) -> Extras {
+        let reached = self.reached(world);
+        if reached.iter().all(|&r| r) {
+            return Extras::default();
+        }
+        // The radius was checked with the behaviour, so its offsets exist.
+        let ring = self.ring_cells(self.goal).unwrap_or_default();
+        let walled = walled_off(world, &ring);
+        let walled_off = (0..world.robots().len())
+            .map(|i| walled[i] && !reached[i] && world.working(i))
+            .collect();
+        Extras {
+            walled_off,
+            ..Extras::default()
+        }
+    }
+}
+
+impl Layers for Surround {
+    fn count(&self) -> usize {
+        match self.motion {
+            GoalMotion::Scripted { .. } => 2,
+            GoalMotion::Evading { .. } => 3,
+        }
+    }
+
+    fn goal_layer(&self) -> usize {
+        self.gather()
+    }
+
+    fn layer_of(&self, _robot: usize, _world: &World<'_>) -> Option<usize> {
+        Some(self.main())
+    }
+}
+
+impl Motion for Surround {
+    fn at_rest(&self) -> bool {
+        match &self.motion {
+            GoalMotion::Scripted { path, .. } => !self.moved && self.script >= path.len(),
+            GoalMotion::Evading { .. } => !self.moved,
+        }
     }
 }

@@ -1,8 +1,10 @@
 //! A swarm behind a leader (the paper's §4.1, eqs. 11–12).
 
-use super::{Behaviour, CommonGoal, Inputs, Occupancy, World, check_free, elect};
+use super::common::{check_free, check_reach, elect, reach_or_default};
+use super::{Behaviour, CommonGoal, Layers, Motion};
 use crate::error::{Coord, PlanningError};
-use crate::sim::RunReport;
+use crate::inputs::{Inputs, Occupancy};
+use crate::world::World;
 
 /// The robot with the shortest path leads and heads for the goal on the field of eqs. 8–10
 /// (layer 0); the others follow on a second field (layer 1):
@@ -60,17 +62,13 @@ impl Swarm {
 }
 
 impl Behaviour for Swarm {
-    fn layers(&self) -> usize {
-        2
-    }
-
     fn goal(&self) -> Coord {
         self.goal
     }
 
     fn check(&self, world: &World<'_>) -> Result<(), PlanningError> {
         check_free(world, "goal", self.goal)?;
-        super::check_reach(self.reach)
+        check_reach(self.reach)
     }
 
     fn inputs(
@@ -92,25 +90,11 @@ impl Behaviour for Swarm {
         for &cell in world.ascent(0, at, self.ahead).iter().skip(1) {
             inputs.occupy(cell, Occupancy::Obstacle)?;
         }
-        let reach = super::reach_or_default(self.reach, world);
+        let reach = reach_or_default(self.reach, world);
         if reach.is_finite() {
             inputs.reach(world.g() - reach, 0)?;
         }
         inputs.floor(self.behind.unwrap_or(at), world.g())
-    }
-
-    fn layer_of(&self, robot: usize, _world: &World<'_>) -> Option<usize> {
-        Some(if Some(robot) == self.leader { 0 } else { 1 })
-    }
-
-    fn leader(&self) -> Option<usize> {
-        self.leader
-    }
-
-    fn moved(&mut self, robot: usize, from: Coord, _to: Coord) {
-        if Some(robot) == self.leader {
-            self.behind = Some(from);
-        }
     }
 
     fn reached(&self, world: &World<'_>) -> Vec<bool> {
@@ -120,7 +104,33 @@ impl Behaviour for Swarm {
         }
     }
 
-    fn report(&self, _world: &World<'_>, report: &mut RunReport) {
-        report.leader = self.leader;
+    fn layers(&self) -> Option<&dyn Layers> {
+        Some(self)
+    }
+
+    fn motion(&mut self) -> Option<&mut dyn Motion> {
+        Some(self)
+    }
+}
+
+impl Layers for Swarm {
+    fn count(&self) -> usize {
+        2
+    }
+
+    fn layer_of(&self, robot: usize, _world: &World<'_>) -> Option<usize> {
+        Some(if Some(robot) == self.leader { 0 } else { 1 })
+    }
+
+    fn leader(&self) -> Option<usize> {
+        self.leader
+    }
+}
+
+impl Motion for Swarm {
+    fn moved(&mut self, robot: usize, from: Coord, _to: Coord) {
+        if Some(robot) == self.leader {
+            self.behind = Some(from);
+        }
     }
 }

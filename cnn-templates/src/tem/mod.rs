@@ -34,6 +34,7 @@
 //! A run that does not settle fails with [`TemplateError::NotSettled`], which names the
 //! program and these ways out.
 
+pub use crate::error::TemError;
 use crate::error::TemplateError;
 
 mod run;
@@ -41,18 +42,6 @@ use cnn_core::Boundary;
 use ndarray::Array2;
 pub use run::{Sequence, run_file};
 use std::fmt::Write as _;
-
-/// Why a `.tem` file could not be read.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("line {line}: expected {expected}, found {found:?}")]
-pub struct TemError {
-    /// The 1-based line.
-    pub line: usize,
-    /// What the parser expected there.
-    pub expected: String,
-    /// What it found.
-    pub found: String,
-}
 
 /// One entry of a template matrix.
 #[derive(Debug, Clone, PartialEq)]

@@ -5,7 +5,7 @@
 
 use super::{Block, Entry, Setting, TemFile};
 use crate::error::TemplateError;
-use crate::library::{Initial, RunOptions};
+use crate::options::{Initial, RunOptions};
 use crate::program::{Delay, Image, Layer, Outcome, Program};
 use cnn_core::{
     Argument, Boundaries, Boundary, CloningTemplate, Interaction, Interpolation, Operand, Output,
