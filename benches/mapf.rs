@@ -1,5 +1,5 @@
 //! Multi-agent path finding on the MAPF benchmark, beside a plain PIBT written as the peer
-//! (`benches/common/pibt.rs`). First a table over the instances — success, sum of
+//! (`benches/common/pibt.rs`). First a table over the benchmark's instances — success, sum of
 //! costs against the lower bound (the sum of shortest-path lengths), makespan, time — then
 //! the criterion group `mapf_random32_200`.
 //!

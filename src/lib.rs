@@ -3,8 +3,9 @@
 //!
 //! This facade re-exports the workspace's crates:
 //!
-//! - [`engine`] (`cnn-core`): lattices, neighbourhoods, boundaries, templates, continuous and
-//!   discrete stepping, schedules and run control. Its items are also re-exported at the root.
+//! - `cnn-core`, at the root (`cnn::Network`, `cnn::Ordered`, ...): lattices,
+//!   neighbourhoods, boundaries, templates, continuous and discrete stepping, schedules and
+//!   run control.
 //! - [`templates`] (`cnn-templates`): template data, such as the paper's distance weights.
 //! - [`planning`] (`cnn-planning`): the paper's robot behaviours as CNN configurations.
 //! - [`render`]: pictures and animations of maps, fields and runs (PNG and GIF).
@@ -12,7 +13,6 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
-pub use cnn_core as engine;
 pub use cnn_core::*;
 pub use cnn_planning as planning;
 pub use cnn_templates as templates;

@@ -151,7 +151,7 @@ fn replay(csv: &str, free: &[bool], cols: usize, pairs: &[(Cell, Cell)]) -> (usi
     (makespan, soc, loss)
 }
 
-/// The instances of the issue, with the plain-PIBT peer beside them.
+/// The shared benchmark instances, with the plain-PIBT peer beside them.
 #[test]
 fn every_benchmark_instance_is_solved_validly_and_no_worse_than_plain_pibt() {
     let dir = std::env::temp_dir().join(format!("cnn-mapf-test-{}", std::process::id()));

@@ -353,7 +353,7 @@ mod runs {
     }
 }
 
-/// The case of issue 12: one cell, a = 2, z = 0.5, x(0) = 0.5, equilibrium 2.5. Whatever an
+/// One cell, a = 2, z = 0.5, x(0) = 0.5, equilibrium 2.5. Whatever an
 /// integrator reports as converged is within the stop tolerance of the equilibrium (the cell
 /// relaxes at rate 1 there, so |x − 2.5| = |dx/dt|).
 #[test]
@@ -382,7 +382,7 @@ fn converged_means_at_the_equilibrium_for_every_integrator() {
             "{integrator:?}: x = {x}, {report:?}"
         );
     }
-    // With no bound on the step, Dopri5 used to stretch its steps to t ≈ 2 000 and call a
+    // Without a bound on the step, Dopri5 stretches its steps to t ≈ 2 000 and calls a
     // state 2.8·10⁻⁶ away converged; the bound keeps the step at most 1.
     let mut sim = net.clone().continuous(Integrator::Dopri5, 0.1).unwrap();
     sim.run_until_stable(&Stop::new(tol, 100_000).unwrap())

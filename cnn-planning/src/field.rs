@@ -671,7 +671,7 @@ impl ContinualField {
 /// footprint meets an obstacle.
 ///
 /// # Errors
-/// [`PlanningError::Setting`] for a width of 0.
+/// [`PlanningError::Count`] for a width of 0.
 pub fn dilate(map: &GridMap, width: usize) -> Result<GridMap, PlanningError> {
     if width == 0 {
         return Err(PlanningError::Count {

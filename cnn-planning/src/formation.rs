@@ -2,6 +2,8 @@
 //! formation error under the best assignment of robots to slots.
 
 use crate::error::{Coord, PlanningError};
+use pathfinding::kuhn_munkres::kuhn_munkres_min;
+use pathfinding::matrix::Matrix;
 
 /// A formation shape, as offsets from the leader for a leader heading north (towards row −1):
 /// `(rows behind, cols to the right)`.
@@ -141,74 +143,37 @@ pub fn check_epsilon(epsilon: f64, max_dist: f64, min_step: f64) -> Result<(), P
 }
 
 /// The least total Euclidean distance between `robots` and `slots` under the best one-to-one
-/// assignment (the Hungarian algorithm, O(n³)). Extra robots or slots stay unassigned.
+/// assignment. Extra robots or slots stay unassigned.
+///
+/// The assignment is pathfinding's Kuhn–Munkres (the Hungarian algorithm, O(n³)) on the
+/// distances scaled to integers (2⁵² over the largest possible sum, well inside `i64` for the
+/// algorithm's potentials, and a resolution far below any difference that matters); the
+/// total is then summed in `f64` over the pairs it chose.
 pub fn assignment_error(robots: &[(isize, isize)], slots: &[(isize, isize)]) -> f64 {
-    let (n, m) = (robots.len(), slots.len());
-    if n == 0 || m == 0 {
+    // Kuhn–Munkres wants no more rows than columns: the smaller side is the rows.
+    let (rows, cols) = if robots.len() <= slots.len() {
+        (robots, slots)
+    } else {
+        (slots, robots)
+    };
+    if rows.is_empty() {
         return 0.0;
     }
-    // Rows must not outnumber columns: transpose when needed.
-    type Cost<'a> = Box<dyn Fn(usize, usize) -> f64 + 'a>;
-    let (rows, cols, cost): (usize, usize, Cost<'_>) = if n <= m {
-        (n, m, Box::new(|i, j| euclid(robots[i], slots[j])))
+    let cost = |i: usize, j: usize| euclid(rows[i], cols[j]);
+    let largest = (0..rows.len())
+        .flat_map(|i| (0..cols.len()).map(move |j| (i, j)))
+        .map(|(i, j)| cost(i, j))
+        .fold(0.0, f64::max);
+    let scale = if largest > 0.0 {
+        (1u64 << 52) as f64 / (largest * rows.len() as f64)
     } else {
-        (m, n, Box::new(|i, j| euclid(robots[j], slots[i])))
+        1.0
     };
-    // Potentials u, v and matching p over 1-based columns (Kuhn–Munkres, shortest augmenting
-    // paths).
-    let mut u = vec![0.0; rows + 1];
-    let mut v = vec![0.0; cols + 1];
-    let mut p = vec![0usize; cols + 1];
-    let mut way = vec![0usize; cols + 1];
-    for i in 1..=rows {
-        p[0] = i;
-        let mut j0 = 0;
-        let mut minv = vec![f64::INFINITY; cols + 1];
-        let mut used = vec![false; cols + 1];
-        loop {
-            used[j0] = true;
-            let i0 = p[j0];
-            let mut delta = f64::INFINITY;
-            let mut j1 = 0;
-            for j in 1..=cols {
-                if !used[j] {
-                    let cur = cost(i0 - 1, j - 1) - u[i0] - v[j];
-                    if cur < minv[j] {
-                        minv[j] = cur;
-                        way[j] = j0;
-                    }
-                    if minv[j] < delta {
-                        delta = minv[j];
-                        j1 = j;
-                    }
-                }
-            }
-            for j in 0..=cols {
-                if used[j] {
-                    u[p[j]] += delta;
-                    v[j] -= delta;
-                } else {
-                    minv[j] -= delta;
-                }
-            }
-            j0 = j1;
-            if p[j0] == 0 {
-                break;
-            }
-        }
-        loop {
-            let j1 = way[j0];
-            p[j0] = p[j1];
-            j0 = j1;
-            if j0 == 0 {
-                break;
-            }
-        }
-    }
-    (1..=cols)
-        .filter(|&j| p[j] != 0)
-        .map(|j| cost(p[j] - 1, j - 1))
-        .sum()
+    let weights = Matrix::from_fn(rows.len(), cols.len(), |(i, j)| {
+        (cost(i, j) * scale).round() as i64
+    });
+    let (_, chosen) = kuhn_munkres_min(&weights);
+    chosen.iter().enumerate().map(|(i, &j)| cost(i, j)).sum()
 }
 
 fn euclid(a: (isize, isize), b: (isize, isize)) -> f64 {

@@ -706,12 +706,15 @@ impl Simulator {
 }
 
 /// Counts vertex collisions (two robots on one cell at one tick) and swaps (two robots
-/// exchanging cells in one tick) in a set of trajectories, pair by pair, in
-/// O(ticks × robots) expected time.
+/// exchanging cells in one tick) in a set of trajectories, pair by pair, also where several
+/// robots crowd one cell. O(ticks × robots) expected time on trajectories without vertex
+/// collisions.
 pub fn count_collisions(trajectories: &[Vec<Coord>]) -> (usize, usize) {
     let ticks = trajectories.iter().map(Vec::len).min().unwrap_or(0);
     let (mut vertex, mut swap) = (0, 0);
-    let mut at: HashMap<Coord, usize> = HashMap::with_capacity(trajectories.len());
+    // The robots on each cell at tick t, as a chain: `first[cell]`, then `next[robot]`.
+    let mut first: HashMap<Coord, usize> = HashMap::with_capacity(trajectories.len());
+    let mut next = vec![usize::MAX; trajectories.len()];
     let mut count: HashMap<Coord, usize> = HashMap::with_capacity(trajectories.len());
     for t in 0..ticks {
         count.clear();
@@ -720,20 +723,19 @@ pub fn count_collisions(trajectories: &[Vec<Coord>]) -> (usize, usize) {
         }
         vertex += count.values().map(|&k| k * (k - 1) / 2).sum::<usize>();
         if t + 1 < ticks {
-            at.clear();
+            first.clear();
             for (r, tr) in trajectories.iter().enumerate() {
-                at.insert(tr[t], r);
+                next[r] = first.insert(tr[t], r).unwrap_or(usize::MAX);
             }
             for (a, ta) in trajectories.iter().enumerate() {
                 let (from, to) = (ta[t], ta[t + 1]);
                 if from == to {
                     continue;
                 }
-                if let Some(&b) = at.get(&to)
-                    && b > a
-                    && trajectories[b][t + 1] == from
-                {
-                    swap += 1;
+                let mut b = first.get(&to).copied().unwrap_or(usize::MAX);
+                while b != usize::MAX {
+                    swap += usize::from(b > a && trajectories[b][t + 1] == from);
+                    b = next[b];
                 }
             }
         }

@@ -180,6 +180,11 @@ fn ascii_maps_read_markers_and_name_bad_lines() {
     ));
 }
 
+/// The first five of `random_starts(random-32-32-10, 50, seed 9, columns < 16)`, computed
+/// outside the crate: SplitMix64 and the partial Fisher–Yates shuffle written again in
+/// Python over the map file's free cells, in row-major order.
+const GOLDEN_STARTS: [(usize, usize); 5] = [(22, 3), (24, 4), (8, 8), (25, 6), (0, 2)];
+
 /// Where robots start: a `.scen` file's first rows, or seeded random cells.
 #[test]
 fn robots_start_from_scenarios_or_from_a_seed() {
@@ -188,10 +193,25 @@ fn robots_start_from_scenarios_or_from_a_seed() {
     assert_eq!(map.origin(), MapOrigin::MovingAi);
     let rows = read_scenarios(data().join("mapf/random-32-32-10-random-1.scen")).unwrap();
     let starts = scenario_starts(&rows, 20).unwrap();
-    assert_eq!(
-        starts,
-        rows[..20].iter().map(|r| r.start).collect::<Vec<_>>()
-    );
+    // The file's own columns, read here without the parser: `x y` of the start are the
+    // fifth and sixth fields, and a cell is (row, col) = (y, x).
+    let text = std::fs::read_to_string(data().join("mapf/random-32-32-10-random-1.scen")).unwrap();
+    let from_text: Vec<(usize, usize)> = text
+        .lines()
+        .skip(1)
+        .take(20)
+        .map(|line| {
+            let f: Vec<usize> = line
+                .split('\t')
+                .skip(4)
+                .take(2)
+                .map(|v| v.parse().unwrap())
+                .collect();
+            (f[1], f[0])
+        })
+        .collect();
+    assert_eq!(starts, from_text);
+    assert_eq!(starts[0], (6, 11));
     assert!(starts.iter().all(|&c| map.is_free(c)));
     assert!(matches!(
         scenario_starts(&rows, rows.len() + 1),
@@ -210,6 +230,9 @@ fn robots_start_from_scenarios_or_from_a_seed() {
     // The same seed gives the same distinct free cells, all accepted; another seed others.
     let left = |c: (usize, usize)| c.1 < 16;
     let a = random_starts(&map, 50, 9, left).unwrap();
+    // Pinned: the same cells on every machine and in every release (SplitMix64 and a partial
+    // Fisher–Yates shuffle are defined bit for bit).
+    assert_eq!(a[..5], GOLDEN_STARTS);
     assert_eq!(a, random_starts(&map, 50, 9, left).unwrap());
     assert_ne!(a, random_starts(&map, 50, 10, left).unwrap());
     let distinct: std::collections::HashSet<_> = a.iter().collect();

@@ -247,3 +247,55 @@ fn a_single_robot_gets_strictly_closer_with_every_move() {
         )
         .unwrap();
 }
+
+/// Vertex conflicts and swaps counted pair by pair, the plain way: every pair of robots at
+/// every tick.
+fn collisions_by_pairs(paths: &[Vec<(usize, usize)>]) -> (usize, usize) {
+    let ticks = paths.iter().map(Vec::len).min().unwrap_or(0);
+    let (mut vertex, mut swap) = (0, 0);
+    for t in 0..ticks {
+        for (a, pa) in paths.iter().enumerate() {
+            for pb in &paths[a + 1..] {
+                vertex += usize::from(pa[t] == pb[t]);
+                if t + 1 < ticks && pa[t] != pa[t + 1] {
+                    swap += usize::from(pa[t] == pb[t + 1] && pb[t] == pa[t + 1]);
+                }
+            }
+        }
+    }
+    (vertex, swap)
+}
+
+#[test]
+fn collisions_are_counted_where_trajectories_meet() {
+    // Robots 0 and 1 swap between ticks 0 and 1; robots 1 and 2 share a cell at tick 2;
+    // at tick 3 all three stand on one cell, three pairs.
+    let paths = vec![
+        vec![(0, 0), (0, 1), (0, 1), (1, 1)],
+        vec![(0, 1), (0, 0), (1, 0), (1, 1)],
+        vec![(2, 0), (1, 0), (1, 0), (1, 1)],
+    ];
+    assert_eq!(count_collisions(&paths), (4, 1));
+    assert_eq!(collisions_by_pairs(&paths), (4, 1));
+    // Standing still beside each other is neither.
+    assert_eq!(
+        count_collisions(&[vec![(0, 0); 3], vec![(0, 1); 3]]),
+        (0, 0)
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// On trajectories crowded onto a 2 × 2 grid, where conflicts are common, the counter
+    /// agrees with the pair-by-pair count.
+    #[test]
+    fn collision_counter_agrees_with_pairs(
+        paths in proptest::collection::vec(
+            proptest::collection::vec((0usize..2, 0usize..2), 5),
+            1..6,
+        )
+    ) {
+        prop_assert_eq!(count_collisions(&paths), collisions_by_pairs(&paths));
+    }
+}

@@ -266,7 +266,7 @@ fn every_formation_ends_with_every_follower_in_a_slot_or_reported() {
                 let ideal_ok = s.ideal.0 >= 0
                     && s.ideal.1 >= 0
                     && s.cell == Some((s.ideal.0 as usize, s.ideal.1 as usize));
-                assert!(ideal_ok || s.problem.is_some() || s.cell.is_some(), "{s:?}");
+                assert_eq!(ideal_ok, s.problem.is_none(), "{name} {formation:?}: {s:?}");
             }
             assert_eq!(f.followers.len(), 11);
             for &(robot, fate) in &f.followers {

@@ -1,6 +1,16 @@
 //! An RGB raster to draw on, written out through the `png` and `gif` crates.
 
-use super::font::glyph;
+use embedded_graphics::Drawable;
+use embedded_graphics::mono_font::{MonoTextStyle, ascii::FONT_5X7};
+use embedded_graphics::pixelcolor::Rgb888;
+use embedded_graphics::prelude::{
+    DrawTarget, OriginDimensions, Pixel, Point, PointsIter, Primitive, RgbColor, Size,
+};
+use embedded_graphics::primitives::{
+    Circle, Line, PrimitiveStyle, PrimitiveStyleBuilder, Rectangle, StrokeAlignment, Triangle,
+};
+use embedded_graphics::text::{Baseline, Text};
+use std::convert::Infallible;
 use std::path::Path;
 
 /// An RGB colour.
@@ -61,48 +71,58 @@ impl Canvas {
 
     /// Fills the rectangle with corner `(x, y)` and size `w × h`.
     pub fn fill_rect(&mut self, x: i64, y: i64, w: i64, h: i64, c: Rgb) {
-        for yy in y.max(0)..(y + h).min(self.height as i64) {
-            for xx in x.max(0)..(x + w).min(self.width as i64) {
-                self.set(xx, yy, c);
-            }
+        if w > 0 && h > 0 {
+            rectangle(x, y, w, h)
+                .into_styled(PrimitiveStyle::with_fill(colour(c)))
+                .draw(self)
+                .unwrap_or_else(|never| match never {});
         }
     }
 
-    /// Draws the outline of a rectangle, `t` pixels thick.
+    /// Draws the outline of a rectangle, `t` pixels thick, inside its bounds.
     pub fn rect(&mut self, x: i64, y: i64, w: i64, h: i64, t: i64, c: Rgb) {
-        self.fill_rect(x, y, w, t, c);
-        self.fill_rect(x, y + h - t, w, t, c);
-        self.fill_rect(x, y, t, h, c);
-        self.fill_rect(x + w - t, y, t, h, c);
+        if w > 0 && h > 0 && t > 0 {
+            let style = PrimitiveStyleBuilder::new()
+                .stroke_color(colour(c))
+                .stroke_width(t as u32)
+                .stroke_alignment(StrokeAlignment::Inside)
+                .build();
+            rectangle(x, y, w, h)
+                .into_styled(style)
+                .draw(self)
+                .unwrap_or_else(|never| match never {});
+        }
     }
 
     /// Fills the disc of radius `r` around `(cx, cy)`.
     pub fn disc(&mut self, cx: i64, cy: i64, r: i64, c: Rgb) {
-        for dy in -r..=r {
-            for dx in -r..=r {
-                if dx * dx + dy * dy <= r * r {
-                    self.set(cx + dx, cy + dy, c);
-                }
-            }
+        if r >= 0 {
+            circle(cx, cy, r)
+                .into_styled(PrimitiveStyle::with_fill(colour(c)))
+                .draw(self)
+                .unwrap_or_else(|never| match never {});
         }
     }
 
     /// Draws a ring between radii `r − t` and `r`.
     pub fn ring(&mut self, cx: i64, cy: i64, r: i64, t: i64, c: Rgb) {
-        let inner = (r - t).max(0);
-        for dy in -r..=r {
-            for dx in -r..=r {
-                let d = dx * dx + dy * dy;
-                if d <= r * r && d >= inner * inner {
-                    self.set(cx + dx, cy + dy, c);
-                }
-            }
+        if r >= 0 && t > 0 {
+            let style = PrimitiveStyleBuilder::new()
+                .stroke_color(colour(c))
+                .stroke_width(t as u32)
+                .stroke_alignment(StrokeAlignment::Inside)
+                .build();
+            circle(cx, cy, r)
+                .into_styled(style)
+                .draw(self)
+                .unwrap_or_else(|never| match never {});
         }
     }
 
-    /// A line from `a` to `b` (Bresenham), `t` pixels thick; with `dash = Some((on, off))` it is
-    /// dotted: `on` pixels drawn, then `off` skipped, continuing from `phase`. Returns the phase
-    /// after the line so that polylines dot evenly.
+    /// A line from `a` to `b`, `t` pixels thick (a `t × t` square on every point of the
+    /// line's Bresenham path); with `dash = Some((on, off))` it is dotted: `on` points drawn,
+    /// then `off` skipped, continuing from `phase`. Returns the phase after the line so that
+    /// polylines dot evenly.
     pub fn line(
         &mut self,
         a: (i64, i64),
@@ -112,98 +132,48 @@ impl Canvas {
         dash: Option<(i64, i64)>,
         mut phase: i64,
     ) -> i64 {
-        let (mut x, mut y) = a;
-        let (dx, dy) = ((b.0 - a.0).abs(), -(b.1 - a.1).abs());
-        let (sx, sy) = (
-            if a.0 < b.0 { 1 } else { -1 },
-            if a.1 < b.1 { 1 } else { -1 },
-        );
-        let mut err = dx + dy;
-        loop {
-            let draw = dash.is_none_or(|(on, off)| phase.rem_euclid(on + off) < on);
-            if draw {
-                self.fill_rect(x - t / 2, y - t / 2, t, t, c);
+        for p in Line::new(point(a.0, a.1), point(b.0, b.1)).points() {
+            if dash.is_none_or(|(on, off)| phase.rem_euclid(on + off) < on) {
+                self.fill_rect(i64::from(p.x) - t / 2, i64::from(p.y) - t / 2, t, t, c);
             }
             phase += 1;
-            if (x, y) == b {
-                return phase;
-            }
-            let e2 = 2 * err;
-            if e2 >= dy {
-                err += dy;
-                x += sx;
-            }
-            if e2 <= dx {
-                err += dx;
-                y += sy;
-            }
         }
+        phase
     }
 
-    /// Fills a convex polygon (scanline; vertices in any order around it).
+    /// Fills a convex polygon (vertices in order around it, rounded to pixels), as a fan of
+    /// triangles from its first vertex.
     pub fn polygon(&mut self, points: &[(f64, f64)], c: Rgb) {
-        if points.len() < 3 {
-            return;
-        }
-        let top = points
-            .iter()
-            .map(|p| p.1)
-            .fold(f64::INFINITY, f64::min)
-            .floor()
-            .max(0.0) as i64;
-        let bottom = points
-            .iter()
-            .map(|p| p.1)
-            .fold(f64::NEG_INFINITY, f64::max)
-            .ceil()
-            .min(self.height as f64) as i64;
-        for y in top..bottom {
-            let yc = y as f64 + 0.5;
-            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            for k in 0..points.len() {
-                let (p, q) = (points[k], points[(k + 1) % points.len()]);
-                if (p.1 <= yc && q.1 > yc) || (q.1 <= yc && p.1 > yc) {
-                    let x = p.0 + (yc - p.1) / (q.1 - p.1) * (q.0 - p.0);
-                    lo = lo.min(x);
-                    hi = hi.max(x);
-                }
-            }
-            if lo <= hi {
-                for x in lo.round() as i64..hi.round() as i64 {
-                    self.set(x, y, c);
-                }
-            }
+        let at = |p: (f64, f64)| point(p.0.round() as i64, p.1.round() as i64);
+        let style = PrimitiveStyle::with_fill(colour(c));
+        for pair in points.windows(2).skip(1) {
+            Triangle::new(at(points[0]), at(pair[0]), at(pair[1]))
+                .into_styled(style)
+                .draw(self)
+                .unwrap_or_else(|never| match never {});
         }
     }
 
-    /// Writes `text` with its top left at `(x, y)`, each font pixel `scale × scale`. Returns
-    /// the width drawn.
+    /// Writes `text` with its top left at `(x, y)` in the 5 × 7 mono font, each font pixel
+    /// `scale × scale`. Characters the font lacks are drawn as `?`. Returns the width drawn.
     pub fn text(&mut self, x: i64, y: i64, text: &str, scale: i64, c: Rgb) -> i64 {
-        let mut pen = x;
-        for ch in text.chars() {
-            if let Some(rows) = glyph(ch).or_else(|| glyph('?')).or(Some([0; 7])) {
-                for (r, bits) in rows.iter().enumerate() {
-                    for col in 0..5 {
-                        if bits & (0x10 >> col) != 0 {
-                            self.fill_rect(
-                                pen + col * scale,
-                                y + r as i64 * scale,
-                                scale,
-                                scale,
-                                c,
-                            );
-                        }
-                    }
-                }
-            }
-            pen += 6 * scale;
-        }
-        pen - x
+        let style = MonoTextStyle::new(&FONT_5X7, colour(c));
+        let scale = scale.max(1);
+        let mut target = Scaled {
+            canvas: self,
+            origin: (x, y),
+            scale,
+        };
+        Text::with_baseline(text, Point::zero(), style, Baseline::Top)
+            .draw(&mut target)
+            .unwrap_or_else(|never| match never {});
+        Canvas::text_width(text, scale)
     }
 
     /// The width `text` takes at `scale`.
     pub fn text_width(text: &str, scale: i64) -> i64 {
-        text.chars().count() as i64 * 6 * scale
+        let advance = i64::from(FONT_5X7.character_size.width + FONT_5X7.character_spacing);
+        text.chars().count() as i64 * advance * scale
     }
 
     /// Copies `other` onto this canvas with its top left at `(x, y)`.
@@ -234,6 +204,88 @@ impl Canvas {
             writer.finish().map_err(std::io::Error::other)
         })
     }
+}
+
+/// The canvas is an embedded-graphics target: every primitive and the font draw on it.
+impl OriginDimensions for Canvas {
+    fn size(&self) -> Size {
+        Size::new(self.width as u32, self.height as u32)
+    }
+}
+
+impl DrawTarget for Canvas {
+    type Color = Rgb888;
+    type Error = Infallible;
+
+    fn draw_iter<I: IntoIterator<Item = Pixel<Rgb888>>>(
+        &mut self,
+        pixels: I,
+    ) -> Result<(), Infallible> {
+        for Pixel(p, c) in pixels {
+            self.set(i64::from(p.x), i64::from(p.y), [c.r(), c.g(), c.b()]);
+        }
+        Ok(())
+    }
+}
+
+/// A view of a canvas whose pixels are `scale × scale` blocks from `origin`: text drawn on
+/// it is scaled up.
+struct Scaled<'a> {
+    canvas: &'a mut Canvas,
+    origin: (i64, i64),
+    scale: i64,
+}
+
+impl OriginDimensions for Scaled<'_> {
+    fn size(&self) -> Size {
+        let side = |n: usize| (n as i64 / self.scale).max(0) as u32 + 1;
+        Size::new(side(self.canvas.width), side(self.canvas.height))
+    }
+}
+
+impl DrawTarget for Scaled<'_> {
+    type Color = Rgb888;
+    type Error = Infallible;
+
+    fn draw_iter<I: IntoIterator<Item = Pixel<Rgb888>>>(
+        &mut self,
+        pixels: I,
+    ) -> Result<(), Infallible> {
+        let s = self.scale;
+        for Pixel(p, c) in pixels {
+            let (x, y) = (
+                self.origin.0 + i64::from(p.x) * s,
+                self.origin.1 + i64::from(p.y) * s,
+            );
+            for yy in y..y + s {
+                for xx in x..x + s {
+                    self.canvas.set(xx, yy, [c.r(), c.g(), c.b()]);
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn colour([r, g, b]: Rgb) -> Rgb888 {
+    Rgb888::new(r, g, b)
+}
+
+/// A point, clamped into embedded-graphics's `i32` coordinates.
+fn point(x: i64, y: i64) -> Point {
+    let clamp = |v: i64| v.clamp(i64::from(i32::MIN / 2), i64::from(i32::MAX / 2)) as i32;
+    Point::new(clamp(x), clamp(y))
+}
+
+fn rectangle(x: i64, y: i64, w: i64, h: i64) -> Rectangle {
+    let side = |v: i64| v.clamp(0, i64::from(i32::MAX / 2)) as u32;
+    Rectangle::new(point(x, y), Size::new(side(w), side(h)))
+}
+
+/// The circle of radius `r` around `(cx, cy)`: diameter `2r + 1`, centred on the pixel.
+fn circle(cx: i64, cy: i64, r: i64) -> Circle {
+    let d = (2 * r + 1).clamp(0, i64::from(i32::MAX / 2)) as u32;
+    Circle::with_center(point(cx, cy), d)
 }
 
 /// Runs `write` on a temporary file beside `path`, then renames it to `path`: a reader never

@@ -7,7 +7,6 @@
 
 mod canvas;
 mod colormap;
-mod font;
 
 pub use canvas::{Animation, Canvas, Rgb, write_atomically};
 pub use colormap::{robot_colour, viridis};

@@ -9,6 +9,51 @@
 //! in their matrices, defined by function lines after them (`a 0 2  0.95 0  1 0.05`); every
 //! kind is read, written back faithfully, and run (see [`TemFile::program`]).
 //!
+//! # How the file's notation is read
+//!
+//! As [`TemFile::program`] reads it:
+//!
+//! - **Matrices.** `feedback` reads the outputs of its layer (or of `from k`), `control` the
+//!   input image. A number in a `nonlin_…` matrix is a linear weight.
+//! - **Nonlinear entries.** A symbol `a-` is the function `a` of the difference between the
+//!   cell and the neighbour, `a(v_ij − v_kl)`; `a0` is the function of the neighbour's value,
+//!   `a(v_kl)`; `v` is the output y for `nonlin_feedback` and the input u for
+//!   `nonlin_control`. The reading is the one under which the library's documented
+//!   behaviours come out: MAXLOC finds local maxima, GLOBMAX raises every cell to the global
+//!   maximum, HISTOGR moves black pixels left, LIFE_1L is Conway's Life.
+//! - **Functions.** `a 1 3  -1 0.125  0 0  1 0` is the function `a`, interpolation 1
+//!   (straight lines between the points, constant beyond) or 0 (a staircase: each point's
+//!   value holds up to it, the point included, the last one beyond: MatCNN's convention),
+//!   3 points, then the points `x y`. MatCNN extends a linear function's last segment
+//!   beyond its last point instead of holding it; in the library only RETINA_3's functions
+//!   have a sloped last segment.
+//! - **D templates.** `nonlin_d` has a header `p-q#r-s`: each `d` entry adds
+//!   `d(p_ij − q_kl) · (r_ij − s_kl)`, the factor 1 when nothing follows `#`; the letters are
+//!   `x` (the layer's state), `y` (its output) and `u` (the input).
+//! - **Delays.** `delay: n` sets the delay of the `delayed_feedback` and `delayed_control`
+//!   matrices after it to n steps of the run ([`crate::Delay::Steps`]: n · dt in continuous time).
+//!   The unit is not stated in the files; read in time units, HERRING's delayed inhibition
+//!   (total weight 4, `delay: 3`) oscillates for ever, as a delay equation
+//!   `x' = −x − 4x(t − τ)` does for τ > 0.47, while read in steps it settles to the steady
+//!   state that the Hermann-grid illusion describes. The input images are static, so a
+//!   delayed control `B^τ ⊛ u(t − τ)` is `B^τ ⊛ u`, added to the control.
+//! - **Layers.** In a multi-layer file each layer's x(0) is the `%Setting:`'s `IniState`
+//!   (the input when there is no setting); a run returns the layer whose `layer` line carries
+//!   a note with "active" (`LAYER 1  % active layer`), or else the last.
+//! - **Settings.** `BiasMap:P` (or `P2`) adds that image to the bias; `FixedStateMap:P2` keeps
+//!   the cells where P2 is black at their initial state.
+//! - **Sequences.** `template: T` then `new` starts a template run for T time units, each
+//!   from the state the previous one ended in; `label n` marks a place and `loop: n k` runs
+//!   the templates from label n onwards k times in all (CENTER.tem). `comment` lines are
+//!   comments.
+//! - **Discrete maps.** PARITY and HISTOGR switch their cells by staircases that only work
+//!   as a map, x(k + 1) = the sum of the terms: run them with Euler steps of dt = 1
+//!   ([`crate::RunOptions::with_dt`]). At small steps HISTOGR's swap stalls where both cells reach
+//!   ±0.75 (where `−x + y` is flat). PARITY then moves a wave from the right end that leaves
+//!   each row's parity in its first column, given x(0) = −0.5 and a `Fixed(0)` boundary;
+//!   from its file's own setting (x(0) = P, zero flux) every cell is at rest from the start.
+//!   The settings are not changed for you: the tests show both behaviours.
+//!
 //! # Files that never settle
 //!
 //! Run with their defaults ([`crate::RunOptions::default`], the file's
