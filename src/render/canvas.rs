@@ -82,11 +82,7 @@ impl Canvas {
     /// Draws the outline of a rectangle, `t` pixels thick, inside its bounds.
     pub fn rect(&mut self, x: i64, y: i64, w: i64, h: i64, t: i64, c: Rgb) {
         if w > 0 && h > 0 && t > 0 {
-            let style = PrimitiveStyleBuilder::new()
-                .stroke_color(colour(c))
-                .stroke_width(t as u32)
-                .stroke_alignment(StrokeAlignment::Inside)
-                .build();
+            let style = inside_stroke(c, t);
             rectangle(x, y, w, h)
                 .into_styled(style)
                 .draw(self)
@@ -107,11 +103,7 @@ impl Canvas {
     /// Draws a ring between radii `r − t` and `r`.
     pub fn ring(&mut self, cx: i64, cy: i64, r: i64, t: i64, c: Rgb) {
         if r >= 0 && t > 0 {
-            let style = PrimitiveStyleBuilder::new()
-                .stroke_color(colour(c))
-                .stroke_width(t as u32)
-                .stroke_alignment(StrokeAlignment::Inside)
-                .build();
+            let style = inside_stroke(c, t);
             circle(cx, cy, r)
                 .into_styled(style)
                 .draw(self)
@@ -265,6 +257,15 @@ impl DrawTarget for Scaled<'_> {
         }
         Ok(())
     }
+}
+
+/// A stroke `t` pixels wide, inside the shape's bounds.
+fn inside_stroke(c: Rgb, t: i64) -> PrimitiveStyle<Rgb888> {
+    PrimitiveStyleBuilder::new()
+        .stroke_color(colour(c))
+        .stroke_width(t as u32)
+        .stroke_alignment(StrokeAlignment::Inside)
+        .build()
 }
 
 fn colour([r, g, b]: Rgb) -> Rgb888 {
