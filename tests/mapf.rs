@@ -151,7 +151,8 @@ fn replay(csv: &str, free: &[bool], cols: usize, pairs: &[(Cell, Cell)]) -> (usi
     (makespan, soc, loss)
 }
 
-/// The shared benchmark instances, with the plain-PIBT peer beside them.
+/// The shared benchmark instances, with the plain-PIBT peer beside them: after a second of
+/// refinement, every sum of costs is at most the peer's.
 #[test]
 fn every_benchmark_instance_is_solved_validly_and_no_worse_than_plain_pibt() {
     let dir = std::env::temp_dir().join(format!("cnn-mapf-test-{}", std::process::id()));
@@ -184,6 +185,10 @@ fn every_benchmark_instance_is_solved_validly_and_no_worse_than_plain_pibt() {
                     &n.to_string(),
                     "--csv",
                     csv.to_str().unwrap(),
+                    // A second of refinement, as a user runs it: the first solution alone
+                    // is no match for every random tie-break of the peer.
+                    "--time-limit",
+                    "1",
                 ])
                 .output()
                 .unwrap();

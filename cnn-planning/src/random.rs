@@ -1,13 +1,37 @@
-//! The planner's one source of deterministic pseudo-random numbers.
+//! The planner's one source of deterministic pseudo-random numbers: rand_xoshiro's
+//! SplitMix64, read at any position of its stream.
 
-/// The `x`-th output of SplitMix64 (Steele, Lea and Flood, 2014) seeded with `seed`: the
-/// generator's state after `x` steps is `seed + x·γ`, mixed by its finaliser. Any `(seed, x)`
-/// gives the same value on every machine, so that tie-breaking and random draws are
-/// reproducible without a generator to carry around.
+use rand_xoshiro::SplitMix64;
+use rand_xoshiro::rand_core::{RngCore, SeedableRng};
+
+/// SplitMix64's increment: its state after `x` steps from `seed` is `seed + x·γ`.
+const GAMMA: u64 = 0x9E37_79B9_7F4A_7C15;
+
+/// The `x`-th output (1-based) of SplitMix64 seeded with `seed`: the generator is started
+/// one step before it, at state `seed + (x − 1)·γ`, and stepped once. Any `(seed, x)` gives
+/// the same value on every machine, so that tie-breaking and random draws are reproducible
+/// without a generator to carry around.
 #[inline]
 pub(crate) fn mix(seed: u64, x: u64) -> u64 {
-    let mut z = seed.wrapping_add(x.wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    SplitMix64::seed_from_u64(seed.wrapping_add(x.wrapping_sub(1).wrapping_mul(GAMMA))).next_u64()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mix;
+
+    /// The first outputs of the reference `splitmix64.c` seeded with 1234567.
+    #[test]
+    fn mix_reads_the_splitmix64_stream() {
+        let reference = [
+            6457827717110365317,
+            3203168211198807973,
+            9817491932198370423,
+            4593380528125082431,
+            16408922859458223821,
+        ];
+        for (x, want) in (1..).zip(reference) {
+            assert_eq!(mix(1234567, x), want, "output {x}");
+        }
+    }
 }

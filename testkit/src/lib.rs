@@ -11,6 +11,8 @@ pub mod counting;
 
 use ndarray::{Array2, ArrayD, IxDyn};
 use proptest::prelude::*;
+use rand_xoshiro::SplitMix64;
+use rand_xoshiro::rand_core::{RngCore, SeedableRng};
 use std::cmp::Ordering;
 use std::ops::Add;
 
@@ -30,26 +32,22 @@ pub fn arbitrary_lattice(
         .prop_map(move |v| ArrayD::from_shape_vec(IxDyn(&shape), v).unwrap())
 }
 
-/// The workspace's one seeded generator for test and bench data: Marsaglia's xorshift64
-/// (shifts 13, 7, 17; "Xorshift RNGs", 2003). A seed gives the same sequence on every
-/// machine, so that a bench measures the same map in every sitting and a failing test can be
-/// replayed. Not for statistics: its low bits are weak, and its first outputs from a small
-/// seed are small.
+/// The seeded generator of test and bench data: rand_xoshiro's SplitMix64 (Steele, Lea and
+/// Flood, 2014), the same generator as the planner's. A seed gives the same sequence on
+/// every machine, so that a bench measures the same map in every sitting and a failing test
+/// can be replayed.
 #[derive(Debug, Clone)]
-pub struct Rng(u64);
+pub struct Rng(SplitMix64);
 
 impl Rng {
-    /// The generator seeded with `seed`; 0, the one state xorshift never leaves, becomes 1.
+    /// The generator seeded with `seed` (its state).
     pub fn new(seed: u64) -> Self {
-        Rng(seed.max(1))
+        Rng(SplitMix64::seed_from_u64(seed))
     }
 
     /// The next 64 bits.
     pub fn next_u64(&mut self) -> u64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        self.0
+        self.0.next_u64()
     }
 
     /// A value in `0..n` (by remainder; `n` must be > 0).
