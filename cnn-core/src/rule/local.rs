@@ -1,0 +1,141 @@
+//! The local rule trait, and the checks of per-cell inputs that the rules share.
+
+use crate::cell::{Cell, Real};
+use crate::error::CoreError;
+use crate::neighbourhood::Offsets;
+use crate::window::{RowWindow, Window};
+use ndarray::{ArrayView, Dimension};
+
+/// A synchronous local rule: the new value of a cell from the values around it.
+///
+/// Required: [`LocalRule::neighbourhood`] and [`LocalRule::next`]. A rule that vectorises
+/// overrides [`LocalRule::next_row`], which must compute exactly what `next` computes, with the
+/// same arithmetic in the same order: the dense schedule calls `next_row` and the active-set
+/// schedule calls `next`, and the two are promised to agree bit for bit.
+///
+/// The rule sees `source(x)` of its neighbours (for example `|x|` in the paper's eq. 10) and its
+/// own current state `x`.
+pub trait LocalRule<T: Cell>: Sync {
+    /// The offsets the rule reads, in the order of the window's taps.
+    fn neighbourhood(&self) -> &Offsets;
+
+    /// The next value of one cell.
+    fn next(&self, current: T, window: &Window<'_, T>) -> T;
+
+    /// The next values of a whole row: `out[j] = next(current[j], window.cell(j))`.
+    #[inline(always)]
+    fn next_row(&self, current: &[T], window: &RowWindow<'_, T>, out: &mut [T]) {
+        for (j, (o, &c)) in out.iter_mut().zip(current).enumerate() {
+            *o = self.next(c, &window.cell(j));
+        }
+    }
+
+    /// The value neighbours read for a state `x`. Defaults to `x` itself.
+    fn source(&self, x: T) -> T {
+        x
+    }
+
+    /// [`LocalRule::source`] over a row: `out[i] = source(x[i])`.
+    #[inline(always)]
+    fn source_row(&self, x: &[T], out: &mut [T]) {
+        for (o, &v) in out.iter_mut().zip(x) {
+            *o = self.source(v);
+        }
+    }
+
+    /// Whether [`LocalRule::source`] is the identity, so that a schedule may keep the state
+    /// itself in its halo buffers. Defaults to `false`; return `true` only if `source` is
+    /// not overridden (or is the identity).
+    fn source_is_identity(&self) -> bool {
+        false
+    }
+
+    /// Checks that `cell` is a state of the rule; by default every value is. The simulators
+    /// call it on every cell of the initial state and on every `set_cell`, and report a
+    /// refusal as [`CoreError::InvalidState`] naming the cell.
+    ///
+    /// # Errors
+    /// The states the rule has, in words ("0 or 1").
+    fn check_state(&self, cell: T) -> Result<(), String> {
+        let _ = cell;
+        Ok(())
+    }
+
+    /// Checks that the rule's per-cell data fits a lattice of this shape.
+    ///
+    /// # Errors
+    /// [`CoreError::ShapeMismatch`] naming both shapes.
+    fn check_shape(&self, shape: &[usize]) -> Result<(), CoreError> {
+        let _ = shape;
+        Ok(())
+    }
+}
+
+impl<T: Cell, R: LocalRule<T> + ?Sized> LocalRule<T> for &R {
+    fn neighbourhood(&self) -> &Offsets {
+        (**self).neighbourhood()
+    }
+    fn next(&self, current: T, window: &Window<'_, T>) -> T {
+        (**self).next(current, window)
+    }
+    #[inline(always)]
+    fn next_row(&self, current: &[T], window: &RowWindow<'_, T>, out: &mut [T]) {
+        (**self).next_row(current, window, out)
+    }
+    fn source(&self, x: T) -> T {
+        (**self).source(x)
+    }
+    #[inline(always)]
+    fn source_row(&self, x: &[T], out: &mut [T]) {
+        (**self).source_row(x, out)
+    }
+    fn source_is_identity(&self) -> bool {
+        (**self).source_is_identity()
+    }
+    fn check_shape(&self, shape: &[usize]) -> Result<(), CoreError> {
+        (**self).check_shape(shape)
+    }
+    fn check_state(&self, cell: T) -> Result<(), String> {
+        (**self).check_state(cell)
+    }
+}
+
+/// Flattens a per-cell array into C order after checking its shape and values.
+pub(crate) fn per_cell<T: Cell, D: Dimension>(
+    what: &'static str,
+    shape: &[usize],
+    values: ArrayView<'_, T, D>,
+) -> Result<Vec<T>, CoreError> {
+    if values.shape() != shape {
+        return Err(CoreError::ShapeMismatch {
+            what,
+            expected: shape.to_vec(),
+            found: values.shape().to_vec(),
+        });
+    }
+    if let Some((flat, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(CoreError::NonFiniteValue {
+            what,
+            cell: crate::grid::unravel(flat, shape),
+            value: v.to_f64(),
+        });
+    }
+    Ok(values.iter().copied().collect())
+}
+
+/// Whether `v` can be a cell's floor: a number or −∞ ("no floor"), not NaN or +∞.
+pub(crate) fn is_floor<T: Real>(v: T) -> bool {
+    !v.is_nan() && v != T::infinity()
+}
+
+pub(crate) fn check_same(lattice: &[usize], rule: &[usize]) -> Result<(), CoreError> {
+    if lattice == rule {
+        Ok(())
+    } else {
+        Err(CoreError::ShapeMismatch {
+            what: "rule",
+            expected: lattice.to_vec(),
+            found: rule.to_vec(),
+        })
+    }
+}
