@@ -62,12 +62,7 @@ impl BitElementary {
     pub fn step(&mut self) -> bool {
         let g = &self.grid;
         let words = g.words;
-        let sums = RowSums {
-            data: &g.data,
-            words,
-            last_bit: (g.cols - 1) % 64,
-            torus: self.torus,
-        };
+        let sums = RowSums::of(g, self.torus);
         let (number, last_mask) = (self.number, g.last_mask());
         let patterns: Vec<u32> = (0..8).filter(|p| (number >> p) & 1 == 1).collect();
         let one = |w: usize, out: &mut u64| -> bool {

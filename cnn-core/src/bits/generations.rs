@@ -72,18 +72,8 @@ impl BitGenerations {
     pub fn step(&mut self) -> bool {
         let g = &self.alive;
         let (words, rows) = (g.words, g.rows);
-        let sums = RowSums {
-            data: &g.data,
-            words,
-            last_bit: (g.cols - 1) % 64,
-            torus: self.torus,
-        };
-        let shape = Band {
-            rows,
-            words,
-            torus: self.torus,
-            last_mask: g.last_mask(),
-        };
+        let sums = RowSums::of(g, self.torus);
+        let shape = Band::of(g, self.torus);
         // One pass over the alive plane: for a live cell the rule gives whether it survives,
         // for any other cell whether it would be born.
         let rule = Counts::new(self.birth, self.survive);

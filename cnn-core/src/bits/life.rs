@@ -71,18 +71,8 @@ impl BitLife {
         let words = g.words;
         let rows = g.rows;
         let rule = Counts::new(self.birth, self.survive);
-        let row_sums = RowSums {
-            data: &g.data,
-            words,
-            last_bit: (g.cols - 1) % 64,
-            torus: self.torus,
-        };
-        let shape = Band {
-            rows,
-            words,
-            torus: self.torus,
-            last_mask: g.last_mask(),
-        };
+        let row_sums = RowSums::of(g, self.torus);
+        let shape = Band::of(g, self.torus);
         // Bands of rows: each keeps the horizontal sums of three rows as it slides down.
         let band_rows = band_rows(self.exec, rows);
         let run = |(b, out): (usize, &mut [u64])| shape.step(b * band_rows, out, &row_sums, &rule);

@@ -1,6 +1,7 @@
 //! The bit-sliced arithmetic the engines share: row sums, neighbour counts, bands of rows,
 //! and the checks of their settings.
 
+use super::grid::BitGrid;
 use crate::boundary::Boundary;
 use crate::error::CoreError;
 use crate::execution::Execution;
@@ -88,7 +89,17 @@ pub(super) struct RowSums<'a> {
     pub(super) torus: bool,
 }
 
-impl RowSums<'_> {
+impl<'a> RowSums<'a> {
+    /// The row sums of `grid`'s bits, on a torus or with dead cells outside.
+    pub(super) fn of(grid: &'a BitGrid, torus: bool) -> Self {
+        RowSums {
+            data: &grid.data,
+            words: grid.words,
+            last_bit: (grid.cols - 1) % 64,
+            torus,
+        }
+    }
+
     /// Word `w` of row `r` with its west and east neighbours: `(west, cell, east)`, bit j of
     /// `west` holding cell j − 1 and of `east` cell j + 1. Padding bits are 0 in the cell
     /// word; `west` may carry a real bit into the padding, which the stepper's mask clears.
@@ -135,6 +146,16 @@ pub(super) struct Band {
 }
 
 impl Band {
+    /// The shape of `grid`, for stepping its bands of rows.
+    pub(super) fn of(grid: &BitGrid, torus: bool) -> Self {
+        Band {
+            rows: grid.rows,
+            words: grid.words,
+            torus,
+            last_mask: grid.last_mask(),
+        }
+    }
+
     /// Steps the rows from `first` into `out` (whole rows); returns whether any changed.
     pub(super) fn step(
         &self,
