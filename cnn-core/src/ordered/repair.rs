@@ -17,13 +17,15 @@
 //! Every value is a sum along a chain of links that the full solve also computes, in the
 //! same order of operations, so the repaired state equals a solve from nothing bit for bit.
 
-use super::{Entry, Ordered, has_zero_cost};
-use crate::cell::{Cell, Real};
+use super::Ordered;
+use super::queue::{BOUNDED, Entry};
+use crate::rule::LocalRule;
+use ndarray::Dimension;
+
+use crate::cell::Real;
 use crate::error::CoreError;
 use crate::kernel::bit;
 use crate::output::Output;
-use crate::rule::LocalRule;
-use ndarray::Dimension;
 use std::collections::BinaryHeap;
 
 /// What one call of [`Ordered::repair`] did.
@@ -43,44 +45,44 @@ pub struct Repair {
 
 /// The inputs of a cell when it was first edited after a repair.
 #[derive(Debug, Clone, Copy)]
-struct Edit<T> {
-    cell: u32,
-    gain: T,
-    floor: T,
-    held: bool,
-    value: T,
+pub(super) struct Edit<T> {
+    pub(in crate::ordered) cell: u32,
+    pub(in crate::ordered) gain: T,
+    pub(in crate::ordered) floor: T,
+    pub(in crate::ordered) held: bool,
+    pub(in crate::ordered) value: T,
 }
 
 /// The repair's bookkeeping, kept in the solver so that repairs allocate nothing once warm.
 #[derive(Debug, Clone)]
 pub(in crate::ordered) struct Book<T> {
     /// The state is the least fixed point of the inputs before the pending edits.
-    least: bool,
-    edits: Vec<Edit<T>>,
-    edited: Vec<u64>,
+    pub(in crate::ordered) least: bool,
+    pub(in crate::ordered) edits: Vec<Edit<T>>,
+    pub(in crate::ordered) edited: Vec<u64>,
     /// Open cells with a negative gain, which hold −y (maybe stale: checked when used).
-    negative: Vec<u32>,
-    marked: Vec<u64>,
-    roots: Vec<(u32, T)>,
-    raises: Vec<u32>,
-    held: Vec<(u32, T)>,
-    candidates: BinaryHeap<Entry<T>>,
+    pub(in crate::ordered) negative: Vec<u32>,
+    pub(in crate::ordered) marked: Vec<u64>,
+    pub(in crate::ordered) roots: Vec<(u32, T)>,
+    pub(in crate::ordered) raises: Vec<u32>,
+    pub(in crate::ordered) held: Vec<(u32, T)>,
+    pub(in crate::ordered) candidates: BinaryHeap<Entry<T>>,
     /// Cells reset or expanded by the running repair (or the run that tracks them).
     pub(in crate::ordered) touched: Vec<u32>,
     /// The smallest positive and largest finite cost of the rule, once computed.
     pub(in crate::ordered) costs: Option<(f64, f64)>,
     /// The largest |value| so far: with the smallest cost, it tells whether sums can round.
-    scale: f64,
+    pub(in crate::ordered) scale: f64,
     /// Cells written by the last bounded solve (with repeats), to reset before the next.
     pub(in crate::ordered) written: Vec<u32>,
     /// Whether the state is a bounded solve's (only `written` cells differ from basal).
-    bounded: bool,
+    pub(in crate::ordered) bounded: bool,
     /// The settle set of a bounded solve: one bit per cell, and how many are not yet done.
-    settle: Vec<u64>,
-    settle_list: Vec<u32>,
+    pub(in crate::ordered) settle: Vec<u64>,
+    pub(in crate::ordered) settle_list: Vec<u32>,
     /// The settle set's C-order positions, reused by every bounded solve and query.
-    settle_cells: Vec<usize>,
-    remaining: usize,
+    pub(in crate::ordered) settle_cells: Vec<usize>,
+    pub(in crate::ordered) remaining: usize,
     /// Every cell that may hold a floor above 0 or be held (a superset, with repeats), so
     /// that a bounded solve finds its sources without a scan of the lattice; `None` until
     /// the first scan, and after [`Ordered::rule_mut`].
@@ -153,7 +155,7 @@ impl<T: Real> Book<T> {
     }
 }
 
-fn set_bit(bits: &mut [u64], i: usize, on: bool) {
+pub(super) fn set_bit(bits: &mut [u64], i: usize, on: bool) {
     let (w, b) = (i / 64, 1u64 << (i % 64));
     if on {
         bits[w] |= b;
@@ -163,156 +165,7 @@ fn set_bit(bits: &mut [u64], i: usize, on: bool) {
 }
 
 impl<T: Real, D: Dimension> Ordered<T, D> {
-    /// Sets the gain u of the cell at `index` (`(i, j)` on a 2-D lattice), for the next
-    /// [`Ordered::repair`] (or step).
-    ///
-    /// # Errors
-    /// [`CoreError::OutOfBounds`] naming the index (or [`CoreError::DimensionMismatch`] for
-    /// an `IxDyn` index of another length), or [`CoreError::NotMonotone`] for a gain other
-    /// than 0 or 1 (or −1 with the abs output).
-    pub fn set_gain(&mut self, index: D::Pattern, u: T) -> Result<(), CoreError> {
-        let cell = self.flat(index)?;
-        let abs = self.lat.rule.output() == Output::Abs;
-        if !(u == T::zero() || u == T::one() || (abs && u == -T::one())) {
-            return Err(CoreError::NotMonotone {
-                what: "gain u (must be 0 or 1, or -1 with the abs output)",
-                value: u.to_f64(),
-            });
-        }
-        if self.gain_at(cell) != u {
-            self.note(cell);
-            self.lat.rule.gain_mut()[cell] = u;
-            self.refresh_open(cell);
-        }
-        Ok(())
-    }
-
-    /// Sets the floor v of the cell at `index`; −∞ means no floor.
-    ///
-    /// # Errors
-    /// [`CoreError::OutOfBounds`] naming the index (or [`CoreError::DimensionMismatch`] for
-    /// an `IxDyn` index of another length), or [`CoreError::NonFiniteValue`] for NaN or +∞.
-    pub fn set_floor(&mut self, index: D::Pattern, v: T) -> Result<(), CoreError> {
-        let cell = self.flat(index)?;
-        if !crate::rule::is_floor(v) {
-            return Err(CoreError::NonFiniteValue {
-                what: "floor v",
-                cell: crate::grid::unravel(cell, &self.lat.halo.geom.shape),
-                value: v.to_f64(),
-            });
-        }
-        if self.floor_at(cell) != v {
-            self.note(cell);
-            self.lat.rule.floor_mut()[cell] = v;
-            self.note_source(cell);
-        }
-        Ok(())
-    }
-
-    /// Holds the cell at `index` at `value`, or releases it with `None`.
-    ///
-    /// # Errors
-    /// [`CoreError::OutOfBounds`] naming the index (or [`CoreError::DimensionMismatch`] for
-    /// an `IxDyn` index of another length), or [`CoreError::NonFiniteValue`] for a non-finite
-    /// value.
-    pub fn set_held(&mut self, index: D::Pattern, value: Option<T>) -> Result<(), CoreError> {
-        let cell = self.flat(index)?;
-        if let Some(v) = value.filter(|v| !Cell::is_finite(*v)) {
-            return Err(CoreError::NonFiniteValue {
-                what: "held value",
-                cell: crate::grid::unravel(cell, &self.lat.halo.geom.shape),
-                value: v.to_f64(),
-            });
-        }
-        let held = self.held_at(cell);
-        if held == value.is_some() && value.is_none_or(|v| v == self.lat.state[cell]) {
-            return Ok(());
-        }
-        self.note(cell);
-        self.lat.rule.fixed_mut()[cell] = value.is_some();
-        self.note_source(cell);
-        self.refresh_open(cell);
-        if let Some(v) = value {
-            self.fresh_halo();
-            self.lat.state[cell] = v;
-            let src = self.lat.rule.source(v);
-            self.lat.halo.set(cell, src, &mut self.scratch);
-        }
-        Ok(())
-    }
-
-    /// Solves from the basal state like a repair from scratch, but only until every cell of
-    /// `settle` (indices as `(i, j)` on a 2-D lattice) holds its final value. Cells that are
-    /// not settled hold lower bounds (0 where the propagation did not reach).
-    ///
-    /// This is the exact schedule with a stopping rule, as a shortest-path search stops at its
-    /// goals: when the sources move every tick (a leader's slots, a moving goal), the cells a
-    /// reader needs are near them and the rest of the lattice is never visited. Consecutive
-    /// bounded solves reset only the cells the previous one wrote. It is
-    /// [`Ordered::solve_above`] with no level.
-    ///
-    /// # Complexity
-    /// O(N / 64) for the bookkeeping the first time (and a scan of the floors and held cells
-    /// for the sources, which are then kept as a list that the cell editors update), then
-    /// the cells whose value is at least the smallest final value in `settle`, as in a
-    /// step, and the cells the previous bounded solve wrote.
-    ///
-    /// # Errors
-    /// [`CoreError::OutOfBounds`] naming the first index outside the lattice (or
-    /// [`CoreError::DimensionMismatch`] for an `IxDyn` index of another length); nothing is
-    /// solved then.
-    pub fn solve_until(&mut self, settle: &[D::Pattern]) -> Result<Repair, CoreError> {
-        self.on_flat(settle, |this, cells| {
-            this.solve_until_flat(cells, T::infinity())
-        })
-    }
-
-    /// Solves from the basal state like [`Ordered::solve_until`], until every cell of
-    /// `settle` and every cell whose final value (|x| under [`Output::Abs`]) is at least
-    /// `level` hold their final values. Every other cell holds a lower bound below `level`:
-    /// a cell that holds at least `level` holds its final value.
-    ///
-    /// A reader that needs the field only where it is high, near its sources, stops the solve
-    /// there, whatever else it reads: the cost is the cells above `level`, not the lattice.
-    /// `level` = +∞ is [`Ordered::solve_until`]; −∞ solves every cell.
-    ///
-    /// # Complexity
-    /// As [`Ordered::solve_until`], with the cells whose value is at least `level` or the
-    /// smallest final value in `settle`, whichever is lower.
-    ///
-    /// # Errors
-    /// [`CoreError::InvalidTolerance`] for a NaN `level`, or [`CoreError::OutOfBounds`] naming
-    /// the first index outside the lattice (or [`CoreError::DimensionMismatch`] for an
-    /// `IxDyn` index of another length); nothing is solved then.
-    ///
-    /// ```
-    /// use cnn_core::{Boundary, CloningTemplate, Execution, MaxPlusRule, Moore, Ordered};
-    /// use ndarray::Array2;
-    /// let a = CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { 0.0 } else { -1.0 })?;
-    /// let mut held = Array2::from_elem((50, 50), false);
-    /// held[(0, 0)] = true;
-    /// let rule = MaxPlusRule::new(&a, ndarray::Ix2(50, 50))?.with_fixed(held.view())?;
-    /// let mut x0 = Array2::zeros((50, 50));
-    /// x0[(0, 0)] = 100.0;
-    /// let mut field = Ordered::new(rule, x0, Boundary::Fixed(0.0), Execution::Serial)?;
-    /// field.solve_above(96.0, &[])?;
-    /// // Within Chebyshev distance 4 of the held cell: final; beyond it, never visited.
-    /// assert_eq!(field.state()[(4, 1)], 96.0);
-    /// assert_eq!(field.state()[(40, 40)], 0.0);
-    /// # Ok::<(), Box<dyn std::error::Error>>(())
-    /// ```
-    pub fn solve_above(&mut self, level: T, settle: &[D::Pattern]) -> Result<Repair, CoreError> {
-        if level.is_nan() {
-            return Err(CoreError::InvalidTolerance {
-                what: "level",
-                value: level.to_f64(),
-                rule: "a number or an infinity, not NaN",
-            });
-        }
-        self.on_flat(settle, |this, cells| this.solve_until_flat(cells, level))
-    }
-
-    fn solve_until_flat(&mut self, settle: &[usize], level: T) -> Repair {
+    pub(super) fn solve_until_flat(&mut self, settle: &[usize], level: T) -> Repair {
         let n = self.lat.state.len();
         let zero = T::zero();
         let abs = self.lat.rule.output() == Output::Abs;
@@ -424,7 +277,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
             .map(|&c| self.lat.state[c as usize])
             .fold(T::neg_infinity(), |m, v| if v > m { v } else { m });
         if (remaining > 0 || level <= top) && !self.seeds.is_empty() {
-            self.run_queue::<{ super::BOUNDED }>(top, level);
+            self.run_queue::<{ BOUNDED }>(top, level);
         }
         // 5. The halo, the signs and the marks, on the written cells only.
         let written = std::mem::take(&mut self.repair.written);
@@ -462,111 +315,8 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         }
     }
 
-    /// Marks the open cells of `cells` as the settle set of a queue run, which counts each
-    /// of them once it holds its final value and stops when none is left.
-    pub(in crate::ordered) fn mark_settle(&mut self, cells: &[usize]) {
-        let book = &mut self.repair;
-        book.remaining = 0;
-        for &q in cells {
-            if bit(&self.open, q) && !bit(&book.settle, q) {
-                set_bit(&mut book.settle, q, true);
-                book.settle_list.push(q as u32);
-                book.remaining += 1;
-            }
-        }
-    }
-
-    /// Clears what is left of the settle set.
-    pub(in crate::ordered) fn clear_settle(&mut self) {
-        for q in self.repair.settle_list.drain(..) {
-            set_bit(&mut self.repair.settle, q as usize, false);
-        }
-    }
-
-    /// Whether the state is the least fixed point of the inputs as they were at the last
-    /// repair (edits since then are pending).
-    pub fn is_repaired(&self) -> bool {
-        self.repair.least
-    }
-
-    /// What the rule gives the cell at `index` if it were open, gain 1:
-    /// `max(v, max_kl (w_kl + f(x_kl)))` over the current state, centre tap included; a held
-    /// cell keeps its value (`f(x)`, as its neighbours read it). For a robot's cell under
-    /// the paper's eq. 10 this is its value whether the robot is a −1 or an obstacle 0, and G on
-    /// a goal held at G (eq. 6).
-    ///
-    /// # Errors
-    /// [`CoreError::OutOfBounds`] naming the index when it is outside the lattice
-    /// ([`CoreError::DimensionMismatch`] for an `IxDyn` index of another length).
-    pub fn open_value(&mut self, index: D::Pattern) -> Result<T, CoreError> {
-        let cell = self.flat(index)?;
-        let current = self.lat.state[cell];
-        self.fresh_halo();
-        Ok(self.lat.rule.open_value(current, &self.lat.window(cell)))
-    }
-
-    /// Brings the state to the least fixed point of the current inputs: the state that
-    /// [`Ordered::reset`] to the basal state (held cells at their values, 0 elsewhere)
-    /// followed by a step would reach, bit for bit.
-    ///
-    /// The first repair solves from scratch. Later ones recompute only what the edits since
-    /// the previous repair reach (see the module notes): under the paper's eq. 10, a robot that
-    /// moves (its gain −1 moving to another cell) costs a few cells, a new obstacle costs
-    /// the cells whose best path it cut.
-    ///
-    /// # Complexity
-    /// From scratch as a step. Otherwise O(E + (R + A) log R), E edits, R cells whose support
-    /// was removed, A cells expanded by the propagation.
-    pub fn repair(&mut self) -> Repair {
-        let edited = self.repair.edits.len();
-        let min_cost = self.costs().0;
-        let exact = min_cost > 0.0
-            && !has_zero_cost(&self.lat.rule)
-            && self.repair.scale * f64::EPSILON * 8.0 < min_cost;
-        if !self.repair.least || !exact {
-            return self.repair_from_scratch(edited);
-        }
-        if edited == 0 {
-            return Repair::default();
-        }
-        self.fresh_halo();
-        let abs = self.lat.rule.output() == Output::Abs;
-        let edits = std::mem::take(&mut self.repair.edits);
-        self.classify(&edits, abs);
-        let Some(reset) = self.mark() else {
-            // The change reaches too much of the lattice: a solve from scratch is cheaper.
-            for q in self.repair.touched.drain(..) {
-                set_bit(&mut self.repair.marked, q as usize, false);
-            }
-            self.repair.edits = edits;
-            return self.repair_from_scratch(edited);
-        };
-        self.seed();
-        let top = self
-            .seeds
-            .iter()
-            .map(|&c| self.lat.state[c as usize])
-            .fold(T::neg_infinity(), |m, v| if v > m { v } else { m });
-        let before = self.repair.touched.len();
-        if !self.seeds.is_empty() {
-            self.repair.scale = self.repair.scale.max(top.to_f64().abs());
-            self.run_queue::<{ super::TRACK }>(top, T::infinity());
-        }
-        let expanded = self.repair.touched.len() - before;
-        self.finish(&edits, abs);
-        self.repair.edits = edits;
-        self.repair.edits.clear();
-        self.solved = true;
-        Repair {
-            from_scratch: false,
-            edited,
-            reset,
-            expanded,
-        }
-    }
-
     /// Every cell but the held ones back to 0, and the halo with them.
-    fn reset_to_basal(&mut self) {
+    pub(super) fn reset_to_basal(&mut self) {
         let held = self.lat.rule.fixed.as_deref();
         for (q, x) in self.lat.state.iter_mut().enumerate() {
             if !held.is_some_and(|f| f[q]) {
@@ -577,7 +327,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         self.halo_stale = false;
     }
 
-    fn repair_from_scratch(&mut self, edited: usize) -> Repair {
+    pub(super) fn repair_from_scratch(&mut self, edited: usize) -> Repair {
         self.reset_to_basal();
         self.solved = false;
         crate::Stepper::step(self);
@@ -614,7 +364,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
 
     /// Sorts the edits into roots (support lowered) and raises, updates the open bits, and
     /// turns every cell that may hold −y into y.
-    fn classify(&mut self, edits: &[Edit<T>], abs: bool) {
+    pub(super) fn classify(&mut self, edits: &[Edit<T>], abs: bool) {
         let zero = T::zero();
         let mut roots = std::mem::take(&mut self.repair.roots);
         let mut raises = std::mem::take(&mut self.repair.raises);
@@ -658,7 +408,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     }
 
     /// What the non-centre taps and the floor give cell `q` from the halo as it stands.
-    fn support(&self, q: usize) -> T {
+    pub(super) fn support(&self, q: usize) -> T {
         let rule = &self.lat.rule;
         let window = self.lat.window(q);
         let mut acc = self.floor_at(q);
@@ -679,7 +429,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// Resets the roots and, in order of decreasing value, every cell left without support;
     /// returns how many, or `None` (with the marks still set) once they exceed an eighth of
     /// the lattice, when solving from scratch costs less.
-    fn mark(&mut self) -> Option<usize> {
+    pub(super) fn mark(&mut self) -> Option<usize> {
         let budget = self.lat.state.len() / 8 + 64;
         let roots = std::mem::take(&mut self.repair.roots);
         self.repair.touched.clear();
@@ -721,7 +471,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     }
 
     /// Resets `q` (its halo now reads 0) and queues the readers it may have supported.
-    fn mark_one(&mut self, q: usize, y_old: T) {
+    pub(super) fn mark_one(&mut self, q: usize, y_old: T) {
         set_bit(&mut self.repair.marked, q, true);
         self.repair.touched.push(q as u32);
         let zero = T::zero();
@@ -752,7 +502,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     }
 
     /// Seeds the reset cells and the raised ones with what their neighbours give them now.
-    fn seed(&mut self) {
+    pub(super) fn seed(&mut self) {
         self.seeds.clear();
         let touched = std::mem::take(&mut self.repair.touched);
         let raises = std::mem::take(&mut self.repair.raises);
@@ -777,7 +527,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
 
     /// Brings the halo up to date on every touched cell, clears the marks, and turns y back
     /// into x: −y where the gain is −1, the held values where cells are held.
-    fn finish(&mut self, edits: &[Edit<T>], abs: bool) {
+    pub(super) fn finish(&mut self, edits: &[Edit<T>], abs: bool) {
         let book = &mut self.repair;
         for &q in &book.touched {
             let q = q as usize;
@@ -816,7 +566,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     }
 
     /// Writes the halo of one cell: a single store away from the edge.
-    fn set_halo(&mut self, q: usize, value: T) {
+    pub(super) fn set_halo(&mut self, q: usize, value: T) {
         if bit(&self.deep, q) {
             let p = self.lat.halo.geom.padded_index(q);
             self.lat.halo.data[p] = value;
@@ -828,7 +578,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// Keeps the list of possible sources, once there is one, a superset after an edit. A
     /// list grown past an eighth of the lattice (edits without bounded solves, which trim it)
     /// is dropped, and the next bounded solve scans again.
-    fn note_source(&mut self, cell: usize) {
+    pub(super) fn note_source(&mut self, cell: usize) {
         let limit = self.lat.state.len() / 8 + 1024;
         if let Some(sources) = &mut self.repair.sources {
             sources.push(cell as u32);
@@ -838,7 +588,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         }
     }
 
-    fn note(&mut self, cell: usize) {
+    pub(super) fn note(&mut self, cell: usize) {
         self.solved = false;
         if bit(&self.repair.edited, cell) {
             return;
@@ -855,10 +605,47 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     }
 
     /// Keeps a fresh `open` bit fresh after an edit of `cell`'s gain or hold.
-    fn refresh_open(&mut self, cell: usize) {
+    pub(super) fn refresh_open(&mut self, cell: usize) {
         if self.open_fresh {
             let open = !self.held_at(cell) && self.gain_at(cell) != T::zero();
             set_bit(&mut self.open, cell, open);
+        }
+    }
+
+    pub(super) fn costs(&mut self) -> (f64, f64) {
+        let rule = &self.lat.rule;
+        *self
+            .repair
+            .costs
+            .get_or_insert_with(|| super::cost_range(rule))
+    }
+
+    pub(super) fn floor_at(&self, q: usize) -> T {
+        self.lat
+            .rule
+            .floor
+            .as_ref()
+            .map_or(T::neg_infinity(), |v| v[q])
+    }
+
+    /// Marks the open cells of `cells` as the settle set of a queue run, which counts each
+    /// of them once it holds its final value and stops when none is left.
+    pub(in crate::ordered) fn mark_settle(&mut self, cells: &[usize]) {
+        let book = &mut self.repair;
+        book.remaining = 0;
+        for &q in cells {
+            if bit(&self.open, q) && !bit(&book.settle, q) {
+                set_bit(&mut book.settle, q, true);
+                book.settle_list.push(q as u32);
+                book.remaining += 1;
+            }
+        }
+    }
+
+    /// Clears what is left of the settle set.
+    pub(in crate::ordered) fn clear_settle(&mut self) {
+        for q in self.repair.settle_list.drain(..) {
+            set_bit(&mut self.repair.settle, q as usize, false);
         }
     }
 
@@ -886,24 +673,8 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         crate::grid::ravel_pattern::<D>(index, &self.lat.halo.geom.shape)
     }
 
-    fn costs(&mut self) -> (f64, f64) {
-        let rule = &self.lat.rule;
-        *self
-            .repair
-            .costs
-            .get_or_insert_with(|| super::cost_range(rule))
-    }
-
     pub(in crate::ordered) fn gain_at(&self, q: usize) -> T {
         self.lat.rule.gain.as_ref().map_or(T::one(), |g| g[q])
-    }
-
-    fn floor_at(&self, q: usize) -> T {
-        self.lat
-            .rule
-            .floor
-            .as_ref()
-            .map_or(T::neg_infinity(), |v| v[q])
     }
 
     pub(in crate::ordered) fn held_at(&self, q: usize) -> bool {
