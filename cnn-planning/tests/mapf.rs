@@ -223,11 +223,12 @@ proptest! {
         prop_assert_eq!(plan.positions(plan.ticks()).unwrap(), goals);
         let soc = plan.sum_of_costs().unwrap();
         prop_assert!(soc >= mapf.lower_bound());
-        // Each refiner lowers what it optimises: LNS the sum of costs, LaCAM* the sum of
-        // loss (its sum of costs may then rise: a robot on its goal early that steps off
-        // later costs less loss than one that arrives late).
-        prop_assert!(sum_of_loss(&plan, goals) <= sum_of_loss(&first, goals));
+        // Each refiner lowers what it optimises, and only that: LaCAM* the sum of loss (its
+        // sum of costs may then rise: a robot on its goal early that steps off later costs
+        // less loss than one that arrives late), LNS the sum of costs (its sum of loss may
+        // then rise, for the same reason the other way round).
         if !lns {
+            prop_assert!(sum_of_loss(&plan, goals) <= sum_of_loss(&first, goals));
             return Ok(());
         }
         prop_assert!(soc <= first.sum_of_costs().unwrap());
