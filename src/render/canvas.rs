@@ -249,11 +249,7 @@ impl DrawTarget for Scaled<'_> {
                 self.origin.0 + i64::from(p.x) * s,
                 self.origin.1 + i64::from(p.y) * s,
             );
-            for yy in y..y + s {
-                for xx in x..x + s {
-                    self.canvas.set(xx, yy, [c.r(), c.g(), c.b()]);
-                }
-            }
+            self.canvas.fill_rect(x, y, s, s, [c.r(), c.g(), c.b()]);
         }
         Ok(())
     }
