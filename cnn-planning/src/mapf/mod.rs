@@ -646,11 +646,12 @@ impl MapfPlan {
         self.solved() == self.goals.len()
     }
 
-    /// Writes `tick,robot,row,col` for every robot at every tick.
+    /// Writes `tick,robot,row,col` for every robot at every tick, tick 0 being the start: the
+    /// same columns as [`crate::Simulator::write_csv`].
     ///
     /// # Errors
-    /// The writer's.
-    pub fn write_csv(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+    /// The writer's I/O error.
+    pub fn write_csv(&self, mut out: impl std::io::Write) -> std::io::Result<()> {
         writeln!(out, "tick,robot,row,col")?;
         for (t, config) in self.configs.iter().enumerate() {
             for (k, &v) in config.iter().enumerate() {
