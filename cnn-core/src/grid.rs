@@ -480,15 +480,15 @@ impl<T: crate::Cell> Halo<T> {
             .all(|(&q, (&n, &r))| q >= r && q + r < n)
     }
 
-    /// Sets the value of one lattice cell and of every ghost cell that mirrors it.
-    pub fn set(&mut self, cell: usize, value: T, scratch: &mut Scratch) {
+    /// Puts the coordinates of `cell` in `scratch` and returns whether it is deep (see
+    /// [`Halo::is_deep`]); when it is not, also the halo positions that hold it on every axis
+    /// (`scratch.mirrors`).
+    fn locate(&self, cell: usize, scratch: &mut Scratch) -> bool {
         let g = &self.geom;
         scratch.coords.resize(g.shape.len(), 0);
         g.unravel(cell, &mut scratch.coords);
-        if matches!(self.boundary, Boundary::Fixed(_)) || self.is_deep(&scratch.coords) {
-            let p = g.padded_index(cell);
-            self.data[p] = value;
-            return;
+        if self.is_deep(&scratch.coords) {
+            return true;
         }
         scratch.mirrors.clear();
         scratch.mirrors.extend(
@@ -498,6 +498,17 @@ impl<T: crate::Cell> Halo<T> {
                 .enumerate()
                 .map(|(a, &q)| g.mirrors(a, q, &self.boundary)),
         );
+        false
+    }
+
+    /// Sets the value of one lattice cell and of every ghost cell that mirrors it.
+    pub fn set(&mut self, cell: usize, value: T, scratch: &mut Scratch) {
+        if matches!(self.boundary, Boundary::Fixed(_)) || self.locate(cell, scratch) {
+            let p = self.geom.padded_index(cell);
+            self.data[p] = value;
+            return;
+        }
+        let g = &self.geom;
         let data = &mut self.data;
         visit_product(&scratch.mirrors, &g.pstride, 0, 0, &mut |p| data[p] = value);
     }
@@ -513,25 +524,15 @@ impl<T: crate::Cell> Halo<T> {
         scratch: &mut Scratch,
         f: &mut impl FnMut(usize, usize),
     ) {
-        let g = &self.geom;
-        let d = g.shape.len();
-        scratch.coords.resize(d, 0);
-        g.unravel(cell, &mut scratch.coords);
-        if self.is_deep(&scratch.coords) {
+        if self.locate(cell, scratch) {
             for (k, &lo) in loffsets.iter().enumerate() {
                 f((cell as isize - lo) as usize, k);
             }
             return;
         }
         // Near the border: a reader q satisfies, on every axis, q_a + r_a + o_a ∈ mirrors_a.
-        scratch.mirrors.clear();
-        scratch.mirrors.extend(
-            scratch
-                .coords
-                .iter()
-                .enumerate()
-                .map(|(a, &q)| g.mirrors(a, q, &self.boundary)),
-        );
+        let g = &self.geom;
+        let d = g.shape.len();
         scratch.ranges.resize(d, [(0, 0); 3]);
         for (k, o) in offsets.iter().enumerate() {
             for (a, (ranges, mirrors)) in

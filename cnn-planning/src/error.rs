@@ -115,6 +115,10 @@ pub enum MapError {
     },
 }
 
+/// The result of the planner's fallible calls: [`PlanningError`] unless another error is
+/// named, as `std::io::Result` is to `std::io::Error`.
+pub type Result<T, E = PlanningError> = std::result::Result<T, E>;
+
 /// Why a plan or a simulation could not be set up or run.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]

@@ -22,7 +22,7 @@ mod world;
 pub use behaviour::{
     Behaviour, CommonGoal, Extras, GoalMotion, InFormation, Layers, Motion, Surround, Swarm,
 };
-pub use error::{Coord, MapError, PlanningError};
+pub use error::{Coord, MapError, PlanningError, Result};
 pub use field::{
     ContinualField, Diagonals, Diffusion, Field, FieldMode, GoalDistances, GoalFields, dilate,
 };

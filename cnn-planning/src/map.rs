@@ -149,13 +149,7 @@ impl GridMap {
                 free.push(match ch {
                     '.' | 'G' | 'S' => true,
                     '@' | 'O' | 'T' | 'W' => false,
-                    other => {
-                        return Err(MapError::UnknownCharacter {
-                            line,
-                            column: c + 1,
-                            found: other,
-                        });
-                    }
+                    other => return Err(unknown_character(line, c, other)),
                 });
                 count += 1;
             }
@@ -317,13 +311,7 @@ impl AsciiMap {
                         robots.push((d as usize - '0' as usize, cell));
                         true
                     }
-                    other => {
-                        return Err(MapError::UnknownCharacter {
-                            line,
-                            column: c + 1,
-                            found: other,
-                        });
-                    }
+                    other => return Err(unknown_character(line, c, other)),
                 });
                 count += 1;
             }
@@ -516,4 +504,13 @@ pub fn parse_scenarios(text: &str) -> Result<Vec<ScenarioRow>, MapError> {
         rows.push(row);
     }
     Ok(rows)
+}
+
+/// The error for a character `found` that no map uses, at column `c` (0-based) of `line`.
+fn unknown_character(line: usize, c: usize, found: char) -> MapError {
+    MapError::UnknownCharacter {
+        line,
+        column: c + 1,
+        found,
+    }
 }

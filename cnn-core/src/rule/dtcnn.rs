@@ -1,6 +1,6 @@
 //! The discrete-time CNN rule.
 
-use super::local::{LocalRule, check_same, per_cell};
+use super::local::{LocalRule, per_cell};
 use crate::cell::Real;
 use crate::error::CoreError;
 use crate::kernel::Kernel;
@@ -86,20 +86,5 @@ impl<T: Real> LocalRule<T> for DtCnnRule<T> {
         }
     }
 
-    fn source(&self, x: T) -> T {
-        self.output.apply(x)
-    }
-
-    #[inline(always)]
-    fn source_row(&self, x: &[T], out: &mut [T]) {
-        self.output.apply_slice(x, out);
-    }
-
-    fn source_is_identity(&self) -> bool {
-        self.output == Output::Identity
-    }
-
-    fn check_shape(&self, shape: &[usize]) -> Result<(), CoreError> {
-        check_same(shape, &self.shape)
-    }
+    super::local::read_through_output!();
 }

@@ -100,6 +100,31 @@ impl<T: Cell, R: LocalRule<T> + ?Sized> LocalRule<T> for &R {
     }
 }
 
+/// The four [`LocalRule`] methods of a rule whose neighbours read its `output` of the state
+/// and whose per-cell data has the shape `shape` (two fields of that name): the same in every
+/// such rule.
+macro_rules! read_through_output {
+    () => {
+        fn source(&self, x: T) -> T {
+            self.output.apply(x)
+        }
+
+        #[inline(always)]
+        fn source_row(&self, x: &[T], out: &mut [T]) {
+            self.output.apply_slice(x, out);
+        }
+
+        fn source_is_identity(&self) -> bool {
+            self.output == crate::output::Output::Identity
+        }
+
+        fn check_shape(&self, shape: &[usize]) -> Result<(), crate::error::CoreError> {
+            super::local::check_same(shape, &self.shape)
+        }
+    };
+}
+pub(crate) use read_through_output;
+
 /// Flattens a per-cell array into C order after checking its shape and values.
 pub(crate) fn per_cell<T: Cell, D: Dimension>(
     what: &'static str,

@@ -1,6 +1,6 @@
 //! The paper's (max, +) diffusion rule.
 
-use super::local::{LocalRule, check_same, is_floor, per_cell};
+use super::local::{LocalRule, is_floor, per_cell};
 use crate::cell::Real;
 use crate::error::CoreError;
 use crate::kernel::Kernel;
@@ -284,20 +284,5 @@ impl<T: Real> LocalRule<T> for MaxPlusRule<T> {
         }
     }
 
-    fn source(&self, x: T) -> T {
-        self.output.apply(x)
-    }
-
-    #[inline(always)]
-    fn source_row(&self, x: &[T], out: &mut [T]) {
-        self.output.apply_slice(x, out);
-    }
-
-    fn source_is_identity(&self) -> bool {
-        self.output == Output::Identity
-    }
-
-    fn check_shape(&self, shape: &[usize]) -> Result<(), CoreError> {
-        check_same(shape, &self.shape)
-    }
+    super::local::read_through_output!();
 }

@@ -1,6 +1,7 @@
-//! What several behaviours share: the default reach, the leader's election, the walls
+//! What several behaviours share: the default reach, the leader and its election, the walls
 //! between robots and their aims.
 
+use super::Layers;
 use crate::error::{Coord, PlanningError};
 use crate::world::World;
 use ndarray::Array2;
@@ -35,6 +36,48 @@ pub(crate) fn elect(world: &World<'_>, layer: usize) -> Option<usize> {
         .filter_map(|i| world.path_length(layer, world.robots()[i]).map(|d| (i, d)))
         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
         .map(|(i, _)| i)
+}
+
+/// The leader of a behaviour that follows one (the swarm, the formations): elected by
+/// [`elect`] on field 0, and again when it stops working. Its field is layer 0; every other
+/// robot's is layer 1.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(crate) struct Leader(Option<usize>);
+
+impl Leader {
+    /// The leader, elected anew when there is none or it stopped working, and whether it is
+    /// new.
+    pub(crate) fn keep(&mut self, world: &World<'_>) -> (Option<usize>, bool) {
+        let new = self.0.is_none_or(|l| !world.working(l));
+        if new {
+            self.0 = elect(world, 0);
+        }
+        (self.0, new)
+    }
+
+    /// The leader, if there is one.
+    pub(crate) fn get(self) -> Option<usize> {
+        self.0
+    }
+
+    /// Whether `robot` leads.
+    pub(crate) fn is(self, robot: usize) -> bool {
+        self.0 == Some(robot)
+    }
+}
+
+impl Layers for Leader {
+    fn count(&self) -> usize {
+        2
+    }
+
+    fn layer_of(&self, robot: usize, _world: &World<'_>) -> Option<usize> {
+        Some(if self.is(robot) { 0 } else { 1 })
+    }
+
+    fn leader(&self) -> Option<usize> {
+        self.0
+    }
 }
 
 /// For every robot, whether it is walled off from `aims` by the others: no free cell of `aims`

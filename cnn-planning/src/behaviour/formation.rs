@@ -1,7 +1,8 @@
 //! Moving in formation (the paper's §5, eqs. 15–16), with slots that adapt to the map.
 
-use super::common::{check_free, check_reach, elect, reach_or_default, walled_off};
+use super::common::{Leader, check_free, check_reach, reach_or_default, walled_off};
 use super::{Behaviour, CommonGoal, Extras, Layers, Motion};
+use crate::Result;
 use crate::error::{Coord, PlanningError};
 use crate::formation::{Formation, assignment_error, check_epsilon};
 use crate::inputs::Inputs;
@@ -77,7 +78,7 @@ pub struct InFormation {
     formation: Formation,
     epsilon: f64,
     reach: Option<f64>,
-    leader: Option<usize>,
+    leader: Leader,
     heading: (isize, isize),
     slots: Vec<SlotReport>,
     dists: Vec<f64>,
@@ -95,7 +96,7 @@ impl InFormation {
             formation,
             epsilon,
             reach: None,
-            leader: None,
+            leader: Leader::default(),
             heading: (-1, 0),
             slots: Vec::new(),
             dists: Vec::new(),
@@ -114,7 +115,7 @@ impl InFormation {
 
     fn followers(&self, world: &World<'_>) -> Vec<usize> {
         (0..world.robots().len())
-            .filter(|&i| Some(i) != self.leader && world.working(i))
+            .filter(|&i| !self.leader.is(i) && world.working(i))
             .collect()
     }
 
@@ -221,7 +222,7 @@ impl InFormation {
             .map(|s| {
                 s.cell
                     .and_then(|c| world.robot_at(c))
-                    .filter(|&r| Some(r) != self.leader && world.working(r))
+                    .filter(|&r| !self.leader.is(r) && world.working(r))
             })
             .collect()
     }
@@ -330,26 +331,19 @@ impl Behaviour for InFormation {
         )
     }
 
-    fn inputs(
-        &mut self,
-        layer: usize,
-        world: &World<'_>,
-        inputs: &mut Inputs,
-    ) -> Result<(), PlanningError> {
+    fn inputs(&mut self, layer: usize, world: &World<'_>, inputs: &mut Inputs) -> Result<()> {
         if layer == 0 {
             return CommonGoal::new(self.goal).inputs(0, world, inputs);
         }
         inputs.robots_as_obstacles(world)?;
-        if self.leader.is_none_or(|l| !world.working(l)) {
-            self.leader = elect(world, 0);
-            if let Some(l) = self.leader {
-                let at = world.robots()[l];
-                if let Some(&next) = world.ascent(0, at, 1).get(1) {
-                    self.heading = quantise(at, next);
-                }
+        let (leader, new) = self.leader.keep(world);
+        if new && let Some(l) = leader {
+            let at = world.robots()[l];
+            if let Some(&next) = world.ascent(0, at, 1).get(1) {
+                self.heading = quantise(at, next);
             }
         }
-        let Some(l) = self.leader else {
+        let Some(l) = leader else {
             self.slots.clear();
             self.placed_for = None;
             return Ok(());
@@ -373,7 +367,11 @@ impl Behaviour for InFormation {
 
     fn reached(&self, world: &World<'_>) -> Vec<bool> {
         let n = world.robots().len();
-        let Some(l) = self.leader.filter(|&l| world.robots()[l] == self.goal) else {
+        let Some(l) = self
+            .leader
+            .get()
+            .filter(|&l| world.robots()[l] == self.goal)
+        else {
             return vec![false; n];
         };
         let mut out = vec![false; n];
@@ -385,7 +383,7 @@ impl Behaviour for InFormation {
     }
 
     fn layers(&self) -> Option<&dyn Layers> {
-        Some(self)
+        Some(&self.leader)
     }
 
     fn motion(&mut self) -> Option<&mut dyn Motion> {
@@ -407,7 +405,7 @@ impl Behaviour for InFormation {
         let free_slot = !free_cells.is_empty();
         let walled = walled_off(world, &free_cells);
         let followers: Vec<(usize, FollowerFate)> = (0..world.robots().len())
-            .filter(|&i| Some(i) != self.leader)
+            .filter(|&i| !self.leader.is(i))
             .map(|i| {
                 let fate = if let Some(k) = occupants.iter().position(|&r| r == Some(i)) {
                     FollowerFate::InSlot { slot: k }
@@ -445,7 +443,7 @@ impl Behaviour for InFormation {
         }
         Extras {
             walled_off,
-            formation_error: self.leader.map(|_| assignment_error(&robots, &cells)),
+            formation_error: self.leader.get().map(|_| assignment_error(&robots, &cells)),
             time_to_form,
             formation: Some(FormationReport {
                 slots,
@@ -461,23 +459,9 @@ impl Behaviour for InFormation {
     }
 }
 
-impl Layers for InFormation {
-    fn count(&self) -> usize {
-        2
-    }
-
-    fn layer_of(&self, robot: usize, _world: &World<'_>) -> Option<usize> {
-        Some(if Some(robot) == self.leader { 0 } else { 1 })
-    }
-
-    fn leader(&self) -> Option<usize> {
-        self.leader
-    }
-}
-
 impl Motion for InFormation {
     fn moved(&mut self, robot: usize, from: Coord, to: Coord) {
-        if Some(robot) == self.leader {
+        if self.leader.is(robot) {
             self.heading = quantise(from, to);
         }
     }

@@ -2,6 +2,7 @@
 
 use super::Behaviour;
 use super::common::check_free;
+use crate::Result;
 use crate::error::{Coord, PlanningError};
 use crate::inputs::Inputs;
 use crate::world::World;
@@ -42,12 +43,7 @@ impl Behaviour for CommonGoal {
         check_free(world, "goal", self.goal)
     }
 
-    fn inputs(
-        &mut self,
-        _layer: usize,
-        world: &World<'_>,
-        inputs: &mut Inputs,
-    ) -> Result<(), PlanningError> {
+    fn inputs(&mut self, _layer: usize, world: &World<'_>, inputs: &mut Inputs) -> Result<()> {
         inputs.robots_as_minus_one(world)?;
         inputs.floor(self.goal, world.g())
     }

@@ -16,6 +16,7 @@ pub use goal::CommonGoal;
 pub use surround::{GoalMotion, Surround};
 pub use swarm::Swarm;
 
+use crate::Result;
 use crate::error::{Coord, PlanningError};
 use crate::inputs::Inputs;
 use crate::report::{FormationReport, Outcome};
@@ -85,12 +86,7 @@ pub trait Behaviour: std::fmt::Debug {
     ///
     /// # Errors
     /// A [`PlanningError`] from [`Inputs`].
-    fn inputs(
-        &mut self,
-        layer: usize,
-        world: &World<'_>,
-        inputs: &mut Inputs,
-    ) -> Result<(), PlanningError>;
+    fn inputs(&mut self, layer: usize, world: &World<'_>, inputs: &mut Inputs) -> Result<()>;
 
     /// For every robot, whether it has reached what the behaviour asks of it.
     fn reached(&self, world: &World<'_>) -> Vec<bool>;
@@ -136,12 +132,7 @@ impl<B: Behaviour + ?Sized> Behaviour for Box<B> {
     fn goal(&self) -> Coord {
         (**self).goal()
     }
-    fn inputs(
-        &mut self,
-        layer: usize,
-        world: &World<'_>,
-        inputs: &mut Inputs,
-    ) -> Result<(), PlanningError> {
+    fn inputs(&mut self, layer: usize, world: &World<'_>, inputs: &mut Inputs) -> Result<()> {
         (**self).inputs(layer, world, inputs)
     }
     fn reached(&self, world: &World<'_>) -> Vec<bool> {

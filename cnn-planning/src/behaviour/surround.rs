@@ -2,6 +2,7 @@
 
 use super::common::{check_free, check_reach, reach_or_default, walled_off};
 use super::{Behaviour, Extras, Layers, Motion};
+use crate::Result;
 use crate::error::{Coord, PlanningError};
 use crate::inputs::{Inputs, Occupancy};
 use crate::report::Outcome;
@@ -208,12 +209,7 @@ impl Behaviour for Surround {
         }
     }
 
-    fn inputs(
-        &mut self,
-        layer: usize,
-        world: &World<'_>,
-        inputs: &mut Inputs,
-    ) -> Result<(), PlanningError> {
+    fn inputs(&mut self, layer: usize, world: &World<'_>, inputs: &mut Inputs) -> Result<()> {
         if layer < self.main() {
             // The evading goal's field: distance to the nearest robot, read on the ticks the
             // goal moves.

@@ -1,7 +1,8 @@
 //! A swarm behind a leader (the paper's §4.1, eqs. 11–12).
 
-use super::common::{check_free, check_reach, elect, reach_or_default};
+use super::common::{Leader, check_free, check_reach, reach_or_default};
 use super::{Behaviour, CommonGoal, Layers, Motion};
+use crate::Result;
 use crate::error::{Coord, PlanningError};
 use crate::inputs::{Inputs, Occupancy};
 use crate::world::World;
@@ -35,7 +36,7 @@ pub struct Swarm {
     towards: CommonGoal,
     ahead: usize,
     reach: Option<f64>,
-    leader: Option<usize>,
+    leader: Leader,
     behind: Option<Coord>,
 }
 
@@ -47,7 +48,7 @@ impl Swarm {
             towards: CommonGoal::new(goal),
             ahead,
             reach: None,
-            leader: None,
+            leader: Leader::default(),
             behind: None,
         }
     }
@@ -71,21 +72,16 @@ impl Behaviour for Swarm {
         check_reach(self.reach)
     }
 
-    fn inputs(
-        &mut self,
-        layer: usize,
-        world: &World<'_>,
-        inputs: &mut Inputs,
-    ) -> Result<(), PlanningError> {
+    fn inputs(&mut self, layer: usize, world: &World<'_>, inputs: &mut Inputs) -> Result<()> {
         if layer == 0 {
             return self.towards.inputs(0, world, inputs);
         }
         inputs.robots_as_minus_one(world)?;
-        if self.leader.is_none_or(|l| !world.working(l)) {
-            self.leader = elect(world, 0);
+        let (leader, new) = self.leader.keep(world);
+        if new {
             self.behind = None;
         }
-        let Some(l) = self.leader else { return Ok(()) };
+        let Some(l) = leader else { return Ok(()) };
         let at = world.robots()[l];
         for &cell in world.ascent(0, at, self.ahead).iter().skip(1) {
             inputs.occupy(cell, Occupancy::Obstacle)?;
@@ -98,14 +94,14 @@ impl Behaviour for Swarm {
     }
 
     fn reached(&self, world: &World<'_>) -> Vec<bool> {
-        match self.leader {
+        match self.leader.get() {
             Some(l) if world.robots()[l] == self.goal => world.joined(|c| c == self.goal),
             _ => vec![false; world.robots().len()],
         }
     }
 
     fn layers(&self) -> Option<&dyn Layers> {
-        Some(self)
+        Some(&self.leader)
     }
 
     fn motion(&mut self) -> Option<&mut dyn Motion> {
@@ -113,23 +109,9 @@ impl Behaviour for Swarm {
     }
 }
 
-impl Layers for Swarm {
-    fn count(&self) -> usize {
-        2
-    }
-
-    fn layer_of(&self, robot: usize, _world: &World<'_>) -> Option<usize> {
-        Some(if Some(robot) == self.leader { 0 } else { 1 })
-    }
-
-    fn leader(&self) -> Option<usize> {
-        self.leader
-    }
-}
-
 impl Motion for Swarm {
     fn moved(&mut self, robot: usize, from: Coord, _to: Coord) {
-        if Some(robot) == self.leader {
+        if self.leader.is(robot) {
             self.behind = Some(from);
         }
     }
