@@ -9,8 +9,8 @@
 mod common;
 
 use cnn::planning::{
-    Behaviour, CommonGoal, Diffusion, FieldMode, Formation, GoalMotion, GridMap, InFormation,
-    Outcome, SimConfig, Simulator, Surround, Swarm, count_collisions, random_starts,
+    Behaviour, CommonGoal, Diffusion, Ending, FieldMode, Formation, GoalMotion, GridMap,
+    InFormation, SimConfig, Simulator, Surround, Swarm, count_collisions, random_starts,
 };
 use cnn::templates::{CellSize, DistanceTemplate, Metric};
 use common::*;
@@ -110,7 +110,7 @@ fn maze512_50(c: &mut Criterion) {
     // Checked once, outside the timed part: the run settles with every robot packed around
     // the goal and no collision in the trajectories.
     let (sim, report) = goal_run(&s);
-    assert_eq!(report.outcome, Outcome::Settled);
+    assert_eq!(report.outcome, Ending::Settled);
     assert_eq!(count_collisions(sim.trajectories()), (0, 0));
     assert_eq!(report.reached(), 50);
     let (peer_ticks, _) = pathfinding_goal(&s);
@@ -216,7 +216,7 @@ fn maze512_behaviours(c: &mut Criterion) {
     const NAMES: [&str; 5] = ["goal", "swarm", "surround", "triangle", "line"];
     for name in NAMES {
         let (sim, report) = run(name, FieldMode::Converge, s.config.max_ticks);
-        assert_eq!(report.outcome, Outcome::Settled, "{name}");
+        assert_eq!(report.outcome, Ending::Settled, "{name}");
         assert_eq!(count_collisions(sim.trajectories()), (0, 0), "{name}");
         let (fast, _) = run(name, FieldMode::Converge, 300);
         let (exact, _) = run(name, FieldMode::FromScratch, 300);
@@ -277,7 +277,7 @@ fn rooms1024_200(c: &mut Criterion) {
     };
     for name in ["goal", "triangle"] {
         let (sim, report) = run(name);
-        assert_eq!(report.outcome, Outcome::Settled, "{name}");
+        assert_eq!(report.outcome, Ending::Settled, "{name}");
         assert_eq!(count_collisions(sim.trajectories()), (0, 0), "{name}");
         println!(
             "cnn_{name}_200: {} ticks, {} of 200 reached",
@@ -309,7 +309,7 @@ fn maze512_formation(c: &mut Criterion) {
         (sim, report)
     };
     let (sim, report) = run();
-    assert_eq!(report.outcome, Outcome::Settled);
+    assert_eq!(report.outcome, Ending::Settled);
     assert_eq!(count_collisions(sim.trajectories()), (0, 0));
     println!(
         "cnn_triangle_12: {} ticks, {} of 12 reached, formation error {:?}",

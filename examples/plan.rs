@@ -25,8 +25,8 @@ mod common;
 
 use clap::Parser;
 use cnn::planning::{
-    Behaviour, CommonGoal, Coord, Diffusion, FollowerFate, Formation, GoalMotion, GridMap,
-    InFormation, Outcome, RunReport, SimConfig, Simulator, Surround, Swarm, check_scenario_map,
+    Behaviour, CommonGoal, Coord, Diffusion, Ending, FollowerFate, Formation, GoalMotion, GridMap,
+    InFormation, RunReport, SimConfig, Simulator, Surround, Swarm, check_scenario_map,
     count_collisions, random_starts, read_scenarios, scenario_starts,
 };
 use cnn::render;
@@ -236,11 +236,11 @@ fn run(args: &Args) -> Result<bool, String> {
         .map_err(|e| e.to_string())?;
     let elapsed = started.elapsed().as_secs_f64();
     let outcome = match report.outcome {
-        Outcome::Settled => "settled".to_string(),
-        Outcome::TickLimit => format!("stopped at the tick limit ({})", sim.config().max_ticks),
-        Outcome::Stopped => "stopped".into(),
-        Outcome::Running => "running".into(),
-        Outcome::MemoryLimit => format!(
+        Ending::Settled => "settled".to_string(),
+        Ending::TickLimit => format!("stopped at the tick limit ({})", sim.config().max_ticks),
+        Ending::Stopped => "stopped".into(),
+        Ending::Running => "running".into(),
+        Ending::MemoryLimit => format!(
             "stopped at the memory limit ({}) of the trajectories",
             args.memory_limit
         ),
@@ -253,7 +253,7 @@ fn run(args: &Args) -> Result<bool, String> {
         elapsed,
         1e6 * elapsed / report.steps.max(1) as f64
     );
-    if report.outcome == Outcome::MemoryLimit {
+    if report.outcome == Ending::MemoryLimit {
         eprintln!(
             "plan: the trajectories of {} robots over {} ticks filled the memory limit ({}) \
              with robots still moving: raise it with --memory-limit",
@@ -262,7 +262,7 @@ fn run(args: &Args) -> Result<bool, String> {
             args.memory_limit
         );
     }
-    if report.outcome == Outcome::TickLimit {
+    if report.outcome == Ending::TickLimit {
         eprintln!(
             "plan: the run reached its tick limit ({}) with robots still moving: raise it with \
              --max-ticks",
@@ -307,7 +307,7 @@ fn print_fates(report: &RunReport) {
             beyond += usize::from(r.beyond_reach);
         }
     }
-    let timed_out = matches!(report.outcome, Outcome::TickLimit | Outcome::MemoryLimit);
+    let timed_out = matches!(report.outcome, Ending::TickLimit | Ending::MemoryLimit);
     eprintln!(
         "plan: robots: {} reached; not reached: {unreachable} unreachable, {walled} walled off \
          by other robots, {failed} failed, {waiting} {} ({beyond} of them beyond the reach)",

@@ -34,7 +34,7 @@ pub use map::{
     read_scenarios,
 };
 pub use report::{
-    FollowerFate, FormationReport, Outcome, Regrouping, RobotReport, RunReport, SlotProblem,
+    Ending, FollowerFate, FormationReport, Regrouping, RobotReport, RunReport, SlotProblem,
     SlotReport,
 };
 pub use sim::{SimConfig, Simulator, TickStats, count_collisions};

@@ -6,7 +6,7 @@ use crate::error::Coord;
 /// Why a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
-pub enum Outcome {
+pub enum Ending {
     /// It has not ended: the report was asked for between ticks.
     Running,
     /// Nothing moves any more and nothing will: no robot moved in the last tick, no field
@@ -52,7 +52,7 @@ pub struct RunReport {
     /// Ticks taken.
     pub steps: usize,
     /// Why the run ended.
-    pub outcome: Outcome,
+    pub outcome: Ending,
     /// Per robot.
     pub robots: Vec<RobotReport>,
     /// Ticks at which two robots shared a cell, counted per pair (must be 0), recomputed from
@@ -85,7 +85,7 @@ impl RunReport {
 
     /// Whether the run ended because nothing moves any more.
     pub fn settled(&self) -> bool {
-        self.outcome == Outcome::Settled
+        self.outcome == Ending::Settled
     }
 }
 

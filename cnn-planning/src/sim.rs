@@ -6,7 +6,7 @@ use crate::field::{Diagonals, Diffusion, Field, FieldMode, dilate};
 use crate::inputs::Inputs;
 use crate::layer::{Layer, LayerUpdate, Reach};
 use crate::map::{GridMap, MapOrigin};
-use crate::report::{Outcome, RobotReport, RunReport};
+use crate::report::{Ending, RobotReport, RunReport};
 use crate::world::World;
 use cnn_core::{MemoryBudget, MemoryLimit, Moore};
 use cnn_templates::{CellSize, DistanceTemplate, Metric};
@@ -35,11 +35,11 @@ pub struct SimConfig {
     pub mode: FieldMode,
     /// The robots' width in cells; obstacles are dilated by it before planning.
     pub robot_width: usize,
-    /// The longest run, in ticks. Reaching it ends the run with [`Outcome::TickLimit`].
+    /// The longest run, in ticks. Reaching it ends the run with [`Ending::TickLimit`].
     pub max_ticks: usize,
     /// The most bytes the trajectories may hold (16 bytes a robot a tick, and the goal's
     /// track): a tick that would pass it is not taken, and the run ends with
-    /// [`Outcome::MemoryLimit`]. The fields are fixed by the map and not counted here.
+    /// [`Ending::MemoryLimit`]. The fields are fixed by the map and not counted here.
     pub memory: MemoryLimit,
 }
 
@@ -195,7 +195,7 @@ pub struct Simulator {
     settle: Vec<usize>,
     stats: TickStats,
     quiet: bool,
-    outcome: Outcome,
+    outcome: Ending,
 }
 
 /// The world a behaviour sees, from the simulator's fields.
@@ -307,7 +307,7 @@ impl Simulator {
             settle: Vec::new(),
             stats: TickStats::default(),
             quiet: false,
-            outcome: Outcome::Running,
+            outcome: Ending::Running,
         };
         sim.behaviour.check(&world!(sim))?;
         sim.update_fields()?;
@@ -619,17 +619,17 @@ impl Simulator {
     }
 
     /// Runs like [`Simulator::run`], calling `observe` after every tick; it may stop the run
-    /// with [`ControlFlow::Break`] (the outcome is then [`Outcome::Stopped`]). Use it for
+    /// with [`ControlFlow::Break`] (the outcome is then [`Ending::Stopped`]). Use it for
     /// progress, pictures or your own stop rule.
     ///
     /// ```
-    /// use cnn_planning::{AsciiMap, CommonGoal, Outcome, SimConfig, Simulator};
+    /// use cnn_planning::{AsciiMap, CommonGoal, Ending, SimConfig, Simulator};
     /// use std::ops::ControlFlow;
     /// let world = AsciiMap::parse("0.........G")?;
     /// let mut sim = Simulator::new(&world.map, &world.robots, CommonGoal::new((0, 10)), SimConfig::default())?;
     /// let report = sim.run_with(|s| if s.tick() == 3 { ControlFlow::Break(()) } else { ControlFlow::Continue(()) })?;
-    /// assert_eq!((report.steps, report.outcome), (3, Outcome::Stopped));
-    /// assert_eq!(sim.run()?.outcome, Outcome::Settled);
+    /// assert_eq!((report.steps, report.outcome), (3, Ending::Stopped));
+    /// assert_eq!(sim.run()?.outcome, Ending::Settled);
     /// # Ok::<(), cnn_planning::PlanningError>(())
     /// ```
     ///
@@ -641,20 +641,20 @@ impl Simulator {
     ) -> Result<RunReport, PlanningError> {
         self.outcome = loop {
             if self.quiet {
-                break Outcome::Settled;
+                break Ending::Settled;
             }
             if self.tick >= self.config.max_ticks {
-                break Outcome::TickLimit;
+                break Ending::TickLimit;
             }
             match self.step() {
-                Err(PlanningError::MemoryLimit { .. }) => break Outcome::MemoryLimit,
+                Err(PlanningError::MemoryLimit { .. }) => break Ending::MemoryLimit,
                 other => other?,
             };
             if self.quiet {
-                break Outcome::Settled;
+                break Ending::Settled;
             }
             if observe(self).is_break() {
-                break Outcome::Stopped;
+                break Ending::Stopped;
             }
         };
         Ok(self.report())
@@ -666,8 +666,8 @@ impl Simulator {
         let reached = self.behaviour.reached(&world);
         let (vertex, swap) = count_collisions(&self.trajectories);
         let outcome = match self.outcome {
-            Outcome::Running if self.quiet => Outcome::Settled,
-            Outcome::Running if self.tick >= self.config.max_ticks => Outcome::TickLimit,
+            Ending::Running if self.quiet => Ending::Settled,
+            Ending::Running if self.tick >= self.config.max_ticks => Ending::TickLimit,
             o => o,
         };
         let extras = self.behaviour.extras(&world, outcome);

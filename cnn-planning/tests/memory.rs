@@ -4,7 +4,7 @@
 use cnn_core::{Execution, MemoryLimit};
 use cnn_planning::mapf::{Mapf, MapfConfig, MapfOutcome, Moves, Search};
 use cnn_planning::strategy::map_with_free_cells;
-use cnn_planning::{AsciiMap, CommonGoal, Outcome, PlanningError, SimConfig, Simulator};
+use cnn_planning::{AsciiMap, CommonGoal, Ending, PlanningError, SimConfig, Simulator};
 use cnn_testkit::counting::measured;
 use proptest::prelude::*;
 
@@ -147,7 +147,7 @@ fn a_simulation_stops_at_its_memory_limit() {
     )
     .unwrap();
     let report = sim.run().unwrap();
-    assert_eq!(report.outcome, Outcome::MemoryLimit);
+    assert_eq!(report.outcome, Ending::MemoryLimit);
     // One robot and the goal's track, 16 bytes a tick each: the lists double from 1 to 16
     // cells (16 + 32 cells, held at once while they grow, would be 1 536 bytes).
     let ticks = sim.trajectories()[0].len();
@@ -165,6 +165,6 @@ fn a_simulation_stops_at_its_memory_limit() {
     .unwrap()
     .run()
     .unwrap();
-    assert_eq!(roomy.outcome, Outcome::Settled);
+    assert_eq!(roomy.outcome, Ending::Settled);
     assert_eq!(roomy.reached(), 1);
 }

@@ -10,8 +10,8 @@
 //! the file, when it is absent.
 
 use cnn_planning::{
-    Behaviour, CommonGoal, FieldMode, FollowerFate, Formation, GoalMotion, GridMap, InFormation,
-    Outcome, RunReport, SimConfig, Simulator, Surround, Swarm, random_starts,
+    Behaviour, CommonGoal, Ending, FieldMode, FollowerFate, Formation, GoalMotion, GridMap,
+    InFormation, RunReport, SimConfig, Simulator, Surround, Swarm, random_starts,
 };
 use std::collections::{HashMap, HashSet};
 use std::time::Instant;
@@ -200,7 +200,7 @@ fn a_team_packs_around_a_common_goal_on_every_map() {
     for name in MAPS {
         let (_, report, ticks, goal) =
             run(name, 50, f64::INFINITY, |g| Box::new(CommonGoal::new(g)));
-        assert_eq!(report.outcome, Outcome::Settled, "{name}");
+        assert_eq!(report.outcome, Ending::Settled, "{name}");
         let last = ticks.last().unwrap();
         assert_eq!(packed_around(last, goal), 50, "{name}: {last:?}");
     }
@@ -210,7 +210,7 @@ fn a_team_packs_around_a_common_goal_on_every_map() {
 fn a_swarm_gathers_behind_its_leader_on_every_map() {
     for name in MAPS {
         let (sim, report, ticks, goal) = run(name, 20, 150.0, |g| Box::new(Swarm::new(g, 3)));
-        assert_eq!(report.outcome, Outcome::Settled, "{name}");
+        assert_eq!(report.outcome, Ending::Settled, "{name}");
         let last = ticks.last().unwrap();
         assert_eq!(last[sim.leader().unwrap()], goal, "{name}");
         assert_eq!(packed_around(last, goal), 20, "{name}: {last:?}");
@@ -419,7 +419,7 @@ fn fifty_across_maze512(what: &str) {
             report.outcome,
             started.elapsed().as_secs_f64()
         );
-        assert_eq!(report.outcome, Outcome::Settled, "{what}");
+        assert_eq!(report.outcome, Ending::Settled, "{what}");
         match what {
             "goal" => assert_eq!(packed_around(last, goal), 50, "{what}"),
             "swarm" => {

@@ -28,7 +28,7 @@ pub use error::TemplateError;
 pub use library::{LIBRARY, Recipe};
 pub use options::{Initial, RunOptions, Schedule, Until};
 pub use program::{
-    CHATTER_DT, CHATTER_WINDOW, Delay, Image, Layer, OUTPUT_BAND, Outcome, Program, Progress,
+    CHATTER_DT, CHATTER_WINDOW, Delay, InputImage, Layer, OUTPUT_BAND, Outcome, Program, Progress,
 };
 pub use rle::{MAX_PATTERN_CELLS, Pattern, RleError, Topology};
 pub use tem::{Sequence, TemError, TemFile, run_file};

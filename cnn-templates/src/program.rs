@@ -58,22 +58,23 @@ pub struct Program {
     result: usize,
 }
 
-/// An image a program reads besides its templates.
+/// Which of its two input images a program reads, besides its templates: the input P or the
+/// second image P2 (an operand of its interactions, a bias map or a fixed-state mask).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Image {
+pub enum InputImage {
     /// The input image P (P1).
     Input,
     /// The second image (P2).
     Second,
 }
 
-impl Image {
+impl InputImage {
     /// The operand index of the image in a layer's [`Interaction`]s: 0 for the input, 1 for
     /// the second image.
     pub fn operand(self) -> cnn_core::Operand {
         cnn_core::Operand::Input(match self {
-            Image::Input => 0,
-            Image::Second => 1,
+            InputImage::Input => 0,
+            InputImage::Second => 1,
         })
     }
 }
@@ -90,16 +91,16 @@ pub struct Layer {
     pub feedback: Vec<(usize, CloningTemplate<f64>)>,
     /// `B`: control by the input image.
     pub control: Vec<CloningTemplate<f64>>,
-    /// Nonlinear interactions; [`Image::operand`] names the images they read.
+    /// Nonlinear interactions; [`InputImage::operand`] names the images they read.
     pub interactions: Vec<Interaction<f64>>,
     /// `(from layer, A^τ, τ)`: feedback from the outputs of a layer τ ago.
     pub delayed: Vec<(usize, CloningTemplate<f64>, Delay)>,
     /// The bias z.
     pub z: f64,
     /// An image added to the bias, cell by cell.
-    pub bias_map: Option<Image>,
+    pub bias_map: Option<InputImage>,
     /// An image whose black cells (> 0) keep their initial state: the fixed-state map.
-    pub fixed: Option<Image>,
+    pub fixed: Option<InputImage>,
 }
 
 /// How far back a delayed term reads.
@@ -159,13 +160,13 @@ impl Layer {
     /// Whether the layer reads the second image as an image: a bias or fixed-state map, or
     /// an operand of its interactions.
     fn reads_second_image(&self) -> bool {
-        self.bias_map == Some(Image::Second)
-            || self.fixed == Some(Image::Second)
+        self.bias_map == Some(InputImage::Second)
+            || self.fixed == Some(InputImage::Second)
             || self
                 .interactions
                 .iter()
                 .flat_map(Interaction::operands)
-                .any(|op| op == Image::Second.operand())
+                .any(|op| op == InputImage::Second.operand())
     }
 }
 
@@ -461,9 +462,9 @@ impl Program {
             }
             None => None,
         };
-        let image = |which: Image| match which {
-            Image::Input => Ok(input),
-            Image::Second => second.ok_or_else(|| TemplateError::MissingSecondImage {
+        let image = |which: InputImage| match which {
+            InputImage::Input => Ok(input),
+            InputImage::Second => second.ok_or_else(|| TemplateError::MissingSecondImage {
                 template: self.name.clone(),
             }),
         };
@@ -473,11 +474,11 @@ impl Program {
             let initial = match l.initial {
                 Initial::Input => input.to_owned(),
                 Initial::Constant(c) => Array2::from_elem(dim, c),
-                Initial::Second => image(Image::Second)?.to_owned(),
+                Initial::Second => image(InputImage::Second)?.to_owned(),
             };
             b.layer(initial, self.output, boundaries.state)?;
         }
-        // The images as interaction operands (Image::operand's indices), only when some
+        // The images as interaction operands (InputImage::operand's indices), only when some
         // layer has interactions: linear control reads the input directly.
         if self.layers.iter().any(|l| !l.interactions.is_empty()) {
             b.input(input, boundaries.input)?;

@@ -44,17 +44,7 @@ impl<T: Real> DtCnnRule<T> {
         })
     }
 
-    /// The fixed-state mask: cells where it is `true` keep their value.
-    ///
-    /// # Errors
-    /// [`CoreError::ShapeMismatch`].
-    pub fn with_fixed<D: Dimension>(
-        mut self,
-        mask: ArrayView<'_, bool, D>,
-    ) -> Result<Self, CoreError> {
-        self.fixed = Some(per_cell("fixed mask", &self.shape, mask)?);
-        Ok(self)
-    }
+    super::local::with_fixed_mask!();
 }
 
 impl<T: Real> LocalRule<T> for DtCnnRule<T> {

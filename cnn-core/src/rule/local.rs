@@ -125,6 +125,25 @@ macro_rules! read_through_output {
 }
 pub(crate) use read_through_output;
 
+/// The `with_fixed` setter of a rule with a fixed-state mask (`fixed`) over per-cell data of
+/// the shape `shape`.
+macro_rules! with_fixed_mask {
+    () => {
+        /// The fixed-state mask: cells where it is `true` keep their value.
+        ///
+        /// # Errors
+        /// [`CoreError::ShapeMismatch`](crate::CoreError::ShapeMismatch).
+        pub fn with_fixed<D: ndarray::Dimension>(
+            mut self,
+            mask: ndarray::ArrayView<'_, bool, D>,
+        ) -> Result<Self, crate::error::CoreError> {
+            self.fixed = Some(super::local::per_cell("fixed mask", &self.shape, mask)?);
+            Ok(self)
+        }
+    };
+}
+pub(crate) use with_fixed_mask;
+
 /// Flattens a per-cell array into C order after checking its shape and values.
 pub(crate) fn per_cell<T: Cell, D: Dimension>(
     what: &'static str,

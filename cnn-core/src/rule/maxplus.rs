@@ -90,17 +90,7 @@ impl<T: Real> MaxPlusRule<T> {
         Ok(self)
     }
 
-    /// The fixed-state mask: cells where it is `true` keep their value.
-    ///
-    /// # Errors
-    /// [`CoreError::ShapeMismatch`].
-    pub fn with_fixed<D: Dimension>(
-        mut self,
-        mask: ArrayView<'_, bool, D>,
-    ) -> Result<Self, CoreError> {
-        self.fixed = Some(per_cell("fixed mask", &self.shape, mask)?);
-        Ok(self)
-    }
+    super::local::with_fixed_mask!();
 
     /// Sets the gain u of the cell at `index` (`&[i, j]` on a 2-D lattice), for a dynamic
     /// world. Then tell an active-set schedule that the cell changed

@@ -6,7 +6,7 @@ use crate::Result;
 use crate::error::{Coord, PlanningError};
 use crate::formation::{Formation, assignment_error, check_epsilon};
 use crate::inputs::Inputs;
-use crate::report::{FollowerFate, FormationReport, Outcome, Regrouping, SlotProblem, SlotReport};
+use crate::report::{Ending, FollowerFate, FormationReport, Regrouping, SlotProblem, SlotReport};
 use crate::world::World;
 use std::collections::HashSet;
 
@@ -390,7 +390,7 @@ impl Behaviour for InFormation {
         Some(self)
     }
 
-    fn extras(&self, world: &World<'_>, outcome: Outcome) -> Extras {
+    fn extras(&self, world: &World<'_>, outcome: Ending) -> Extras {
         let occupants = self.occupants(world);
         let mut slots = self.slots.clone();
         for (s, &r) in slots.iter_mut().zip(&occupants) {
@@ -417,7 +417,7 @@ impl Behaviour for InFormation {
                     FollowerFate::NoSlot
                 } else if walled[i] {
                     FollowerFate::WalledOff
-                } else if outcome == Outcome::TickLimit {
+                } else if outcome == Ending::TickLimit {
                     FollowerFate::TimedOut
                 } else {
                     FollowerFate::Stuck

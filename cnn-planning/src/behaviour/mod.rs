@@ -19,7 +19,7 @@ pub use swarm::Swarm;
 use crate::Result;
 use crate::error::{Coord, PlanningError};
 use crate::inputs::Inputs;
-use crate::report::{FormationReport, Outcome};
+use crate::report::{Ending, FormationReport};
 use crate::world::World;
 
 /// A behaviour of the robots: for each of its fields, the inputs of every tick.
@@ -117,7 +117,7 @@ pub trait Behaviour: std::fmt::Debug {
     /// What the report of a run that ended with `outcome` says beyond the robots' moves
     /// (the walls that keep robots from their aims, a formation's slots). By default
     /// nothing.
-    fn extras(&self, world: &World<'_>, outcome: Outcome) -> Extras {
+    fn extras(&self, world: &World<'_>, outcome: Ending) -> Extras {
         let _ = (world, outcome);
         Extras::default()
     }
@@ -147,7 +147,7 @@ impl<B: Behaviour + ?Sized> Behaviour for Box<B> {
     fn motion(&mut self) -> Option<&mut dyn Motion> {
         (**self).motion()
     }
-    fn extras(&self, world: &World<'_>, outcome: Outcome) -> Extras {
+    fn extras(&self, world: &World<'_>, outcome: Ending) -> Extras {
         (**self).extras(world, outcome)
     }
     fn marks(&self) -> Vec<Coord> {

@@ -5,7 +5,7 @@ use super::{Behaviour, Extras, Layers, Motion};
 use crate::Result;
 use crate::error::{Coord, PlanningError};
 use crate::inputs::{Inputs, Occupancy};
-use crate::report::Outcome;
+use crate::report::Ending;
 use crate::world::World;
 use cnn_core::{Moore, Neighbourhood};
 
@@ -272,7 +272,7 @@ impl Behaviour for Surround {
     /// Which robots that are not in N_r(goal) are walled off from it (see
     /// [`crate::RobotReport::walled_off`]): under eq. 14 the first robots to reach N_r stop on
     /// its outer cells, and a ring of them seals the cells inside from the rest.
-    fn extras(&self, world: &World<'_>, _outcome: Outcome) -> Extras {
+    fn extras(&self, world: &World<'_>, _outcome: Ending) -> Extras {
         let reached = self.reached(world);
         if reached.iter().all(|&r| r) {
             return Extras::default();

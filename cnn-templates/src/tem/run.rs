@@ -6,7 +6,7 @@
 use super::{Block, Entry, Setting, TemFile};
 use crate::error::TemplateError;
 use crate::options::{Initial, RunOptions};
-use crate::program::{Delay, Image, Layer, Outcome, Program};
+use crate::program::{Delay, InputImage, Layer, Outcome, Program};
 use cnn_core::{
     Argument, Boundaries, Boundary, CloningTemplate, Interaction, Interpolation, Operand, Output,
     Piecewise,
@@ -452,7 +452,7 @@ fn add_matrix(
                 Operand::Output(source)
             } else {
                 control_input()?;
-                Image::Input.operand()
+                InputImage::Input.operand()
             };
             let (template, any) = m.numbers()?;
             if any {
@@ -525,7 +525,7 @@ fn d_header(header: &str, k: usize) -> Result<(Argument, Option<Argument>), Temp
     let letter = |c: &str| match c.trim() {
         "x" => Ok(Operand::State(k)),
         "y" => Ok(Operand::Output(k)),
-        "u" => Ok(Image::Input.operand()),
+        "u" => Ok(InputImage::Input.operand()),
         _ => Err(bad()),
     };
     let difference = |part: &str| -> Result<Argument, TemplateError> {
@@ -556,11 +556,11 @@ fn apply_setting(layers: &mut [Layer], setting: Option<&Setting>) -> Result<(), 
     for l in layers.iter_mut() {
         l.initial = initial;
     }
-    let image = |key: &str, value: &str| -> Result<Option<Image>, TemplateError> {
+    let image = |key: &str, value: &str| -> Result<Option<InputImage>, TemplateError> {
         match value.trim().to_ascii_uppercase().as_str() {
             "-" | "" => Ok(None),
-            "P" | "P1" => Ok(Some(Image::Input)),
-            "P2" => Ok(Some(Image::Second)),
+            "P" | "P1" => Ok(Some(InputImage::Input)),
+            "P2" => Ok(Some(InputImage::Second)),
             other => Err(invalid(format!(
                 "{key}:{other}: it must name an image, P, P1 or P2"
             ))),
