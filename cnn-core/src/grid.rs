@@ -77,15 +77,6 @@ pub(crate) fn ravel(index: &[usize], shape: &[usize]) -> Result<usize, CoreError
         .fold(0, |flat, (&i, &n)| flat * n + i))
 }
 
-/// [`ravel`] for an index in ndarray's form for dimension `D`: `(i, j)` for `Ix2`.
-pub(crate) fn ravel_pattern<D: ndarray::Dimension>(
-    index: D::Pattern,
-    shape: &[usize],
-) -> Result<usize, CoreError> {
-    use ndarray::IntoDimension;
-    ravel(index.into_dimension().slice(), shape)
-}
-
 /// C-order strides of a shape.
 fn strides(shape: &[usize]) -> Vec<usize> {
     let mut s = vec![1; shape.len()];

@@ -10,6 +10,7 @@ mod correlate;
 mod error;
 mod execution;
 mod grid;
+mod index;
 mod kernel;
 mod memory;
 mod neighbourhood;
@@ -35,6 +36,7 @@ pub use cell::{Cell, Real};
 pub use correlate::{bias_map, correlate};
 pub use error::CoreError;
 pub use execution::Execution;
+pub use index::CellIndex;
 pub use memory::{MemoryBudget, MemoryExceeded, MemoryLimit, ParseMemoryLimitError, show_bytes};
 pub use neighbourhood::{Custom, Moore, Neighbourhood, Offsets, VonNeumann};
 pub use network::{

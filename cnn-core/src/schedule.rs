@@ -5,6 +5,7 @@ use crate::cell::Cell;
 use crate::error::CoreError;
 use crate::execution::{Execution, for_each_row, max_residual};
 use crate::grid::{Geometry, Halo, Scratch};
+use crate::index::CellIndex;
 use crate::rule::LocalRule;
 use crate::run::Stepper;
 use crate::window::{RowWindow, Window};
@@ -264,8 +265,8 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Synchronous<T, D, R> {
     /// [`CoreError::OutOfBounds`] naming the index when it is outside the lattice
     /// ([`CoreError::DimensionMismatch`] for an `IxDyn` index of another length), or
     /// [`CoreError::NonFiniteValue`] for a NaN or infinite value.
-    pub fn set_cell(&mut self, index: D::Pattern, value: T) -> Result<(), CoreError> {
-        let cell = crate::grid::ravel_pattern::<D>(index, self.dim.slice())?;
+    pub fn set_cell(&mut self, index: impl CellIndex, value: T) -> Result<(), CoreError> {
+        let cell = index.flat(self.dim.slice())?;
         let mut scratch = Scratch::default();
         match &mut self.storage {
             Storage::Resident { cur, .. } => {
@@ -490,8 +491,8 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
     /// # Errors
     /// [`CoreError::OutOfBounds`] naming the index when it is outside the lattice
     /// ([`CoreError::DimensionMismatch`] for an `IxDyn` index of another length).
-    pub fn touch(&mut self, index: D::Pattern) -> Result<(), CoreError> {
-        let cell = crate::grid::ravel_pattern::<D>(index, self.lat.dim.slice())?;
+    pub fn touch(&mut self, index: impl CellIndex) -> Result<(), CoreError> {
+        let cell = index.flat(self.lat.dim.slice())?;
         self.queue(cell);
         Ok(())
     }
@@ -516,8 +517,8 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
     /// [`CoreError::OutOfBounds`] naming the index when it is outside the lattice
     /// ([`CoreError::DimensionMismatch`] for an `IxDyn` index of another length), or
     /// [`CoreError::NonFiniteValue`] for a NaN or infinite value.
-    pub fn set_cell(&mut self, index: D::Pattern, value: T) -> Result<(), CoreError> {
-        let cell = crate::grid::ravel_pattern::<D>(index, self.lat.dim.slice())?;
+    pub fn set_cell(&mut self, index: impl CellIndex, value: T) -> Result<(), CoreError> {
+        let cell = index.flat(self.lat.dim.slice())?;
         self.lat.set_cell(cell, value, &mut self.scratch)?;
         self.schedule_readers(cell);
         Ok(())
@@ -562,8 +563,8 @@ impl<T: crate::Real, D: Dimension> ActiveSet<T, D, crate::MaxPlusRule<T>> {
     /// # Errors
     /// [`CoreError::OutOfBounds`] naming the index when it is outside the lattice
     /// ([`CoreError::DimensionMismatch`] for an `IxDyn` index of another length).
-    pub fn open_value(&self, index: D::Pattern) -> Result<T, CoreError> {
-        let cell = crate::grid::ravel_pattern::<D>(index, self.lat.dim.slice())?;
+    pub fn open_value(&self, index: impl CellIndex) -> Result<T, CoreError> {
+        let cell = index.flat(self.lat.dim.slice())?;
         let current = self.lat.state[cell];
         Ok(self.lat.rule.open_value(current, &self.lat.window(cell)))
     }

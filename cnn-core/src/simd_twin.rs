@@ -229,7 +229,7 @@ proptest! {
             .with_gain(gain.view()).unwrap()
             .with_fixed(fixed.view()).unwrap();
         for ((i, j), &v) in floor.indexed_iter() {
-            rule.set_floor(&[i, j], v).unwrap();
+            rule.set_floor([i, j], v).unwrap();
         }
         let cells: Vec<(usize, usize)> = picks
             .iter()

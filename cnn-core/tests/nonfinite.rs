@@ -437,13 +437,13 @@ mod max_plus {
             x0[(0, 0)] = 10.0;
             let index = [cell / 5, cell % 5];
             let mut r = rule.clone();
-            let wrong_dimension = matches!(r.set_gain(&[cell], 1.0), Err(cnn_core::CoreError::DimensionMismatch { .. }));
-            let outside = matches!(r.set_fixed(&[5, cell % 5], true), Err(cnn_core::CoreError::OutOfBounds { .. }));
+            let wrong_dimension = matches!(r.set_gain([cell], 1.0), Err(cnn_core::CoreError::DimensionMismatch { .. }));
+            let outside = matches!(r.set_fixed([5, cell % 5], true), Err(cnn_core::CoreError::OutOfBounds { .. }));
             prop_assert!(wrong_dimension && outside);
             prop_assert_eq!(&r, &rule);
             let poison = |r: &mut cnn_core::MaxPlusRule<f64>| {
                 let before = r.clone();
-                let e = if floor { r.set_floor(&index, bad) } else { r.set_gain(&index, bad) };
+                let e = if floor { r.set_floor(index, bad) } else { r.set_gain(index, bad) };
                 if floor && bad == f64::NEG_INFINITY {
                     assert!(e.is_ok(), "{e:?}");
                 } else {

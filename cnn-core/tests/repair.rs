@@ -119,7 +119,7 @@ fn rule(case: &Case, u: &[f64], v: &[f64], held: &[Option<f64>]) -> MaxPlusRule<
         .unwrap();
     // Cell by cell: `with_floor` takes finite values only, and −∞ is "no floor".
     for (c, &f) in v.iter().enumerate() {
-        rule.set_floor(&unravel(c, &case.shape), f).unwrap();
+        rule.set_floor(unravel(c, &case.shape), f).unwrap();
     }
     rule
 }
@@ -568,7 +568,7 @@ fn an_edit_through_rule_mut_is_seen_by_the_next_solve() {
     field.step();
     assert_eq!(field.state().to_vec(), vec![10.0, 9.0, 8.0, 7.0, 6.0, 5.0]);
     // Close cell 3: nothing beyond it is reached any more.
-    field.rule_mut().set_gain(&[3], 0.0).unwrap();
+    field.rule_mut().set_gain([3], 0.0).unwrap();
     field.reset(x0.view()).unwrap();
     field.step();
     assert_eq!(field.state().to_vec(), vec![10.0, 9.0, 8.0, 0.0, 0.0, 0.0]);

@@ -615,13 +615,13 @@ impl ContinualField {
         }
         for ((at, &nu), &old) in u.indexed_iter().zip(self.u.iter()) {
             if nu != old {
-                self.sim.rule_mut().set_gain(&[at.0, at.1], nu)?;
+                self.sim.rule_mut().set_gain([at.0, at.1], nu)?;
                 self.sim.touch(at)?;
             }
         }
         for ((at, &nv), &old) in v.indexed_iter().zip(self.v.iter()) {
             if nv != old {
-                self.sim.rule_mut().set_floor(&[at.0, at.1], nv)?;
+                self.sim.rule_mut().set_floor([at.0, at.1], nv)?;
                 self.sim.touch(at)?;
             }
         }

@@ -256,9 +256,9 @@ impl Layer {
                 let rule = sim.rule_mut();
                 let index = [at.0, at.1];
                 match kind {
-                    Kind::Gain => rule.set_gain(&index, v)?,
-                    Kind::Floor => rule.set_floor(&index, v)?,
-                    Kind::Held => rule.set_fixed(&index, held.is_some())?,
+                    Kind::Gain => rule.set_gain(index, v)?,
+                    Kind::Floor => rule.set_floor(index, v)?,
+                    Kind::Held => rule.set_fixed(index, held.is_some())?,
                 }
                 if let Some(v) = held.filter(|_| kind == Kind::Held) {
                     sim.set_cell(at, v)?;

@@ -25,6 +25,7 @@ use crate::cell::{Cell, Real};
 use crate::error::CoreError;
 use crate::execution::Execution;
 use crate::grid::Scratch;
+use crate::index::CellIndex;
 use crate::output::Output;
 use crate::rule::{LocalRule, MaxPlusRule};
 use crate::run::Stepper;
@@ -222,7 +223,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// [`CoreError::OutOfBounds`] naming the index when it is outside the lattice
     /// ([`CoreError::DimensionMismatch`] for an `IxDyn` index of another length), or
     /// [`CoreError::NonFiniteValue`] for a NaN or infinite value.
-    pub fn set_cell(&mut self, index: D::Pattern, value: T) -> Result<(), CoreError> {
+    pub fn set_cell(&mut self, index: impl CellIndex, value: T) -> Result<(), CoreError> {
         let cell = self.flat(index)?;
         crate::schedule::check_cell(cell, value, &self.lat.halo.geom, &self.lat.rule)?;
         self.fresh_halo();
@@ -271,7 +272,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// assert_eq!(field.state()[(3, 2)], 97.0);
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
-    pub fn fixed_point_at(&mut self, cells: &[D::Pattern]) -> Result<Vec<T>, CoreError> {
+    pub fn fixed_point_at(&mut self, cells: &[D::Pattern]) -> Result<Vec<T>, CoreError>
+    where
+        D::Pattern: CellIndex,
+    {
         self.on_flat(cells, |this, flat| {
             if this.solved {
                 flat.iter().map(|&q| this.lat.state[q]).collect()
@@ -288,7 +292,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// [`CoreError::OutOfBounds`] naming the index (or [`CoreError::DimensionMismatch`] for
     /// an `IxDyn` index of another length), or [`CoreError::NotMonotone`] for a gain other
     /// than 0 or 1 (or −1 with the abs output).
-    pub fn set_gain(&mut self, index: D::Pattern, u: T) -> Result<(), CoreError> {
+    pub fn set_gain(&mut self, index: impl CellIndex, u: T) -> Result<(), CoreError> {
         let cell = self.flat(index)?;
         let abs = self.lat.rule.output() == Output::Abs;
         if !(u == T::zero() || u == T::one() || (abs && u == -T::one())) {
@@ -310,7 +314,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// # Errors
     /// [`CoreError::OutOfBounds`] naming the index (or [`CoreError::DimensionMismatch`] for
     /// an `IxDyn` index of another length), or [`CoreError::NonFiniteValue`] for NaN or +∞.
-    pub fn set_floor(&mut self, index: D::Pattern, v: T) -> Result<(), CoreError> {
+    pub fn set_floor(&mut self, index: impl CellIndex, v: T) -> Result<(), CoreError> {
         let cell = self.flat(index)?;
         if !crate::rule::is_floor(v) {
             return Err(CoreError::NonFiniteValue {
@@ -333,7 +337,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// [`CoreError::OutOfBounds`] naming the index (or [`CoreError::DimensionMismatch`] for
     /// an `IxDyn` index of another length), or [`CoreError::NonFiniteValue`] for a non-finite
     /// value.
-    pub fn set_held(&mut self, index: D::Pattern, value: Option<T>) -> Result<(), CoreError> {
+    pub fn set_held(&mut self, index: impl CellIndex, value: Option<T>) -> Result<(), CoreError> {
         let cell = self.flat(index)?;
         if let Some(v) = value.filter(|v| !Cell::is_finite(*v)) {
             return Err(CoreError::NonFiniteValue {
@@ -379,7 +383,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// [`CoreError::OutOfBounds`] naming the first index outside the lattice (or
     /// [`CoreError::DimensionMismatch`] for an `IxDyn` index of another length); nothing is
     /// solved then.
-    pub fn solve_until(&mut self, settle: &[D::Pattern]) -> Result<Repair, CoreError> {
+    pub fn solve_until(&mut self, settle: &[D::Pattern]) -> Result<Repair, CoreError>
+    where
+        D::Pattern: CellIndex,
+    {
         self.on_flat(settle, |this, cells| {
             this.solve_until_flat(cells, T::infinity())
         })
@@ -419,7 +426,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// assert_eq!(field.state()[(40, 40)], 0.0);
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
-    pub fn solve_above(&mut self, level: T, settle: &[D::Pattern]) -> Result<Repair, CoreError> {
+    pub fn solve_above(&mut self, level: T, settle: &[D::Pattern]) -> Result<Repair, CoreError>
+    where
+        D::Pattern: CellIndex,
+    {
         if level.is_nan() {
             return Err(CoreError::InvalidTolerance {
                 what: "level",
@@ -445,7 +455,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// # Errors
     /// [`CoreError::OutOfBounds`] naming the index when it is outside the lattice
     /// ([`CoreError::DimensionMismatch`] for an `IxDyn` index of another length).
-    pub fn open_value(&mut self, index: D::Pattern) -> Result<T, CoreError> {
+    pub fn open_value(&mut self, index: impl CellIndex) -> Result<T, CoreError> {
         let cell = self.flat(index)?;
         let current = self.lat.state[cell];
         self.fresh_halo();

@@ -19,6 +19,7 @@
 
 use super::Ordered;
 use super::queue::{BOUNDED, Entry};
+use crate::index::CellIndex;
 use crate::rule::LocalRule;
 use ndarray::Dimension;
 
@@ -656,11 +657,14 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         &mut self,
         indices: &[D::Pattern],
         f: impl FnOnce(&mut Self, &[usize]) -> R,
-    ) -> Result<R, CoreError> {
+    ) -> Result<R, CoreError>
+    where
+        D::Pattern: CellIndex,
+    {
         let mut cells = std::mem::take(&mut self.repair.settle_cells);
         cells.clear();
         let gathered = indices.iter().try_for_each(|index| {
-            cells.push(self.flat(index.clone())?);
+            cells.push(self.flat(index)?);
             Ok(())
         });
         let result = gathered.map(|()| f(self, &cells));
@@ -669,8 +673,8 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     }
 
     /// The C-order position of the cell at `index`.
-    pub(in crate::ordered) fn flat(&self, index: D::Pattern) -> Result<usize, CoreError> {
-        crate::grid::ravel_pattern::<D>(index, &self.lat.halo.geom.shape)
+    pub(in crate::ordered) fn flat(&self, index: impl CellIndex) -> Result<usize, CoreError> {
+        index.flat(&self.lat.halo.geom.shape)
     }
 
     pub(in crate::ordered) fn gain_at(&self, q: usize) -> T {

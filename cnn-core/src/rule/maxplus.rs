@@ -3,6 +3,7 @@
 use super::local::{LocalRule, is_floor, per_cell};
 use crate::cell::Real;
 use crate::error::CoreError;
+use crate::index::CellIndex;
 use crate::kernel::Kernel;
 use crate::neighbourhood::Offsets;
 use crate::output::Output;
@@ -92,14 +93,14 @@ impl<T: Real> MaxPlusRule<T> {
 
     super::local::with_fixed_mask!();
 
-    /// Sets the gain u of the cell at `index` (`&[i, j]` on a 2-D lattice), for a dynamic
-    /// world. Then tell an active-set schedule that the cell changed
+    /// Sets the gain u of the cell at `index` (a [`CellIndex`]: `(i, j)` on a 2-D lattice),
+    /// for a dynamic world. Then tell an active-set schedule that the cell changed
     /// ([`crate::ActiveSet::touch`]); [`crate::Ordered::set_gain`] does both.
     ///
     /// # Errors
     /// [`CoreError::OutOfBounds`] or [`CoreError::DimensionMismatch`] for a bad index,
     /// [`CoreError::NonFiniteValue`] for a NaN or infinite gain.
-    pub fn set_gain(&mut self, index: &[usize], u: T) -> Result<(), CoreError> {
+    pub fn set_gain(&mut self, index: impl CellIndex, u: T) -> Result<(), CoreError> {
         let cell = self.checked("gain u", index, u, crate::Cell::is_finite(u))?;
         self.gain_mut()[cell] = u;
         Ok(())
@@ -109,7 +110,7 @@ impl<T: Real> MaxPlusRule<T> {
     ///
     /// # Errors
     /// As for [`MaxPlusRule::set_gain`]; NaN and +∞ are refused.
-    pub fn set_floor(&mut self, index: &[usize], v: T) -> Result<(), CoreError> {
+    pub fn set_floor(&mut self, index: impl CellIndex, v: T) -> Result<(), CoreError> {
         let cell = self.checked("floor v", index, v, is_floor(v))?;
         self.floor_mut()[cell] = v;
         Ok(())
@@ -119,8 +120,8 @@ impl<T: Real> MaxPlusRule<T> {
     ///
     /// # Errors
     /// [`CoreError::OutOfBounds`] or [`CoreError::DimensionMismatch`] for a bad index.
-    pub fn set_fixed(&mut self, index: &[usize], fixed: bool) -> Result<(), CoreError> {
-        let cell = crate::grid::ravel(index, &self.shape)?;
+    pub fn set_fixed(&mut self, index: impl CellIndex, fixed: bool) -> Result<(), CoreError> {
+        let cell = index.flat(&self.shape)?;
         self.fixed_mut()[cell] = fixed;
         Ok(())
     }
@@ -129,17 +130,17 @@ impl<T: Real> MaxPlusRule<T> {
     fn checked(
         &self,
         what: &'static str,
-        index: &[usize],
+        index: impl CellIndex,
         value: T,
         ok: bool,
     ) -> Result<usize, CoreError> {
-        let cell = crate::grid::ravel(index, &self.shape)?;
+        let cell = index.flat(&self.shape)?;
         if ok {
             Ok(cell)
         } else {
             Err(CoreError::NonFiniteValue {
                 what,
-                cell: index.to_vec(),
+                cell: index.with_coords(<[usize]>::to_vec),
                 value: value.to_f64(),
             })
         }
