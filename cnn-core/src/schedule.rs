@@ -437,7 +437,10 @@ pub struct ActiveSet<T, D, R> {
 }
 
 impl<T: Cell, D: Dimension, R: LocalRule<T>> ActiveSet<T, D, R> {
-    /// A simulator of `rule` from `initial`, with `boundary` around the lattice.
+    /// A simulator of `rule` from `initial`, with `boundary` around the lattice. It takes no
+    /// [`Execution`], unlike [`Synchronous::new`]: it steps its frontier serially, one cell
+    /// after another (after the first step a frontier is the few cells that can still
+    /// change).
     ///
     /// # Errors
     /// As for [`Synchronous::new`].
