@@ -120,9 +120,8 @@ pub struct Wavefront<T, D> {
     /// Whether `sleepers` is the sleepers' own largest key (no sleeper has woken since it
     /// was computed), rather than a bound.
     exact: bool,
-    /// How many of the awake cells, from the first, are in lattice order: those woken since
-    /// the last sort follow them.
-    sorted: usize,
+    /// Whether cells woke since the awake cells were last sorted.
+    unsorted: bool,
     scratch: Scratch,
 }
 
@@ -205,7 +204,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
             sleepers: f64::NEG_INFINITY,
             last_awake: f64::INFINITY,
             exact: true,
-            sorted: 0,
+            unsorted: false,
             scratch: Scratch::default(),
         };
         // The cells that could sleep from the start do (the first step's look ahead wakes
@@ -224,8 +223,6 @@ impl<T: Real, D: Dimension> Network<T, D> {
                 wave.bs.push(wave.net.layers[0].bias[cell]);
             }
         }
-        // Woken in lattice order.
-        wave.sorted = wave.awake.len();
         Ok(wave)
     }
 }
@@ -307,6 +304,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         self.x[cell] = x;
         self.since[cell] = AWAKE;
         self.exact = false;
+        self.unsorted = true;
         self.awake.push(cell as u32);
         self.pads.push(pad as u32);
         self.xs.push(x);
@@ -431,29 +429,13 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         self.leaving = leaving;
     }
 
-    /// The awake cells in lattice order, for the caches: the cells woken since the last sort
-    /// sorted on their own and merged with the others (falling asleep keeps the order).
+    /// The awake cells in lattice order, for the caches (after cells woke; falling asleep
+    /// keeps the order). The sort is stable, and a stable sort merges runs: the cells already
+    /// in order are one run, so only the woken ones are sorted, then merged in.
     fn sort_awake(&mut self) {
-        let (done, m) = (self.sorted, self.awake.len());
-        self.sorted = m;
-        if done == m {
-            return;
-        }
-        let mut woken: Vec<u32> = (done as u32..m as u32).collect();
-        woken.sort_unstable_by_key(|&slot| self.awake[slot as usize]);
-        let mut order = Vec::with_capacity(m);
-        let (mut i, mut j) = (0, 0);
-        while i < done || j < woken.len() {
-            let take_old =
-                j == woken.len() || (i < done && self.awake[i] < self.awake[woken[j] as usize]);
-            if take_old {
-                order.push(i as u32);
-                i += 1;
-            } else {
-                order.push(woken[j]);
-                j += 1;
-            }
-        }
+        self.unsorted = false;
+        let mut order: Vec<u32> = (0..self.awake.len() as u32).collect();
+        order.sort_by_key(|&slot| self.awake[slot as usize]);
         let permute = |v: &[u32]| order.iter().map(|&s| v[s as usize]).collect::<Vec<_>>();
         self.awake = permute(&self.awake);
         self.pads = permute(&self.pads);
@@ -478,8 +460,6 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         let ln_r = self.factor.to_f64().ln();
         let step = self.steps as u32 - 1;
         let mut kept = 0;
-        // The cells kept from the sorted ones stay first, and in order.
-        let mut sorted = 0;
         for slot in 0..self.awake.len() {
             let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
             let x = self.xs[slot];
@@ -498,10 +478,8 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
                 self.xs[kept] = x;
                 self.bs[kept] = self.bs[slot];
                 kept += 1;
-                sorted += usize::from(slot < self.sorted);
             }
         }
-        self.sorted = sorted;
         self.awake.truncate(kept);
         self.pads.truncate(kept);
         self.xs.truncate(kept);
@@ -539,7 +517,9 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         let mut changed = std::mem::take(&mut self.changed);
         let mut old = std::mem::take(&mut self.old);
         self.foresee();
-        self.sort_awake();
+        if self.unsorted {
+            self.sort_awake();
+        }
         loop {
             old.clear();
             old.extend_from_slice(&self.xs);
