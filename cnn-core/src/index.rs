@@ -4,7 +4,8 @@ use crate::error::CoreError;
 
 /// The index of one lattice cell, in any of the forms ndarray users write: `(i, j)`,
 /// `[i, j]`, `&[i, j]` or `&[usize]`, a `Dim`, or a bare `usize` on a line. Every method of
-/// the engine that names a cell takes one.
+/// the engine that names one cell takes one; a list of cells is a slice of `D::Pattern`
+/// (`&[(i, j)]` on `Ix2`), one of these forms, so that an empty list needs no annotation.
 ///
 /// ```
 /// use cnn_core::CellIndex;

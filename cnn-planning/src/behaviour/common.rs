@@ -27,19 +27,19 @@ pub(crate) fn check_reach(reach: Option<f64>) -> Result<(), PlanningError> {
     }
 }
 
-/// Elects the leader of §4.1 and §5: the working robot with the shortest path in field
-/// `layer` (the largest |x|); ties to the lowest index. `None` if no working robot can reach
-/// the goal.
-pub(crate) fn elect(world: &World<'_>, layer: usize) -> Option<usize> {
+/// Elects the leader of §4.1 and §5: the working robot with the shortest path in the
+/// leader's field, layer 0 (the largest |x|); ties to the lowest index. `None` if no working
+/// robot can reach the goal.
+fn elect(world: &World<'_>) -> Option<usize> {
     (0..world.robots().len())
         .filter(|&i| world.working(i))
-        .filter_map(|i| world.path_length(layer, world.robots()[i]).map(|d| (i, d)))
+        .filter_map(|i| world.path_length(0, world.robots()[i]).map(|d| (i, d)))
         .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
         .map(|(i, _)| i)
 }
 
 /// The leader of a behaviour that follows one (the swarm, the formations): elected by
-/// [`elect`] on field 0, and again when it stops working. Its field is layer 0; every other
+/// [`elect`], and again when it stops working. Its field is layer 0; every other
 /// robot's is layer 1.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub(crate) struct Leader(Option<usize>);
@@ -50,7 +50,7 @@ impl Leader {
     pub(crate) fn keep(&mut self, world: &World<'_>) -> (Option<usize>, bool) {
         let new = self.0.is_none_or(|l| !world.working(l));
         if new {
-            self.0 = elect(world, 0);
+            self.0 = elect(world);
         }
         (self.0, new)
     }
