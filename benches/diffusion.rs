@@ -173,10 +173,9 @@ fn dense_step(c: &mut Criterion) {
         .filter(|&n| n >= 16)
         .unwrap_or(2048);
     let free = random_map(n, n, 20, 7);
-    let a = CloningTemplate::from_fn(Moore(1), 2, |o| {
+    let a = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| {
         -((o[0] * o[0] + o[1] * o[1]) as f32).sqrt()
-    })
-    .unwrap();
+    });
     let u = free.mapv(|f| if f { 1.0f32 } else { 0.0 });
     let rule = MaxPlusRule::new(&a, ndarray::Ix2(n, n))
         .unwrap()

@@ -39,11 +39,10 @@ fn life_1024(c: &mut Criterion) {
 
     // Correct once: the rule as data agrees with Life written out by hand.
     let mut board = Board::new(&pattern, rule.clone(), topology, Execution::Parallel).unwrap();
-    let by_hand = FnRule::new(Moore(1), 2, |c: u8, w: &Window<'_, u8>| {
+    let by_hand = FnRule::new(Moore(1).offsets(2).unwrap(), |c: u8, w: &Window<'_, u8>| {
         let alive = w.iter().map(u32::from).sum::<u32>() - u32::from(c);
         u8::from(alive == 3 || (c == 1 && alive == 2))
-    })
-    .unwrap();
+    });
     let mut oracle = Synchronous::new(
         by_hand,
         board.cells().to_owned(),

@@ -43,7 +43,7 @@ fn team(map: GridMap, goal: (usize, usize), robots: usize, within: f64) -> Setup
         DistanceTemplate::new(cnn::Moore(1), Metric::Euclidean, CellSize::UNIT).unwrap();
     let field = Diffusion::new(&map, distances, config.diagonals)
         .unwrap()
-        .single(goal)
+        .solve_goal(goal)
         .unwrap();
     let robots = random_starts(&map, robots, 1, |c| {
         c != goal && field.path_length(c).is_some_and(|d| d <= within)

@@ -49,9 +49,9 @@ fn run(n: usize) -> Result<(), Box<dyn std::error::Error>> {
     let goal = (n / 2, n / 2);
     let mut free = Array2::from_shape_fn((n, n), |_| rng.below(100) >= 20);
     free[goal] = true;
-    let base = CloningTemplate::from_fn(Moore(1), 2, |o| {
+    let base = CloningTemplate::from_fn(Moore(1).offsets(2)?, |o| {
         -((o[0] * o[0] + o[1] * o[1]) as f32).sqrt()
-    })?;
+    });
     // The gates live only until the rule is compiled (one bit per cell and diagonal after).
     let rule = {
         let gated = GatedTemplate::box_free(base, free.view())?;

@@ -169,7 +169,7 @@ fn run(out: PathBuf) -> Result<Vec<Summary>> {
     let goal = w.goal.ok_or("fig. 3 has no goal")?;
     let mut sim = Simulator::new(&w.map, &w.robots, CommonGoal::new(goal), paper.clone())?;
     let frames = record(&mut sim, "Fig. 3: a single robot", 24)?;
-    let field = sim.diffusion().single(goal)?;
+    let field = sim.diffusion().solve_goal(goal)?;
     let cell = 24;
     let (mut plan, layout) =
         render::field_picture(&w.map, &field, "Fig. 3b: the diffusion field", cell);

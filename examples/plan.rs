@@ -146,7 +146,7 @@ fn run(args: &Args) -> Result<bool, String> {
         .map_err(|e| e.to_string())?;
     let diffusion = Diffusion::new(&map, distances, config.diagonals).map_err(|e| e.to_string())?;
     let field = diffusion
-        .single(goal)
+        .solve_goal(goal)
         .map_err(|e| format!("--goal {},{}: {e}", goal.0, goal.1))?;
     let robots = match &args.scen {
         Some(path) => {

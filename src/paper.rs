@@ -21,7 +21,7 @@
 //!   Euclidean, Manhattan, Chebyshev or octile distances between `w × h` areas
 //!   ([`crate::templates::Metric`], [`crate::templates::CellSize`]).
 //! - **Eq. 4**, the initial state: `x(0) = G ≫ 0` at the goal, 0 elsewhere.
-//!   [`crate::planning::Diffusion::single`] (G from [`crate::planning::Diffusion::with_g`]).
+//!   [`crate::planning::Diffusion::solve_goal`] (G from [`crate::planning::Diffusion::with_g`]).
 //! - **Eq. 5**, the input: `u = 1` on a free cell, 0 on an obstacle.
 //!   [`crate::planning::Diffusion::free_gain`], from a [`crate::planning::GridMap`].
 //! - **Eq. 6**, the diffusion: `x_ij(t + 1) = u_ij · max_kl (x_kl(t) − a_kl)`, the goal held

@@ -158,11 +158,13 @@ fn life_dt_of_the_engine_and_the_rule_data_agree() {
         Execution::Serial,
     )
     .unwrap();
-    let by_hand = cnn::FnRule::new(cnn::Moore(1), 2, |c: u8, w: &cnn::Window<'_, u8>| {
-        let n = w.iter().map(u32::from).sum::<u32>() - u32::from(c);
-        u8::from(n == 3 || (c == 1 && n == 2))
-    })
-    .unwrap();
+    let by_hand = cnn::FnRule::new(
+        cnn::Moore(1).offsets(2).unwrap(),
+        |c: u8, w: &cnn::Window<'_, u8>| {
+            let n = w.iter().map(u32::from).sum::<u32>() - u32::from(c);
+            u8::from(n == 3 || (c == 1 && n == 2))
+        },
+    );
     let mut other = cnn::Synchronous::new(
         by_hand,
         b.cells().to_owned(),

@@ -94,7 +94,7 @@ fn the_field_picture_grows_brighter_towards_the_goal() {
         SimConfig::default(),
     )
     .unwrap();
-    let field = sim.diffusion().single(goal).unwrap();
+    let field = sim.diffusion().solve_goal(goal).unwrap();
     let (canvas, layout) = render::field_picture(&w.map, &field, "F", 10);
     let brightness = |c: (usize, usize)| {
         let (x, y) = layout.corner(c);

@@ -41,10 +41,9 @@ pub fn central_free_cell(free: &Array2<bool>) -> (usize, usize) {
 /// eq. 6 under the Moving AI rule: weights −dist, diagonals gated by u, the goal held at G.
 pub fn diffusion_rule<T: cnn::Real>(free: &Array2<bool>, goal: (usize, usize)) -> MaxPlusRule<T> {
     let (rows, cols) = free.dim();
-    let base = CloningTemplate::from_fn(Moore(1), 2, |o| {
+    let base = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| {
         T::from_f64(-((o[0] * o[0] + o[1] * o[1]) as f64).sqrt()).unwrap()
-    })
-    .unwrap();
+    });
     let gated = GatedTemplate::box_free(base, free.view()).unwrap();
     let u = free.mapv(|f| if f { T::one() } else { T::zero() });
     let mut held = Array2::from_elem((rows, cols), false);

@@ -200,17 +200,39 @@ fn box_offsets(
     }
 }
 
+impl Moore {
+    /// The offsets on a lattice with `ndim` axes, in C order: `(2r + 1)^ndim` of them.
+    /// (The same as [`Neighbourhood::offsets`], callable without importing the trait.)
+    ///
+    /// # Errors
+    /// [`CoreError::EmptyTemplate`] for 0 axes, [`CoreError::TooLarge`] beyond 2²⁴ offsets.
+    pub fn offsets(&self, ndim: usize) -> Result<Offsets, CoreError> {
+        box_offsets(ndim, self.0, |_| true)
+    }
+}
+
+impl VonNeumann {
+    /// The offsets on a lattice with `ndim` axes, in C order. (The same as
+    /// [`Neighbourhood::offsets`], callable without importing the trait.)
+    ///
+    /// # Errors
+    /// [`CoreError::EmptyTemplate`] for 0 axes, [`CoreError::TooLarge`] beyond 2²⁴ offsets.
+    pub fn offsets(&self, ndim: usize) -> Result<Offsets, CoreError> {
+        let r = self.0;
+        box_offsets(ndim, r, |o| {
+            o.iter().map(|c| c.unsigned_abs()).sum::<usize>() <= r
+        })
+    }
+}
+
 impl Neighbourhood for Moore {
     fn offsets(&self, ndim: usize) -> Result<Offsets, CoreError> {
-        box_offsets(ndim, self.0, |_| true)
+        Moore::offsets(self, ndim)
     }
 }
 
 impl Neighbourhood for VonNeumann {
     fn offsets(&self, ndim: usize) -> Result<Offsets, CoreError> {
-        let r = self.0;
-        box_offsets(ndim, r, |o| {
-            o.iter().map(|c| c.unsigned_abs()).sum::<usize>() <= r
-        })
+        VonNeumann::offsets(self, ndim)
     }
 }

@@ -218,7 +218,15 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Synchronous<T, D, R> {
         boundary: Boundary<T>,
         exec: Execution,
     ) -> Result<Self, CoreError> {
-        let (state, halo, taps) = start(&rule, &initial, boundary, exec)?;
+        let Lattice {
+            rule,
+            dim,
+            state,
+            halo,
+            taps,
+            exec,
+            steps,
+        } = Lattice::new(rule, initial, boundary, exec)?;
         let storage = if rule.source_is_identity() {
             let next = halo.clone();
             Storage::Resident { cur: halo, next }
@@ -228,11 +236,11 @@ impl<T: Cell, D: Dimension, R: LocalRule<T>> Synchronous<T, D, R> {
         };
         Ok(Synchronous {
             rule,
-            dim: initial.raw_dim(),
+            dim,
             storage,
             taps,
             exec,
-            steps: 0,
+            steps,
         })
     }
 

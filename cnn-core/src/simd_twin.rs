@@ -11,7 +11,7 @@
 use crate::execution::{LEVEL, Level};
 use crate::{
     Boundary, Cell, CloningTemplate, DtCnnRule, Execution, GatedTemplate, Integrator, MaxPlusRule,
-    Moore, NetworkBuilder, Ordered, Output, Stepper, SumProduct, Synchronous, correlate,
+    Moore, NetworkBuilder, Offsets, Ordered, Output, Stepper, SumProduct, Synchronous, correlate,
 };
 use ndarray::Array2;
 use proptest::prelude::*;
@@ -96,11 +96,10 @@ fn trace<S: Stepper>(mut stepper: S, steps: usize) -> (Vec<Vec<u64>>, Vec<u64>) 
 
 fn template(weights: &[f32], offset: usize) -> CloningTemplate<f32> {
     let mut k = offset;
-    CloningTemplate::from_fn(Moore(1), 2, |_| {
+    CloningTemplate::from_fn(Offsets::moore_3x3(), |_| {
         k += 1;
         weights[k % weights.len()]
     })
-    .unwrap_or_else(|e| panic!("a finite 3 × 3 template: {e}"))
 }
 
 fn lattice() -> impl Strategy<Value = Array2<f32>> {
@@ -216,11 +215,10 @@ proptest! {
     ) {
         prop_assume!(boundary != Boundary::Periodic || x.nrows() >= 3 && x.ncols() >= 3);
         let mut k = 0;
-        let a = CloningTemplate::from_fn(Moore(1), 2, |o| {
+        let a = CloningTemplate::from_fn(Offsets::moore_3x3(), |o| {
             k += 1;
             if o == [0, 0] { 0.0 } else { -costs[k % costs.len()] }
-        })
-        .unwrap_or_else(|e| panic!("a finite 3 × 3 template: {e}"));
+        });
         let gain = x.mapv(|v| if v > 1.5 { -1.0 } else if v < -1.7 { 0.0 } else { 1.0 });
         let floor = x.mapv(|v| if v > 1.2 { 4.0 * v } else { f32::NEG_INFINITY });
         let fixed = x.mapv(|v| v.abs() < 0.05);
@@ -256,11 +254,10 @@ proptest! {
     ) {
         let x = ndarray::Array3::from_shape_vec(shape, values).unwrap();
         let mut k = 0;
-        let a = CloningTemplate::from_fn(Moore(1), 3, |_| {
+        let a = CloningTemplate::from_fn(Moore(1).offsets(3).unwrap(), |_| {
             k += 1;
             weights[k % weights.len()]
-        })
-        .unwrap();
+        });
         // Several rows to a slab of the resident halo.
         let rule = MaxPlusRule::new(&a, x.raw_dim()).unwrap();
         twins(|| {

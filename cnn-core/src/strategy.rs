@@ -18,7 +18,7 @@
 //! ```
 
 use crate::boundary::Boundary;
-use crate::neighbourhood::{Moore, Neighbourhood, Offsets};
+use crate::neighbourhood::{Moore, Offsets};
 use crate::output::Output;
 use crate::template::CloningTemplate;
 use ndarray::{Array2, ArrayD, IxDyn};
@@ -44,8 +44,7 @@ fn taps(ndim: usize, r: usize) -> (Offsets, Vec<usize>) {
 /// The template of `weights` on `offsets`, or `None` (a rejected case) if a weight range
 /// given to the strategy reaches a non-finite value.
 fn template_of(offsets: Offsets, weights: Vec<f64>) -> Option<CloningTemplate<f64>> {
-    let ndim = offsets.ndim();
-    CloningTemplate::new(offsets, ndim, weights).ok()
+    CloningTemplate::new(offsets, weights).ok()
 }
 
 /// A cloning template on `Moore(r)` in `ndim` axes, `r` drawn from `radius`, every weight

@@ -66,16 +66,12 @@ pub struct CloningTemplate<T> {
 }
 
 impl<T: Copy> CloningTemplate<T> {
-    /// Weights listed in the order of the neighbourhood's offsets.
+    /// Weights listed in the order of `offsets` (a neighbourhood laid out on its axes, as
+    /// `Moore(1).offsets(2)?`, or an [`Offsets::new`] list).
     ///
     /// # Errors
-    /// [`CoreError::WeightCount`] when the counts differ, or the neighbourhood's own error.
-    pub fn new(
-        neighbourhood: impl Neighbourhood,
-        ndim: usize,
-        weights: Vec<T>,
-    ) -> Result<Self, CoreError> {
-        let offsets = neighbourhood.offsets(ndim)?;
+    /// [`CoreError::WeightCount`] when the counts differ.
+    pub fn new(offsets: Offsets, weights: Vec<T>) -> Result<Self, CoreError> {
         if offsets.len() != weights.len() {
             return Err(CoreError::WeightCount {
                 expected: offsets.len(),
@@ -85,18 +81,10 @@ impl<T: Copy> CloningTemplate<T> {
         Ok(CloningTemplate { offsets, weights })
     }
 
-    /// One weight per offset, computed from the offset.
-    ///
-    /// # Errors
-    /// The neighbourhood's error.
-    pub fn from_fn(
-        neighbourhood: impl Neighbourhood,
-        ndim: usize,
-        mut weight: impl FnMut(&[isize]) -> T,
-    ) -> Result<Self, CoreError> {
-        let offsets = neighbourhood.offsets(ndim)?;
+    /// One weight per offset of `offsets`, computed from the offset.
+    pub fn from_fn(offsets: Offsets, mut weight: impl FnMut(&[isize]) -> T) -> Self {
         let weights = offsets.iter().map(&mut weight).collect();
-        Ok(CloningTemplate { offsets, weights })
+        CloningTemplate { offsets, weights }
     }
 
     /// A template with the single weight `w` on the centre: `a_00 = w`.
@@ -330,7 +318,7 @@ impl<T: Copy, D: Dimension> GatedTemplate<T, D> {
     /// use cnn_core::{CloningTemplate, GatedTemplate, Moore, Template, Weights};
     /// use ndarray::arr2;
     /// let free = arr2(&[[true, false], [true, true]]);
-    /// let base = CloningTemplate::from_fn(Moore(1), 2, |_| -1.0)?;
+    /// let base = CloningTemplate::from_fn(Moore(1).offsets(2)?, |_| -1.0);
     /// let t = GatedTemplate::box_free(base, free.view())?;
     /// let tap = |o: [isize; 2]| t.offsets().iter().position(|p| p == o).unwrap();
     /// let open = |k: usize, cell: (usize, usize)| match t.weights(k) {

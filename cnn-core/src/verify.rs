@@ -21,7 +21,7 @@
 //! use cnn_core::{Boundaries, Boundary, ChuaYang, CloningTemplate, Execution, Integrator, Moore, Output, StepperExt, Stop};
 //! use ndarray::Array2;
 //!
-//! let a = CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { 2.0 } else { 0.25 })?;
+//! let a = CloningTemplate::from_fn(Moore(1).offsets(2)?, |o| if o == [0, 0] { 2.0 } else { 0.25 });
 //! let b = CloningTemplate::centre(2, 1.0)?;
 //! let u = Array2::from_shape_fn((6, 6), |(i, j)| if (i + j) % 3 == 0 { 1.0 } else { -0.5 });
 //! let net = ChuaYang { a, b, z: 0.1 }.network(u.view(), Array2::zeros((6, 6)),

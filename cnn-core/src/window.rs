@@ -71,9 +71,9 @@ impl<'a, T: Copy> Window<'a, T> {
     ///
     /// // Each cell adds its own rate, read from a map of the lattice's shape.
     /// let rate = arr2(&[[1.0, 2.0], [3.0, 4.0]]);
-    /// let rule = FnRule::new(Moore(1), 2, |x: f64, w: &Window<'_, f64>| {
+    /// let rule = FnRule::new(Moore(1).offsets(2)?, |x: f64, w: &Window<'_, f64>| {
     ///     x + w.read(&rate.view()).unwrap_or(0.0)
-    /// })?;
+    /// });
     /// let mut sim = Synchronous::new(rule, Array2::zeros((2, 2)), Boundary::Fixed(0.0), Execution::Serial)?;
     /// sim.step();
     /// assert_eq!(sim.state(), rate.view());

@@ -7,11 +7,13 @@ use ndarray::{Array1, Array2, s};
 
 /// Conway's Life (B3/S23) as a closure rule; tap 4 of the 3×3 Moore window is the centre.
 fn life() -> impl LocalRule<bool> + Clone {
-    FnRule::new(Moore(1), 2, |alive: bool, w: &Window<'_, bool>| {
-        let n = w.iter().filter(|&b| b).count() - usize::from(alive);
-        n == 3 || (alive && n == 2)
-    })
-    .unwrap()
+    FnRule::new(
+        Moore(1).offsets(2).unwrap(),
+        |alive: bool, w: &Window<'_, bool>| {
+            let n = w.iter().filter(|&b| b).count() - usize::from(alive);
+            n == 3 || (alive && n == 2)
+        },
+    )
 }
 
 fn board(rows: usize, cols: usize, live: &[(usize, usize)]) -> Array2<bool> {
@@ -75,11 +77,13 @@ fn glider_moves_one_one_every_four_generations_on_a_torus() {
 
 /// An elementary automaton by Wolfram number, over the 1-D window (left, centre, right).
 fn elementary(number: u8) -> impl LocalRule<bool> + Clone {
-    FnRule::new(Moore(1), 1, move |_: bool, w: &Window<'_, bool>| {
-        let index = (u8::from(w.get(0)) << 2) | (u8::from(w.get(1)) << 1) | u8::from(w.get(2));
-        (number >> index) & 1 == 1
-    })
-    .unwrap()
+    FnRule::new(
+        Moore(1).offsets(1).unwrap(),
+        move |_: bool, w: &Window<'_, bool>| {
+            let index = (u8::from(w.get(0)) << 2) | (u8::from(w.get(1)) << 1) | u8::from(w.get(2));
+            (number >> index) & 1 == 1
+        },
+    )
 }
 
 #[test]
@@ -141,28 +145,30 @@ fn a_rule_reads_its_space_variant_map_in_any_layout() {
     let transposed = stored.t();
     assert!(transposed.as_slice().is_none());
     for view in [map.view(), transposed] {
-        let rule = FnRule::new(Moore(1), 2, |_: f64, w: &Window<'_, f64>| {
-            w.read(&view).unwrap_or(f64::NAN)
-        })
-        .unwrap();
+        let rule = FnRule::new(
+            Moore(1).offsets(2).unwrap(),
+            |_: f64, w: &Window<'_, f64>| w.read(&view).unwrap_or(f64::NAN),
+        );
         let state = one_step(rule, (rows, cols));
         for ((i, j), &v) in state.indexed_iter() {
             assert_eq!(v, (10 * i + j) as f64, "cell {:?}", (i, j));
         }
         // The window knows its cell's coordinates as well.
-        let rule = FnRule::new(Moore(1), 2, |_: f64, w: &Window<'_, f64>| {
-            let index = w.index();
-            (10 * index[0] + index[1]) as f64
-        })
-        .unwrap();
+        let rule = FnRule::new(
+            Moore(1).offsets(2).unwrap(),
+            |_: f64, w: &Window<'_, f64>| {
+                let index = w.index();
+                (10 * index[0] + index[1]) as f64
+            },
+        );
         assert_eq!(one_step(rule, (rows, cols)), state);
     }
     // A map of another shape is not read, not even where a cell's position would fit it.
     let small = Array2::<f64>::zeros((2, 2));
-    let rule = FnRule::new(Moore(1), 2, |_: f64, w: &Window<'_, f64>| {
-        w.read(&small.view()).map_or(-1.0, |_| 1.0)
-    })
-    .unwrap();
+    let rule = FnRule::new(
+        Moore(1).offsets(2).unwrap(),
+        |_: f64, w: &Window<'_, f64>| w.read(&small.view()).map_or(-1.0, |_| 1.0),
+    );
     let state = one_step(rule, (rows, cols));
     assert!(state.iter().all(|&v| v == -1.0), "{state}");
 }

@@ -29,7 +29,7 @@ proptest! {
     ) {
         let cells = soup.mapv(u8::from);
         let boundary = if torus { Boundary::Periodic } else { Boundary::Fixed(0) };
-        let rule = FnRule::new(Moore(1), 2, bytes(birth, survive)).unwrap();
+        let rule = FnRule::new(Moore(1).offsets(2).unwrap(), bytes(birth, survive));
         let mut reference = Synchronous::new(&rule, cells.clone(), boundary, Execution::Serial).unwrap();
         let mut serial = BitLife::new(cells.view(), birth, survive, boundary, Execution::Serial).unwrap();
         let mut parallel = BitLife::new(cells.view(), birth, survive, boundary, Execution::Parallel).unwrap();
@@ -98,7 +98,7 @@ proptest! {
         let (birth, survive) = (1 << 3, 1 << 2 | 1 << 3);
         let cells = soup.mapv(u8::from);
         let boundary = if torus { Boundary::Periodic } else { Boundary::Fixed(0) };
-        let rule = FnRule::new(Moore(1), 2, bytes(birth, survive)).unwrap();
+        let rule = FnRule::new(Moore(1).offsets(2).unwrap(), bytes(birth, survive));
         let mut reference = Synchronous::new(&rule, cells.clone(), boundary, Execution::Serial).unwrap();
         let mut bits = BitLife::new(cells.view(), birth, survive, boundary, Execution::Parallel).unwrap();
         for _ in 0..8 {
@@ -129,7 +129,7 @@ proptest! {
     ) {
         let cells = ndarray::Array1::from_iter(line.iter().map(|&b| u8::from(b)));
         let boundary = if ring { Boundary::Periodic } else { Boundary::Fixed(0) };
-        let rule = FnRule::new(Moore(1), 1, wolfram(number)).unwrap();
+        let rule = FnRule::new(Moore(1).offsets(1).unwrap(), wolfram(number));
         let mut reference = Synchronous::new(&rule, cells.clone(), boundary, Execution::Serial).unwrap();
         let mut serial = cnn_core::BitElementary::new(cells.view(), number, boundary, Execution::Serial).unwrap();
         let mut parallel = cnn_core::BitElementary::new(cells.view(), number, boundary, Execution::Parallel).unwrap();
@@ -175,7 +175,7 @@ proptest! {
         prop_assume!(rows * cols <= soup.len());
         let cells = Array2::from_shape_fn((rows, cols), |(i, j)| soup[i * cols + j] % states);
         let boundary = if torus { Boundary::Periodic } else { Boundary::Fixed(0) };
-        let rule = FnRule::new(Moore(1), 2, generations(birth, survive, states)).unwrap();
+        let rule = FnRule::new(Moore(1).offsets(2).unwrap(), generations(birth, survive, states));
         let mut reference = Synchronous::new(&rule, cells.clone(), boundary, Execution::Serial).unwrap();
         let mut serial = cnn_core::BitGenerations::new(cells.view(), birth, survive, states, boundary, Execution::Serial).unwrap();
         let mut parallel = cnn_core::BitGenerations::new(cells.view(), birth, survive, states, boundary, Execution::Parallel).unwrap();

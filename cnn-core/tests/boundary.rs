@@ -50,7 +50,7 @@ proptest! {
         parallel in any::<bool>(),
     ) {
         let ndim = src.ndim();
-        let template = CloningTemplate::new(Offsets::new(ndim, [offset.clone()]).unwrap(), ndim, vec![1.0]).unwrap();
+        let template = CloningTemplate::new(Offsets::new(ndim, [offset.clone()]).unwrap(), vec![1.0]).unwrap();
         let exec = if parallel { Execution::Parallel } else { Execution::Serial };
         let result = correlate::<SumProduct, _, _>(&template, src.view(), boundary, exec);
         let too_wide = matches!(boundary, Boundary::Periodic)
@@ -70,7 +70,7 @@ proptest! {
 #[test]
 fn zero_flux_replicates_the_edge() {
     let src = Array2::from_shape_fn((3, 4), |(i, j)| (10 * i + j) as f64);
-    let east = CloningTemplate::new(Offsets::new(2, [[0isize, 2]]).unwrap(), 2, vec![1.0]).unwrap();
+    let east = CloningTemplate::new(Offsets::new(2, [[0isize, 2]]).unwrap(), vec![1.0]).unwrap();
     let out =
         correlate::<SumProduct, _, _>(&east, src.view(), Boundary::ZeroFlux, Execution::Serial)
             .unwrap();
@@ -81,7 +81,7 @@ fn zero_flux_replicates_the_edge() {
 #[test]
 fn fixed_supplies_the_constant() {
     let src = Array2::from_elem((2, 2), 1.0);
-    let box3 = CloningTemplate::new(cnn_core::Moore(1), 2, vec![1.0; 9]).unwrap();
+    let box3 = CloningTemplate::new(cnn_core::Moore(1).offsets(2).unwrap(), vec![1.0; 9]).unwrap();
     let out =
         correlate::<SumProduct, _, _>(&box3, src.view(), Boundary::Fixed(-0.5), Execution::Serial)
             .unwrap();
@@ -103,7 +103,7 @@ proptest! {
         let pattern = pattern.into_dimensionality::<ndarray::Ix2>().unwrap();
         // x'(i, j) = x(i − di, j − 1): the pattern moves east (and south when diagonal).
         let di = isize::from(diagonal);
-        let a = CloningTemplate::new(Offsets::new(2, [[-di, -1]]).unwrap(), 2, vec![1.0]).unwrap();
+        let a = CloningTemplate::new(Offsets::new(2, [[-di, -1]]).unwrap(), vec![1.0]).unwrap();
         let rule = DtCnnRule::new(&a, Array2::zeros((rows, cols)).view(), Output::Identity).unwrap();
         let exec = if parallel { Execution::Parallel } else { Execution::Serial };
         let mut sim = Synchronous::new(rule, pattern.clone(), Boundary::Periodic, exec).unwrap();

@@ -36,7 +36,7 @@ fn rule_for(
     let u = free.mapv(|f| if f { 1.0 } else { 0.0 });
     let rule = if corner_cutting {
         MaxPlusRule::new(
-            &CloningTemplate::from_fn(Moore(1), 2, distance_weight).unwrap(),
+            &CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), distance_weight),
             dim,
         )
     } else {
@@ -47,7 +47,7 @@ fn rule_for(
             o[0] != 0 && o[1] != 0 && (blocked(i + o[0], j) || blocked(i, j + o[1]))
         };
         if gated {
-            let base = CloningTemplate::from_fn(Moore(1), 2, distance_weight).unwrap();
+            let base = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), distance_weight);
             // The engine's own box rule, against the cut written out here (the weight maps).
             let t = GatedTemplate::box_free(base, free.view()).unwrap();
             MaxPlusRule::new(&t, dim)

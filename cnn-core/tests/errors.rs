@@ -9,7 +9,7 @@ use cnn_core::{
 use ndarray::{Array1, Array2, Array3, arr2};
 
 fn unit() -> CloningTemplate<f64> {
-    CloningTemplate::new(Moore(1), 2, vec![1.0; 9]).unwrap()
+    CloningTemplate::new(Moore(1).offsets(2).unwrap(), vec![1.0; 9]).unwrap()
 }
 
 #[test]
@@ -118,7 +118,7 @@ fn even_and_empty_templates_are_rejected() {
         CoreError::EmptyTemplate
     );
     assert_eq!(
-        CloningTemplate::new(Moore(1), 2, vec![1.0; 8]).unwrap_err(),
+        CloningTemplate::new(Moore(1).offsets(2).unwrap(), vec![1.0; 8]).unwrap_err(),
         CoreError::WeightCount {
             expected: 9,
             found: 8
@@ -137,7 +137,7 @@ fn even_and_empty_templates_are_rejected() {
 #[test]
 fn a_neighbourhood_wider_than_a_periodic_lattice_is_rejected() {
     let rule = DtCnnRule::new(
-        &CloningTemplate::new(Moore(2), 2, vec![0.1; 25]).unwrap(),
+        &CloningTemplate::new(Moore(2).offsets(2).unwrap(), vec![0.1; 25]).unwrap(),
         Array2::zeros((8, 4)).view(),
         Output::Saturation,
     )
@@ -203,15 +203,17 @@ fn non_finite_weights_and_values_are_rejected() {
         matches!(err, CoreError::NonFiniteWeight { tap: 1, ref offset, .. } if offset == &vec![-1, 0])
     );
     // +∞ is not the (max, +) zero, so it is rejected; −∞ means "no link" and is accepted.
-    let plus =
-        CloningTemplate::new(VonNeumann(1), 2, vec![0.0, 0.0, f64::INFINITY, 0.0, 0.0]).unwrap();
+    let plus = CloningTemplate::new(
+        VonNeumann(1).offsets(2).unwrap(),
+        vec![0.0, 0.0, f64::INFINITY, 0.0, 0.0],
+    )
+    .unwrap();
     assert!(matches!(
         MaxPlusRule::new(&plus, ndarray::Ix2(2, 2)),
         Err(CoreError::NonFiniteWeight { tap: 2, .. })
     ));
     let minus = CloningTemplate::new(
-        VonNeumann(1),
-        2,
+        VonNeumann(1).offsets(2).unwrap(),
         vec![0.0, 0.0, f64::NEG_INFINITY, 0.0, 0.0],
     )
     .unwrap();
@@ -293,14 +295,12 @@ fn divergence_names_the_step_and_the_cell() {
 fn not_settling_carries_the_report() {
     // A blinker never settles.
     let life = cnn_core::FnRule::new(
-        Moore(1),
-        2,
+        Moore(1).offsets(2).unwrap(),
         |alive: bool, w: &cnn_core::Window<'_, bool>| {
             let n = w.iter().filter(|&b| b).count() - usize::from(alive);
             n == 3 || (alive && n == 2)
         },
-    )
-    .unwrap();
+    );
     let mut board = Array2::from_elem((5, 5), false);
     board[(2, 1)] = true;
     board[(2, 2)] = true;
@@ -384,7 +384,7 @@ fn huge_neighbourhoods_are_refused() {
 /// correlation, a network link.
 #[test]
 fn templates_meet_lattices_of_their_own_dimension_only() {
-    let three_d = CloningTemplate::new(Moore(1), 3, vec![0.1; 27]).unwrap();
+    let three_d = CloningTemplate::new(Moore(1).offsets(3).unwrap(), vec![0.1; 27]).unwrap();
     let lattice = Array2::<f64>::zeros((4, 5));
     let mismatch = |e: CoreError| matches!(e, CoreError::DimensionMismatch { .. });
     assert!(mismatch(
@@ -409,7 +409,10 @@ fn templates_meet_lattices_of_their_own_dimension_only() {
     assert!(mismatch(
         builder.feedback(layer, layer, &three_d).unwrap_err()
     ));
-    let rule = FnRule::new(Moore(1), 3, |x: f64, _: &Window<'_, f64>| x).unwrap();
+    let rule = FnRule::new(
+        Moore(1).offsets(3).unwrap(),
+        |x: f64, _: &Window<'_, f64>| x,
+    );
     assert!(mismatch(
         Synchronous::new(rule, lattice, Boundary::Fixed(0.0), Execution::Serial).unwrap_err()
     ));

@@ -93,7 +93,7 @@ proptest! {
     ) {
         let template = ChuaYang {
             a: symmetric(centre, ring),
-            b: CloningTemplate::new(Moore(1), 2, bweights).unwrap(),
+            b: CloningTemplate::new(Moore(1).offsets(2).unwrap(), bweights).unwrap(),
             z,
         };
         let u = Array2::from_shape_vec((6, 6), u).unwrap();
@@ -163,8 +163,7 @@ fn dopri5_settles_a_coupled_network_the_same_serially_and_in_parallel() {
     let template = ChuaYang {
         a: symmetric(2.0, [0.3, -0.2, 0.1, 0.4]),
         b: CloningTemplate::new(
-            Moore(1),
-            2,
+            Moore(1).offsets(2).unwrap(),
             vec![0.5, -0.25, 0.1, 0.2, 1.0, -0.3, 0.0, 0.2, -0.1],
         )
         .unwrap(),

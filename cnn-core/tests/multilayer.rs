@@ -25,7 +25,7 @@ fn life_network(board: &Array2<bool>, exec: Execution) -> cnn_core::Discrete<f64
             dead,
         )
         .unwrap();
-    let all = |v: f64| CloningTemplate::new(Moore(1), 2, vec![v; 9]).unwrap();
+    let all = |v: f64| CloningTemplate::new(Moore(1).offsets(2).unwrap(), vec![v; 9]).unwrap();
     let mut ring = vec![-0.6; 9];
     ring[4] = 0.0;
     let centre = CloningTemplate::from_dense(
@@ -36,10 +36,14 @@ fn life_network(board: &Array2<bool>, exec: Execution) -> cnn_core::Discrete<f64
         .unwrap()
         .bias(l1, 1.0)
         .unwrap();
-    b.feedback(l2, l3, &CloningTemplate::new(Moore(1), 2, ring).unwrap())
-        .unwrap()
-        .bias(l2, -0.8)
-        .unwrap();
+    b.feedback(
+        l2,
+        l3,
+        &CloningTemplate::new(Moore(1).offsets(2).unwrap(), ring).unwrap(),
+    )
+    .unwrap()
+    .bias(l2, -0.8)
+    .unwrap();
     b.feedback(l3, l1, &centre)
         .unwrap()
         .feedback(l3, l2, &centre)

@@ -10,7 +10,9 @@ use ndarray::Array2;
 const BAD: [f64; 3] = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
 
 fn centre(w: f64) -> CloningTemplate<f64> {
-    CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { w } else { 0.0 }).unwrap()
+    CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| {
+        if o == [0, 0] { w } else { 0.0 }
+    })
 }
 
 #[test]
@@ -87,8 +89,9 @@ fn non_finite_settings_are_refused_with_their_name() {
             matches!(e, Err(CoreError::NonFiniteSetting { .. })),
             "{e:?}"
         );
-        let a = CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { 0.0 } else { -1.0 })
-            .unwrap();
+        let a = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| {
+            if o == [0, 0] { 0.0 } else { -1.0 }
+        });
         let mp = cnn_core::MaxPlusRule::new(&a, ndarray::Ix2(3, 3)).unwrap();
         let e = Ordered::new(
             mp,
@@ -107,13 +110,11 @@ fn non_finite_settings_are_refused_with_their_name() {
 #[test]
 fn a_nan_in_one_cell_is_divergence_under_every_schedule() {
     let poison = FnRule::new(
-        Moore(1),
-        2,
+        Moore(1).offsets(2).unwrap(),
         |x: f64, w: &cnn_core::Window<'_, f64>| {
             if w.cell() == 7 { f64::NAN } else { x }
         },
-    )
-    .unwrap();
+    );
     let stop = Stop::new(0.0, 100).unwrap();
     for exec in [Execution::Serial, Execution::Parallel] {
         let mut s =
@@ -324,7 +325,7 @@ mod runs {
             output in output(),
             boundary in boundary(),
         ) {
-            let a = CloningTemplate::new(Moore(1), 2, weights).unwrap();
+            let a = CloningTemplate::new(Moore(1).offsets(2).unwrap(), weights).unwrap();
             let x0 = Array2::from_shape_vec((4, 4), x0).unwrap();
             let stop = Stop::new(1e-9, 300).unwrap();
             for exec in [Execution::Serial, Execution::Parallel] {
@@ -429,7 +430,7 @@ mod max_plus {
             floor in any::<bool>(),
             boundary in prop_oneof![Just(Boundary::Fixed(0.0)), Just(Boundary::ZeroFlux), Just(Boundary::Periodic)],
         ) {
-            let a = CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { 0.0 } else { -1.0 }).unwrap();
+            let a = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| if o == [0, 0] { 0.0 } else { -1.0 });
             let mut goal = Array2::from_elem((5, 5), false);
             goal[(0, 0)] = true;
             let rule = cnn_core::MaxPlusRule::new(&a, ndarray::Ix2(5, 5)).unwrap().with_fixed(goal.view()).unwrap();

@@ -104,9 +104,9 @@ proptest! {
             -(if integer { cost.ceil() } else { cost })
         };
         let template = if von_neumann {
-            CloningTemplate::from_fn(VonNeumann(2), ndim, weight).unwrap()
+            CloningTemplate::from_fn(VonNeumann(2).offsets(ndim).unwrap(), weight)
         } else {
-            CloningTemplate::from_fn(Moore(1), ndim, weight).unwrap()
+            CloningTemplate::from_fn(Moore(1).offsets(ndim).unwrap(), weight)
         };
         let gain = if abs { c.u.clone() } else { c.u.mapv(f64::abs) };
         let mut rule = MaxPlusRule::new(&template, c.x0.raw_dim()).unwrap()
@@ -147,7 +147,7 @@ proptest! {
         boundary in boundary_strategy(),
     ) {
         let ndim = c.x0.ndim();
-        let base = CloningTemplate::from_fn(Moore(1), ndim, |o| -(o.iter().map(|q| q * q).sum::<isize>() as f64).sqrt()).unwrap();
+        let base = CloningTemplate::from_fn(Moore(1).offsets(ndim).unwrap(), |o| -(o.iter().map(|q| q * q).sum::<isize>() as f64).sqrt());
         let mut k = 0;
         let template = GatedTemplate::from_fn(base, c.x0.raw_dim(), |o, _| {
             k += 1;
@@ -164,8 +164,9 @@ proptest! {
 #[test]
 fn non_monotone_rules_are_refused() {
     let dim = IxDyn(&[4, 4]);
-    let cost =
-        CloningTemplate::from_fn(Moore(1), 2, |o| -((o[0].abs() + o[1].abs()) as f64)).unwrap();
+    let cost = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| {
+        -((o[0].abs() + o[1].abs()) as f64)
+    });
     let x0 = ArrayD::zeros(dim.clone());
     let refuse = |rule: MaxPlusRule<f64>| match Ordered::new(
         rule,
@@ -190,11 +191,13 @@ fn non_monotone_rules_are_refused() {
         )
         .starts_with("gain")
     );
-    let up =
-        CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 1] { 1.0 } else { 0.0 }).unwrap();
+    let up = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| {
+        if o == [0, 1] { 1.0 } else { 0.0 }
+    });
     assert!(refuse(MaxPlusRule::new(&up, dim.clone()).unwrap()).starts_with("weight"));
-    let no_centre =
-        CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { -1.0 } else { -2.0 }).unwrap();
+    let no_centre = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| {
+        if o == [0, 0] { -1.0 } else { -2.0 }
+    });
     assert!(refuse(MaxPlusRule::new(&no_centre, dim.clone()).unwrap()).starts_with("centre"));
 }
 
@@ -202,10 +205,9 @@ fn non_monotone_rules_are_refused() {
 #[test]
 fn a_reused_solver_matches_fresh_runs() {
     let dim = IxDyn(&[9, 11]);
-    let cost = CloningTemplate::from_fn(Moore(1), 2, |o| {
+    let cost = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| {
         -((o[0] * o[0] + o[1] * o[1]) as f64).sqrt()
-    })
-    .unwrap();
+    });
     let mut u = ArrayD::from_elem(dim.clone(), 1.0);
     for j in 2..9 {
         u[[4, j]] = 0.0;

@@ -40,8 +40,8 @@ proptest! {
         periodic in any::<bool>(),
     ) {
         let template = ChuaYang {
-            a: CloningTemplate::new(Moore(1), 2, a).unwrap(),
-            b: CloningTemplate::new(Moore(1), 2, b).unwrap(),
+            a: CloningTemplate::new(Moore(1).offsets(2).unwrap(), a).unwrap(),
+            b: CloningTemplate::new(Moore(1).offsets(2).unwrap(), b).unwrap(),
             z,
         };
         let u = Array2::from_shape_fn((rows, cols), |(i, j)| seed[i * cols + j]);

@@ -93,15 +93,14 @@ fn rule(case: &Case, u: &[f64], v: &[f64], held: &[Option<f64>]) -> MaxPlusRule<
     let d = IxDyn(&case.shape);
     let ndim = case.shape.len();
     let mut k = 0;
-    let a = CloningTemplate::from_fn(Moore(1), ndim, |o| {
+    let a = CloningTemplate::from_fn(Moore(1).offsets(ndim).unwrap(), |o| {
         k += 1;
         if o.iter().all(|&c| c == 0) {
             0.0
         } else {
             -case.costs[k - 1]
         }
-    })
-    .unwrap();
+    });
     let arr = |x: &[f64]| ArrayD::from_shape_vec(d.clone(), x.to_vec()).unwrap();
     let fixed =
         ArrayD::from_shape_vec(d.clone(), held.iter().map(Option::is_some).collect()).unwrap();
@@ -296,9 +295,9 @@ proptest! {
             let settle_at: Vec<IxDyn> = settle.iter().map(|&q| IxDyn(&unravel(q, &shape))).collect();
             let level = levels[k % levels.len()];
             if level == f64::INFINITY {
-                field.solve_until(&settle_at).unwrap();
+                field.repair_until(&settle_at, f64::INFINITY).unwrap();
             } else {
-                field.solve_above(level, &settle_at).unwrap();
+                field.repair_until(&settle_at, level).unwrap();
             }
             for (q, (a, b)) in field.state().iter().zip(fresh.state().iter()).enumerate() {
                 if b.abs() >= level || a.abs() >= level {
@@ -354,7 +353,7 @@ proptest! {
                 }
                 2 => {
                     let q = at(k % n);
-                    field.solve_until(std::slice::from_ref(&q)).unwrap();
+                    field.repair_until(std::slice::from_ref(&q), f64::INFINITY).unwrap();
                     let fresh = inputs.fresh(&case);
                     prop_assert!(field.state()[&q] == fresh.state()[&q], "settled cell {:?}", q);
                 }
@@ -401,8 +400,9 @@ proptest! {
 /// ring to it.
 #[test]
 fn a_cell_far_below_the_rest_is_reached_without_lapping_the_ring() {
-    let a =
-        CloningTemplate::from_fn(Moore(1), 1, |o| if o[0] == 0 { 0.0 } else { -0.001 }).unwrap();
+    let a = CloningTemplate::from_fn(Moore(1).offsets(1).unwrap(), |o| {
+        if o[0] == 0 { 0.0 } else { -0.001 }
+    });
     let gain = ndarray::Array1::from(vec![1.0, 0.0, 1.0]);
     let floor = ndarray::Array1::from(vec![1e9, 0.0, 5.0]);
     let rule = MaxPlusRule::new(&a, ndarray::Ix1(3))
@@ -420,13 +420,15 @@ fn a_cell_far_below_the_rest_is_reached_without_lapping_the_ring() {
     .unwrap();
     assert_eq!(field.fixed_point_at(&[2]).unwrap(), vec![5.0]);
     assert_eq!(field.fixed_point_at(&[2, 0]).unwrap(), vec![5.0, 1e9]);
-    field.solve_until(&[2]).unwrap();
+    field.repair_until(&[2], f64::INFINITY).unwrap();
     assert_eq!(field.state()[2], 5.0);
 }
 
 /// A line of `n` cells with unit costs and cell 0 held at 10, and its initial state.
 fn held_line(n: usize) -> (Ordered<f64, ndarray::Ix1>, ndarray::Array1<f64>) {
-    let a = CloningTemplate::from_fn(Moore(1), 1, |o| if o[0] == 0 { 0.0 } else { -1.0 }).unwrap();
+    let a = CloningTemplate::from_fn(Moore(1).offsets(1).unwrap(), |o| {
+        if o[0] == 0 { 0.0 } else { -1.0 }
+    });
     let mut held = ndarray::Array1::from_elem(n, false);
     held[0] = true;
     let rule = MaxPlusRule::new(&a, ndarray::Ix1(n))
@@ -461,10 +463,9 @@ fn a_query_outside_the_lattice_is_refused() {
 fn a_robot_that_moves_costs_a_few_cells() {
     // Eq. 10 on a 200 × 200 open lattice: a −1 gain moving about flips signs only.
     let (rows, cols) = (200, 200);
-    let a = CloningTemplate::from_fn(Moore(1), 2, |o| {
+    let a = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| {
         -((o[0] * o[0] + o[1] * o[1]) as f64).sqrt()
-    })
-    .unwrap();
+    });
     let mut v = ndarray::Array2::<f64>::zeros((rows, cols));
     v[(100, 100)] = 1e4;
     let rule = MaxPlusRule::new(&a, ndarray::Ix2(rows, cols))
@@ -502,11 +503,11 @@ fn a_robot_that_moves_costs_a_few_cells() {
         Err(CoreError::OutOfBounds { cell, .. }) if cell == vec![rows, 0]
     ));
     assert!(matches!(
-        field.solve_until(&[(0, 0), (0, cols)]),
+        field.repair_until(&[(0, 0), (0, cols)], f64::INFINITY),
         Err(CoreError::OutOfBounds { cell, .. }) if cell == vec![0, cols]
     ));
     assert!(matches!(
-        field.solve_above(f64::NAN, &[]),
+        field.repair_until(&[], f64::NAN),
         Err(CoreError::InvalidTolerance { what: "level", value, .. }) if value.is_nan()
     ));
     assert_eq!(
@@ -517,7 +518,9 @@ fn a_robot_that_moves_costs_a_few_cells() {
 
 #[test]
 fn edits_are_checked() {
-    let a = CloningTemplate::from_fn(Moore(1), 1, |o| if o[0] == 0 { 0.0 } else { -1.0 }).unwrap();
+    let a = CloningTemplate::from_fn(Moore(1).offsets(1).unwrap(), |o| {
+        if o[0] == 0 { 0.0 } else { -1.0 }
+    });
     let rule = MaxPlusRule::new(&a, ndarray::Ix1(4)).unwrap();
     let mut field = Ordered::new(
         rule,
@@ -577,8 +580,9 @@ fn an_edit_through_rule_mut_is_seen_by_the_next_solve() {
 /// `reset` from a view that is not in C order (a transposed one) reads it by index.
 #[test]
 fn reset_reads_a_transposed_view_by_index() {
-    let a =
-        CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { 0.0 } else { -1.0 }).unwrap();
+    let a = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| {
+        if o == [0, 0] { 0.0 } else { -1.0 }
+    });
     let rule = MaxPlusRule::new(&a, ndarray::Ix2(3, 3)).unwrap();
     let mut field = Ordered::new(
         rule,

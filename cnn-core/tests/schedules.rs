@@ -95,7 +95,7 @@ proptest! {
         let ndim = x.ndim();
         let neighbourhood: Box<dyn Neighbourhood> = if von_neumann { Box::new(VonNeumann(2)) } else { Box::new(Moore(1)) };
         let mut k = 0;
-        let template = CloningTemplate::from_fn(&*neighbourhood, ndim, |_| { k += 1; weights[k % weights.len()] }).unwrap();
+        let template = CloningTemplate::from_fn(neighbourhood.offsets(ndim).unwrap(), |_| { k += 1; weights[k % weights.len()] });
         let mut j = 0;
         let gated = cnn_core::GatedTemplate::from_fn(template, x.raw_dim(), |_, _| {
             j += 7;
@@ -121,7 +121,7 @@ proptest! {
     ) {
         let ndim = x.ndim();
         let mut k = 0;
-        let a = CloningTemplate::from_fn(Moore(1), ndim, |_| { k += 1; weights[k % weights.len()] }).unwrap();
+        let a = CloningTemplate::from_fn(Moore(1).offsets(ndim).unwrap(), |_| { k += 1; weights[k % weights.len()] });
         let output = if sign { Output::Sign } else { Output::Saturation };
         let rule = DtCnnRule::new(&a, w.view(), output).unwrap().with_fixed(fixed.view()).unwrap();
         assert_schedules_agree(rule, x, boundary, 12)?;
@@ -138,9 +138,9 @@ proptest! {
         let n: usize = shape.iter().product();
         let initial = ArrayD::from_shape_vec(IxDyn(&shape), seed[..n].to_vec()).unwrap();
         // A random 5-state rule: a weighted sum of the window, mod 5.
-        let rule = FnRule::new(Moore(1), shape.len(), move |_: u8, w: &Window<'_, u8>| {
+        let rule = FnRule::new(Moore(1).offsets(shape.len()).unwrap(), move |_: u8, w: &Window<'_, u8>| {
             (w.iter().zip(&coefficients).map(|(s, &c)| u32::from(s) * c).sum::<u32>() % 5) as u8
-        }).unwrap();
+        });
         let boundary = match boundary_kind {
             0 => Boundary::Fixed(fixed_value),
             1 => Boundary::ZeroFlux,
@@ -154,10 +154,9 @@ proptest! {
 /// schedules only its neighbourhood.
 #[test]
 fn active_set_work_is_proportional_to_activity() {
-    let rule = FnRule::new(Moore(1), 2, |c: u8, w: &Window<'_, u8>| {
+    let rule = FnRule::new(Moore(1).offsets(2).unwrap(), |c: u8, w: &Window<'_, u8>| {
         c.max(w.iter().max().unwrap_or(0))
-    })
-    .unwrap();
+    });
     let mut sim = ActiveSet::new(
         rule,
         ndarray::Array2::<u8>::zeros((200, 200)),

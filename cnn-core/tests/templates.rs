@@ -59,7 +59,9 @@ fn dense_templates_are_correlations_read_top_to_bottom() {
 
 #[test]
 fn max_plus_correlation_takes_the_best_neighbour() {
-    let t = CloningTemplate::from_fn(Moore(1), 2, |o| -((o[0].abs() + o[1].abs()) as f64)).unwrap();
+    let t = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| {
+        -((o[0].abs() + o[1].abs()) as f64)
+    });
     let src = arr2(&[[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 9.0]]);
     let out = correlate::<MaxPlus, _, _>(
         &t,

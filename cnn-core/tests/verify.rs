@@ -154,7 +154,7 @@ proptest! {
         weights in proptest::collection::vec(-3.0..=-0.1f64, 9),
     ) {
         let (r, c) = free.dim();
-        let a = CloningTemplate::new(Moore(1), 2, {
+        let a = CloningTemplate::new(Moore(1).offsets(2).unwrap(), {
             let mut w = weights.clone();
             w[4] = 0.0;
             w
@@ -243,8 +243,9 @@ fn the_checks_name_what_breaks_the_guarantee() {
 
     // A symmetric radius-2 template folds asymmetrically at a zero-flux edge: cell (1, j)
     // reads row 0 through the offsets −1 and −2, cell (0, j) reads row 1 through +1 only.
-    let folded =
-        CloningTemplate::from_fn(Moore(2), 2, |o| if o == [0, 0] { 2.0 } else { 0.1 }).unwrap();
+    let folded = CloningTemplate::from_fn(Moore(2).offsets(2).unwrap(), |o| {
+        if o == [0, 0] { 2.0 } else { 0.1 }
+    });
     symmetric(&folded).unwrap();
     let net = network(
         &folded,
@@ -345,8 +346,9 @@ fn the_checks_name_what_breaks_the_guarantee() {
     }
     assert!(check_binary(arr2(&[[f64::NAN]]).view(), 1e-9).is_err());
 
-    let rising =
-        CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { 0.0 } else { 0.5 }).unwrap();
+    let rising = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| {
+        if o == [0, 0] { 0.0 } else { 0.5 }
+    });
     let rule = MaxPlusRule::new(&rising, ndarray::Ix2(3, 3)).unwrap();
     assert!(matches!(
         diffusion_bound(&rule),
@@ -403,7 +405,9 @@ fn the_energy_by_hand() {
 #[test]
 fn the_diffusion_bound_is_nearly_tight_on_a_corridor() {
     let n = 9;
-    let a = CloningTemplate::from_fn(Moore(1), 1, |o| if o[0] == 0 { 0.0 } else { -1.0 }).unwrap();
+    let a = CloningTemplate::from_fn(Moore(1).offsets(1).unwrap(), |o| {
+        if o[0] == 0 { 0.0 } else { -1.0 }
+    });
     let mut goal = ndarray::Array1::from_elem(n + 1, false);
     goal[0] = true;
     let rule = MaxPlusRule::new(&a, ndarray::Ix1(n + 1))

@@ -28,9 +28,9 @@ pub enum FieldMode {
     /// schedule of `cnn-core`, incrementally: a field whose sources stay put is repaired where
     /// its inputs changed ([`cnn_core::Ordered::repair`]); a field whose sources move is solved
     /// afresh only as far as the robots' cells and their neighbours
-    /// ([`cnn_core::Ordered::solve_until`]), or, when its behaviour gave it a reach
+    /// ([`cnn_core::Ordered::repair_until`]), or, when its behaviour gave it a reach
     /// ([`crate::Inputs::reach`]), only down to the reach's level
-    /// ([`cnn_core::Ordered::solve_above`]), and not at all while every change lies below the
+    /// ([`cnn_core::Ordered::repair_until`] with a level), and not at all while every change lies below the
     /// level. What the robots read is exact either way: the runs equal
     /// [`FieldMode::FromScratch`]'s. A field read elsewhere (beyond the robots' cells and the
     /// behaviour's watched cells, as a formation places its slots where layer 0 reaches) is
@@ -54,6 +54,15 @@ pub enum FieldMode {
 ///
 /// Every behaviour of the paper is a choice of inputs for it: the gain u (eqs. 5, 9, 12, 14),
 /// the floor v (eqs. 8, 11, 13, 15) and, for eq. 6, the goal held at G.
+///
+/// The same three needs as [`cnn_core::Ordered`], in the planner's terms:
+/// - solve everything: [`Diffusion::solve_goal`] for one goal (§3),
+///   [`Diffusion::goal_fields`] for one goal after another, [`Diffusion::solve`] for the
+///   inputs u and v of eq. 10;
+/// - solve at cells: [`Diffusion::goal_distances`], the path lengths at a few cells without
+///   solving the rest of the field;
+/// - follow edits: the simulator repairs its fields tick by tick ([`FieldMode::Converge`]),
+///   or runs them continually ([`Diffusion::continual`], the paper's dynamic mode).
 #[derive(Debug, Clone)]
 pub struct Diffusion {
     map: GridMap,
@@ -102,7 +111,7 @@ impl Diffusion {
             .map(|(_, &d)| -d)
             .collect();
         let decaying_base =
-            cnn_core::CloningTemplate::new(cnn_core::Offsets::new(2, offsets)?, 2, costs)?;
+            cnn_core::CloningTemplate::new(cnn_core::Offsets::new(2, offsets)?, costs)?;
         let decaying = gate(decaying_base)?;
         let longest = distances.distances().iter().copied().fold(0.0, f64::max);
         let g = 2.0 * (map.free_count() as f64 + 1.0) * longest.max(1.0) + 1.0;
@@ -177,16 +186,16 @@ impl Diffusion {
     /// let world = AsciiMap::parse(".#G\n...")?;
     /// let a = DistanceTemplate::new(Moore(1), Metric::Euclidean, CellSize::UNIT)?;
     /// // The Moving AI rule goes around the wall; the paper's rule slips past its corner.
-    /// let strict = Diffusion::new(&world.map, a.clone(), Diagonals::NoCornerCutting)?.single((0, 2))?;
+    /// let strict = Diffusion::new(&world.map, a.clone(), Diagonals::NoCornerCutting)?.solve_goal((0, 2))?;
     /// assert_eq!(strict.path_length((0, 0)), Some(4.0));
-    /// let paper = Diffusion::new(&world.map, a, Diagonals::All)?.single((0, 2))?;
+    /// let paper = Diffusion::new(&world.map, a, Diagonals::All)?.solve_goal((0, 2))?;
     /// assert!((paper.path_length((0, 0)).unwrap() - 2.0 * 2f64.sqrt()).abs() < 1e-9);
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     ///
     /// # Errors
     /// [`PlanningError::OutsideMap`] or [`PlanningError::OnObstacle`] for a bad goal.
-    pub fn single(&self, goal: Coord) -> Result<Field, PlanningError> {
+    pub fn solve_goal(&self, goal: Coord) -> Result<Field, PlanningError> {
         let mut fields = self.goal_fields()?;
         fields.solve(goal)?;
         Ok(fields.field())
@@ -689,7 +698,7 @@ pub fn dilate(map: &GridMap, width: usize) -> Result<GridMap, PlanningError> {
         .flat_map(|i| (lo..lo + w).map(move |j| [i, j]))
         .collect();
     let n = offsets.len();
-    let b = cnn_core::CloningTemplate::new(cnn_core::Offsets::new(2, offsets)?, 2, vec![1.0; n])?;
+    let b = cnn_core::CloningTemplate::new(cnn_core::Offsets::new(2, offsets)?, vec![1.0; n])?;
     let u = map.free().mapv(|f| if f { -1.0 } else { 1.0 });
     let bias = cnn_core::bias_map(
         &b,

@@ -301,7 +301,7 @@ impl Layer {
                         self.settle_at
                             .extend(settle.iter().map(|&q| (q / cols, q % cols)));
                         // Solved first, so that an error leaves the records as they were.
-                        let repair = match o.solve_above(level, &self.settle_at) {
+                        let repair = match o.repair_until(&self.settle_at, level) {
                             Ok(repair) => repair,
                             Err(e) => {
                                 (self.dirty, self.sources_moved, self.level_moved) =

@@ -110,7 +110,7 @@ fn a_single_robot_follows_a_strictly_improving_path() {
     assert_clean(&w, &sim, &report);
     assert!(report.robots[0].reached);
     assert_eq!(sim.positions()[0], goal);
-    let field = sim.diffusion().single(goal).unwrap();
+    let field = sim.diffusion().solve_goal(goal).unwrap();
     let lengths: Vec<f64> = sim.trajectories()[0]
         .iter()
         .map(|&c| field.path_length(c).unwrap())
@@ -616,7 +616,7 @@ fn a_goal_held_at_g_gives_the_field_of_section_3() {
     let continual = SimConfig::default().with_mode(FieldMode::Continual { steps_per_move: 3 });
     let (_, report) = run(&w, HeldGoal(goal), continual);
     assert_eq!(report.reached(), 1, "{report:?}");
-    let section3 = held.diffusion().single(goal).unwrap();
+    let section3 = held.diffusion().solve_goal(goal).unwrap();
     let field = held.goal_field().unwrap();
     for (a, b) in field.values().iter().zip(section3.values()) {
         assert_eq!(a.abs(), *b);

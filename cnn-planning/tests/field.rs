@@ -38,7 +38,7 @@ proptest! {
         let Some(goal) = free_cell(&free, pick) else { return Ok(()) };
         let rule = if no_cutting { Diagonals::NoCornerCutting } else { Diagonals::All };
         let d = diffusion(&free, rule);
-        let single = d.single(goal).unwrap();
+        let single = d.solve_goal(goal).unwrap();
         let mut v = Array2::zeros(free.raw_dim());
         v[goal] = d.g();
         let team = d.solve(&d.free_gain(), &v).unwrap();

@@ -218,7 +218,7 @@ fn a_single_robot_gets_strictly_closer_with_every_move() {
                 let mut sim =
                     Simulator::new(&map, &[start], CommonGoal::new(goal), config).unwrap();
                 let report = sim.run().unwrap();
-                let field = sim.diffusion().single(goal).unwrap();
+                let field = sim.diffusion().solve_goal(goal).unwrap();
                 let oracle = common::dijkstra(&free, goal, !no_cutting);
                 match oracle[start] {
                     None => {

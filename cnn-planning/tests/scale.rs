@@ -154,7 +154,7 @@ fn run(
         config.diagonals,
     )
     .unwrap();
-    let field = diffusion.single(goal).unwrap();
+    let field = diffusion.solve_goal(goal).unwrap();
     let starts = random_starts(&map, n, 11, |c| {
         c != goal && field.path_length(c).is_some_and(|d| d <= within)
     })

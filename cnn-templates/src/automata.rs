@@ -1,7 +1,7 @@
 //! Cellular-automaton rules as data: Life-like (outer-totalistic) rules in B/S notation,
 //! Generations rules, and Wolfram's elementary rules. They run on `cnn-core`'s schedules.
 
-use cnn_core::{CoreError, LocalRule, Moore, Neighbourhood, Offsets, RowWindow, Window};
+use cnn_core::{CoreError, LocalRule, Moore, Offsets, RowWindow, Window};
 
 /// Why a rule string could not be read. Positions are 1-based character positions.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

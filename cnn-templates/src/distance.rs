@@ -193,6 +193,6 @@ impl DistanceTemplate {
             .iter()
             .map(|&d| T::from_f64(f(d)).unwrap_or_else(T::nan))
             .collect();
-        Ok(CloningTemplate::new(&self.offsets, 2, weights)?)
+        Ok(CloningTemplate::new(self.offsets.clone(), weights)?)
     }
 }

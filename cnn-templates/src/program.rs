@@ -33,7 +33,7 @@ use std::path::Path;
 /// // (white outside the image).
 /// let template = ChuaYang {
 ///     a: CloningTemplate::centre(2, 1.0)?,
-///     b: CloningTemplate::from_fn(Moore(2), 2, |_| 1.0)?,
+///     b: CloningTemplate::from_fn(Moore(2).offsets(2)?, |_| 1.0),
 ///     z: 24.0,
 /// };
 /// let mut image = Array2::from_elem((9, 9), -1.0);

@@ -10,7 +10,7 @@ fn dilation(r: usize) -> Program {
     let taps = (2 * r + 1).pow(2) as f64;
     Program::new(ChuaYang {
         a: CloningTemplate::centre(2, 1.0).unwrap(),
-        b: CloningTemplate::from_fn(Moore(r), 2, |_| 1.0).unwrap(),
+        b: CloningTemplate::from_fn(Moore(r).offsets(2).unwrap(), |_| 1.0),
         z: taps - 1.0,
     })
     .with_name(format!("DILATION{r}"))

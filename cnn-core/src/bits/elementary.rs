@@ -1,7 +1,6 @@
 //! Wolfram's elementary rules as bits.
 
-use super::grid::BitGrid;
-use super::slice::{RowSums, any_chunk, check_states, wraps};
+use super::slice::{Board, RowSums, any_chunk, wraps};
 use crate::boundary::Boundary;
 use crate::error::CoreError;
 use crate::execution::Execution;
@@ -22,12 +21,10 @@ use crate::execution::Execution;
 /// ```
 #[derive(Debug, Clone)]
 pub struct BitElementary {
-    grid: BitGrid,
-    next: Vec<u64>,
+    board: Board,
     number: u8,
     torus: bool,
     exec: Execution,
-    generation: usize,
 }
 
 impl BitElementary {
@@ -44,60 +41,52 @@ impl BitElementary {
         boundary: Boundary<u8>,
         exec: Execution,
     ) -> Result<Self, CoreError> {
-        check_states(cells.insert_axis(ndarray::Axis(0)), 1)?;
-        let grid = BitGrid::from_cells(cells.insert_axis(ndarray::Axis(0)))?;
-        let torus = wraps(boundary, &[(0, grid.cols)])?;
-        let n = grid.data.len();
+        let board = Board::new(cells.insert_axis(ndarray::Axis(0)))?;
+        let torus = wraps(boundary, &[(0, board.grid.cols)])?;
         Ok(BitElementary {
-            grid,
-            next: vec![0; n],
+            board,
             number,
             torus,
             exec,
-            generation: 0,
         })
     }
 
     /// One generation; returns whether any cell changed.
     pub fn step(&mut self) -> bool {
-        let g = &self.grid;
-        let words = g.words;
-        let sums = RowSums::of(g, self.torus);
-        let (number, last_mask) = (self.number, g.last_mask());
-        let patterns: Vec<u32> = (0..8).filter(|p| (number >> p) & 1 == 1).collect();
-        let one = |w: usize, out: &mut u64| -> bool {
-            let (west, x, east) = sums.neighbours(0, w);
-            let pick = |v: u64, set: bool| if set { v } else { !v };
-            let mut new = patterns.iter().fold(0u64, |acc, &p| {
-                acc | (pick(west, p & 4 != 0) & pick(x, p & 2 != 0) & pick(east, p & 1 != 0))
-            });
-            if w + 1 == words {
-                new &= last_mask;
-            }
-            let changed = new != x;
-            *out = new;
-            changed
-        };
-        let changed = any_chunk(self.exec, &mut self.next, 1, 1024, |(w, o)| {
-            one(w, &mut o[0])
-        });
-        std::mem::swap(&mut self.grid.data, &mut self.next);
-        self.generation += 1;
-        changed
+        let (exec, torus) = (self.exec, self.torus);
+        let patterns: Vec<u32> = (0..8).filter(|p| (self.number >> p) & 1 == 1).collect();
+        self.board.advance(|g, next| {
+            let (words, last_mask) = (g.words, g.last_mask());
+            let sums = RowSums::of(g, torus);
+            let one = |w: usize, out: &mut u64| -> bool {
+                let (west, x, east) = sums.neighbours(0, w);
+                let pick = |v: u64, set: bool| if set { v } else { !v };
+                let mut new = patterns.iter().fold(0u64, |acc, &p| {
+                    acc | (pick(west, p & 4 != 0) & pick(x, p & 2 != 0) & pick(east, p & 1 != 0))
+                });
+                if w + 1 == words {
+                    new &= last_mask;
+                }
+                let changed = new != x;
+                *out = new;
+                changed
+            };
+            any_chunk(exec, next, 1, 1024, |(w, o)| one(w, &mut o[0]))
+        })
     }
 
     /// Generations so far.
     pub fn generation(&self) -> usize {
-        self.generation
+        self.board.generation
     }
 
     /// Live cells.
     pub fn population(&self) -> usize {
-        self.grid.population()
+        self.board.grid.population()
     }
 
     /// The lattice as bytes: 1 alive, 0 dead.
     pub fn cells(&self) -> ndarray::Array1<u8> {
-        self.grid.to_cells().row(0).to_owned()
+        self.board.grid.to_cells().row(0).to_owned()
     }
 }

@@ -1,7 +1,7 @@
 //! Life-like rules (`B…/S…`) as bits.
 
 use super::grid::BitGrid;
-use super::slice::{Band, Counts, RowSums, any_chunk, band_rows, check_states, wraps};
+use super::slice::{Band, Board, Counts, RowSums, any_chunk, band_rows, wraps};
 use crate::boundary::Boundary;
 use crate::error::CoreError;
 use crate::execution::Execution;
@@ -25,14 +25,11 @@ use ndarray::{Array2, ArrayView2};
 /// ```
 #[derive(Debug, Clone)]
 pub struct BitLife {
-    grid: BitGrid,
-    next: Vec<u64>,
-    /// Per row: the horizontal sum of three (low, high bit) and of two (low, high bit).
+    board: Board,
     birth: u16,
     survive: u16,
     torus: bool,
     exec: Execution,
-    generation: usize,
 }
 
 impl BitLife {
@@ -50,55 +47,49 @@ impl BitLife {
         boundary: Boundary<u8>,
         exec: Execution,
     ) -> Result<Self, CoreError> {
-        check_states(cells, 1)?;
-        let grid = BitGrid::from_cells(cells)?;
-        let torus = wraps(boundary, &[(0, grid.rows), (1, grid.cols)])?;
-        let n = grid.data.len();
+        let board = Board::new(cells)?;
+        let torus = wraps(boundary, &[(0, board.grid.rows), (1, board.grid.cols)])?;
         Ok(BitLife {
-            grid,
-            next: vec![0; n],
+            board,
             birth: birth & 0x1ff,
             survive: survive & 0x1ff,
             torus,
             exec,
-            generation: 0,
         })
     }
 
     /// One generation; returns whether any cell changed.
     pub fn step(&mut self) -> bool {
-        let g = &self.grid;
-        let words = g.words;
-        let rows = g.rows;
+        let (exec, torus) = (self.exec, self.torus);
         let rule = Counts::new(self.birth, self.survive);
-        let row_sums = RowSums::of(g, self.torus);
-        let shape = Band::of(g, self.torus);
-        // Bands of rows: each keeps the horizontal sums of three rows as it slides down.
-        let band_rows = band_rows(self.exec, rows);
-        let run = |(b, out): (usize, &mut [u64])| shape.step(b * band_rows, out, &row_sums, &rule);
-        let changed = any_chunk(self.exec, &mut self.next, band_rows * words, 1, run);
-        std::mem::swap(&mut self.grid.data, &mut self.next);
-        self.generation += 1;
-        changed
+        self.board.advance(|g, next| {
+            let row_sums = RowSums::of(g, torus);
+            let shape = Band::of(g, torus);
+            // Bands of rows: each keeps the horizontal sums of three rows as it slides down.
+            let band_rows = band_rows(exec, g.rows);
+            let run =
+                |(b, out): (usize, &mut [u64])| shape.step(b * band_rows, out, &row_sums, &rule);
+            any_chunk(exec, next, band_rows * g.words, 1, run)
+        })
     }
 
     /// Generations so far.
     pub fn generation(&self) -> usize {
-        self.generation
+        self.board.generation
     }
 
     /// Live cells.
     pub fn population(&self) -> usize {
-        self.grid.population()
+        self.board.grid.population()
     }
 
     /// The lattice as bytes: 1 alive, 0 dead.
     pub fn cells(&self) -> Array2<u8> {
-        self.grid.to_cells()
+        self.board.grid.to_cells()
     }
 
     /// The packed lattice.
     pub fn grid(&self) -> &BitGrid {
-        &self.grid
+        &self.board.grid
     }
 }

@@ -244,6 +244,38 @@ pub(super) fn check_states(cells: ArrayView2<'_, u8>, top: u8) -> Result<(), Cor
     }
 }
 
+/// A two-state lattice of bits, the buffer its next generation is written into, and the
+/// generations so far: what the two-state engines share.
+#[derive(Debug, Clone)]
+pub(super) struct Board {
+    pub(super) grid: BitGrid,
+    next: Vec<u64>,
+    pub(super) generation: usize,
+}
+
+impl Board {
+    /// `cells` (each 0 or 1) as bits, at generation 0.
+    pub(super) fn new(cells: ArrayView2<'_, u8>) -> Result<Self, CoreError> {
+        check_states(cells, 1)?;
+        let grid = BitGrid::from_cells(cells)?;
+        let next = vec![0; grid.data.len()];
+        Ok(Board {
+            grid,
+            next,
+            generation: 0,
+        })
+    }
+
+    /// One generation: `rule` writes the next words from the current grid and says whether
+    /// any cell changed, which this returns.
+    pub(super) fn advance(&mut self, rule: impl FnOnce(&BitGrid, &mut [u64]) -> bool) -> bool {
+        let changed = rule(&self.grid, &mut self.next);
+        std::mem::swap(&mut self.grid.data, &mut self.next);
+        self.generation += 1;
+        changed
+    }
+}
+
 /// Rows per band: the whole lattice in one band serially, about four bands per thread in
 /// parallel (at least 8 rows each, so that a band's sliding sums pay off).
 pub(super) fn band_rows(exec: Execution, rows: usize) -> usize {

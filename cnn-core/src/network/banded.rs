@@ -726,12 +726,12 @@ mod tests {
                     0 => b.feedback(
                         to,
                         from,
-                        &CloningTemplate::from_fn(Moore(r), ndim, &mut w).ok()?,
+                        &CloningTemplate::from_fn(Moore(r).offsets(ndim).ok()?, &mut w),
                     ),
                     1 => b.feedback(
                         to,
                         from,
-                        &CloningTemplate::from_fn(VonNeumann(r), ndim, &mut w).ok()?,
+                        &CloningTemplate::from_fn(VonNeumann(r).offsets(ndim).ok()?, &mut w),
                     ),
                     _ => {
                         let t = SpaceVariantTemplate::from_fn(Moore(r), dim.clone(), |_, _| w(&[]))
@@ -743,8 +743,9 @@ mod tests {
             }
             if rng.below(2) == 0 {
                 let u = random(&mut rng);
-                let t = CloningTemplate::from_fn(Moore(1), ndim, |_| rng.uniform_f32(-1.0, 1.0))
-                    .ok()?;
+                let t = CloningTemplate::from_fn(Moore(1).offsets(ndim).ok()?, |_| {
+                    rng.uniform_f32(-1.0, 1.0)
+                });
                 b.control(to, &t, u.view(), Boundary::ZeroFlux).ok()?;
             }
             b.bias(to, rng.uniform_f32(-1.0, 1.0)).ok()?;
@@ -792,7 +793,7 @@ mod tests {
             let mut b = NetworkBuilder::new(dim.clone(), Execution::Serial).unwrap();
             b.layer(Array::zeros(dim), Output::Saturation, Boundary::Periodic)
                 .unwrap();
-            let a = CloningTemplate::from_fn(Moore(r), 1, |_| 0.1).unwrap();
+            let a = CloningTemplate::from_fn(Moore(r).offsets(1).unwrap(), |_| 0.1);
             b.feedback(0, 0, &a).unwrap();
             b.build().unwrap()
         };
@@ -807,14 +808,14 @@ mod tests {
                 Boundary::ZeroFlux,
             )
             .unwrap();
-            let a = CloningTemplate::from_fn(Moore(1), 2, |_| 0.1).unwrap();
+            let a = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |_| 0.1);
             b.feedback(0, 0, &a).unwrap();
             extra(&mut b);
             b.build().unwrap()
         };
         let plane = |extra: &dyn Fn(&mut NetworkBuilder<f32, IxDyn>)| lattice(&shape, extra);
         assert!(rk4(plane(&|_| {})));
-        let a = CloningTemplate::from_fn(Moore(1), 2, |_| 0.1).unwrap();
+        let a = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |_| 0.1);
         assert!(!rk4(plane(&|b| {
             b.delayed_feedback(0, 0, &a, 0.5).unwrap();
         })));

@@ -1,11 +1,16 @@
 //! The ordered exact schedule for monotone (max, +) rules: the fixed point of the synchronous
 //! diffusion in one pass, processing the wavefront in order of value.
 //!
-//! This file holds the type and its whole public API: build it ([`Ordered::new`]), solve
-//! everything (a [`Stepper`] step), read the fixed point at a few cells without solving the
-//! rest ([`Ordered::fixed_point_at`]), and edit inputs then repair ([`Ordered::set_gain`],
-//! [`Ordered::set_floor`], [`Ordered::set_held`], [`Ordered::repair`]), or solve only as far
-//! as some cells or a level need ([`Ordered::solve_until`], [`Ordered::solve_above`]).
+//! This file holds the type and its whole public API, one way for each need:
+//!
+//! - build it: [`Ordered::new`];
+//! - solve everything from the current state: a [`Stepper`] step;
+//! - solve at cells: [`Ordered::fixed_point_at`] reads the fixed point at a few cells without
+//!   solving the rest or changing the state;
+//! - repair after edits: edit the inputs ([`Ordered::set_gain`], [`Ordered::set_floor`],
+//!   [`Ordered::set_held`], [`Ordered::set_cell`]), then bring the state to the least fixed
+//!   point of the new inputs, everywhere ([`Ordered::repair`]) or only as far as some cells or
+//!   a level need ([`Ordered::repair_until`]).
 //!
 //! The private submodules: the solve and its queue (`solve`, `queue`), the lane-wise passes
 //! that key and restore the lattice (`keys`), the incremental repair's bookkeeping
@@ -56,7 +61,7 @@ use std::collections::BinaryHeap;
 /// ```
 /// use cnn_core::{Boundary, CloningTemplate, Execution, MaxPlusRule, Moore, Ordered, Stepper, Synchronous, StepperExt, Stop};
 /// use ndarray::Array2;
-/// let a = CloningTemplate::from_fn(Moore(1), 2, |o| -((o[0] * o[0] + o[1] * o[1]) as f64).sqrt())?;
+/// let a = CloningTemplate::from_fn(Moore(1).offsets(2)?, |o| -((o[0] * o[0] + o[1] * o[1]) as f64).sqrt());
 /// let mut held = Array2::from_elem((20, 30), false);
 /// held[(3, 4)] = true;
 /// let rule = MaxPlusRule::new(&a, ndarray::Ix2(20, 30))?.with_fixed(held.view())?;
@@ -258,7 +263,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// ```
     /// use cnn_core::{Boundary, CloningTemplate, Execution, MaxPlusRule, Moore, Ordered, Stepper};
     /// use ndarray::Array2;
-    /// let a = CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { 0.0 } else { -1.0 })?;
+    /// let a = CloningTemplate::from_fn(Moore(1).offsets(2)?, |o| if o == [0, 0] { 0.0 } else { -1.0 });
     /// let mut held = Array2::from_elem((50, 50), false);
     /// held[(0, 0)] = true;
     /// let rule = MaxPlusRule::new(&a, ndarray::Ix2(50, 50))?.with_fixed(held.view())?;
@@ -363,47 +368,24 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         Ok(())
     }
 
-    /// Solves from the basal state like a repair from scratch, but only until every cell of
-    /// `settle` (indices as `(i, j)` on a 2-D lattice) holds its final value. Cells that are
-    /// not settled hold lower bounds (0 where the propagation did not reach).
+    /// Repairs as [`Ordered::repair`] does from scratch, but only until every cell of
+    /// `settle` (indices as `(i, j)` on a 2-D lattice) and every cell whose final value (|x|
+    /// under [`Output::Abs`]) is at least `level` hold their final values. Every other cell
+    /// holds a lower bound (0 where the propagation did not reach), below `level`: a cell that
+    /// holds at least `level` holds its final value. `level` = +∞ settles `settle` alone;
+    /// −∞ solves every cell.
     ///
     /// This is the exact schedule with a stopping rule, as a shortest-path search stops at its
     /// goals: when the sources move every tick (a leader's slots, a moving goal), the cells a
-    /// reader needs are near them and the rest of the lattice is never visited. Consecutive
-    /// bounded solves reset only the cells the previous one wrote. It is
-    /// [`Ordered::solve_above`] with no level.
+    /// reader needs are near them, or are where the field is high, and the rest of the
+    /// lattice is never visited. Consecutive bounded repairs reset only the cells the
+    /// previous one wrote.
     ///
     /// # Complexity
     /// O(N / 64) for the bookkeeping the first time (and a scan of the floors and held cells
     /// for the sources, which are then kept as a list that the cell editors update), then
-    /// the cells whose value is at least the smallest final value in `settle`, as in a
-    /// step, and the cells the previous bounded solve wrote.
-    ///
-    /// # Errors
-    /// [`CoreError::OutOfBounds`] naming the first index outside the lattice (or
-    /// [`CoreError::DimensionMismatch`] for an `IxDyn` index of another length); nothing is
-    /// solved then.
-    pub fn solve_until(&mut self, settle: &[D::Pattern]) -> Result<Repair, CoreError>
-    where
-        D::Pattern: CellIndex,
-    {
-        self.on_flat(settle, |this, cells| {
-            this.solve_until_flat(cells, T::infinity())
-        })
-    }
-
-    /// Solves from the basal state like [`Ordered::solve_until`], until every cell of
-    /// `settle` and every cell whose final value (|x| under [`Output::Abs`]) is at least
-    /// `level` hold their final values. Every other cell holds a lower bound below `level`:
-    /// a cell that holds at least `level` holds its final value.
-    ///
-    /// A reader that needs the field only where it is high, near its sources, stops the solve
-    /// there, whatever else it reads: the cost is the cells above `level`, not the lattice.
-    /// `level` = +∞ is [`Ordered::solve_until`]; −∞ solves every cell.
-    ///
-    /// # Complexity
-    /// As [`Ordered::solve_until`], with the cells whose value is at least `level` or the
-    /// smallest final value in `settle`, whichever is lower.
+    /// the cells whose value is at least `level` or the smallest final value in `settle`,
+    /// whichever is lower, and the cells the previous bounded repair wrote.
     ///
     /// # Errors
     /// [`CoreError::InvalidTolerance`] for a NaN `level`, or [`CoreError::OutOfBounds`] naming
@@ -413,20 +395,23 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
     /// ```
     /// use cnn_core::{Boundary, CloningTemplate, Execution, MaxPlusRule, Moore, Ordered};
     /// use ndarray::Array2;
-    /// let a = CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { 0.0 } else { -1.0 })?;
+    /// let a = CloningTemplate::from_fn(Moore(1).offsets(2)?, |o| if o == [0, 0] { 0.0 } else { -1.0 });
     /// let mut held = Array2::from_elem((50, 50), false);
     /// held[(0, 0)] = true;
     /// let rule = MaxPlusRule::new(&a, ndarray::Ix2(50, 50))?.with_fixed(held.view())?;
     /// let mut x0 = Array2::zeros((50, 50));
     /// x0[(0, 0)] = 100.0;
     /// let mut field = Ordered::new(rule, x0, Boundary::Fixed(0.0), Execution::Serial)?;
-    /// field.solve_above(96.0, &[])?;
+    /// field.repair_until(&[], 96.0)?;
     /// // Within Chebyshev distance 4 of the held cell: final; beyond it, never visited.
     /// assert_eq!(field.state()[(4, 1)], 96.0);
     /// assert_eq!(field.state()[(40, 40)], 0.0);
+    /// // The cell (10, 3) settled too: Chebyshev distance 10.
+    /// field.repair_until(&[(10, 3)], f64::INFINITY)?;
+    /// assert_eq!(field.state()[(10, 3)], 90.0);
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
-    pub fn solve_above(&mut self, level: T, settle: &[D::Pattern]) -> Result<Repair, CoreError>
+    pub fn repair_until(&mut self, settle: &[D::Pattern], level: T) -> Result<Repair, CoreError>
     where
         D::Pattern: CellIndex,
     {
@@ -437,7 +422,7 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
                 rule: "a number or an infinity, not NaN",
             });
         }
-        self.on_flat(settle, |this, cells| this.solve_until_flat(cells, level))
+        self.on_flat(settle, |this, cells| this.repair_until_flat(cells, level))
     }
 
     /// Whether the state is the least fixed point of the inputs as they were at the last

@@ -166,7 +166,7 @@ pub(super) fn set_bit(bits: &mut [u64], i: usize, on: bool) {
 }
 
 impl<T: Real, D: Dimension> Ordered<T, D> {
-    pub(super) fn solve_until_flat(&mut self, settle: &[usize], level: T) -> Repair {
+    pub(super) fn repair_until_flat(&mut self, settle: &[usize], level: T) -> Repair {
         let n = self.lat.state.len();
         let zero = T::zero();
         let abs = self.lat.rule.output() == Output::Abs;

@@ -2,8 +2,7 @@
 
 use super::local::LocalRule;
 use crate::cell::Cell;
-use crate::error::CoreError;
-use crate::neighbourhood::{Neighbourhood, Offsets};
+use crate::neighbourhood::Offsets;
 use crate::window::Window;
 
 /// A local rule given by a closure: the general finite-state automaton.
@@ -11,10 +10,10 @@ use crate::window::Window;
 /// ```
 /// use cnn_core::{FnRule, Moore};
 /// // Conway's Life on booleans; tap 4 of the 3×3 Moore neighbourhood is the centre.
-/// let life = FnRule::new(Moore(1), 2, |alive: bool, w: &cnn_core::Window<'_, bool>| {
+/// let life = FnRule::new(Moore(1).offsets(2)?, |alive: bool, w: &cnn_core::Window<'_, bool>| {
 ///     let n = w.iter().filter(|&b| b).count() - usize::from(alive);
 ///     n == 3 || (alive && n == 2)
-/// })?;
+/// });
 /// # Ok::<(), cnn_core::CoreError>(())
 /// ```
 #[derive(Clone)]
@@ -24,15 +23,10 @@ pub struct FnRule<F> {
 }
 
 impl<F> FnRule<F> {
-    /// A rule over `neighbourhood` on `ndim` axes.
-    ///
-    /// # Errors
-    /// The neighbourhood's error.
-    pub fn new(neighbourhood: impl Neighbourhood, ndim: usize, f: F) -> Result<Self, CoreError> {
-        Ok(FnRule {
-            offsets: neighbourhood.offsets(ndim)?,
-            f,
-        })
+    /// A rule that reads `offsets` (a neighbourhood laid out on its axes, as
+    /// `Moore(1).offsets(2)?`).
+    pub fn new(offsets: Offsets, f: F) -> Self {
+        FnRule { offsets, f }
     }
 }
 

@@ -27,7 +27,7 @@ use ndarray::{ArrayView, Dimension};
 /// use cnn_core::{CloningTemplate, MaxPlusRule, Moore, Synchronous, Stepper, StepperExt, Stop, Execution};
 /// use ndarray::Array1;
 /// // A 1-D corridor: unit steps, the goal held at 10 in cell 0.
-/// let a = CloningTemplate::from_fn(Moore(1), 1, |o| if o[0] == 0 { 0.0 } else { -1.0 })?;
+/// let a = CloningTemplate::from_fn(Moore(1).offsets(1)?, |o| if o[0] == 0 { 0.0 } else { -1.0 });
 /// let mut fixed = Array1::from_elem(5, false);
 /// fixed[0] = true;
 /// let rule = MaxPlusRule::new(&a, ndarray::Ix1(5))?.with_fixed(fixed.view())?;

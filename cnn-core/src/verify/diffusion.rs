@@ -54,7 +54,7 @@ impl DiffusionBound {
 /// use cnn_core::{CloningTemplate, Execution, MaxPlusRule, Moore, Synchronous, StepperExt, Stop, Boundary};
 /// use cnn_core::verify::diffusion_bound;
 /// use ndarray::Array2;
-/// let a = CloningTemplate::from_fn(Moore(1), 2, |o| -((o[0] * o[0] + o[1] * o[1]) as f64).sqrt())?;
+/// let a = CloningTemplate::from_fn(Moore(1).offsets(2)?, |o| -((o[0] * o[0] + o[1] * o[1]) as f64).sqrt());
 /// let mut goal = Array2::from_elem((8, 8), false);
 /// goal[(0, 0)] = true;
 /// let rule = MaxPlusRule::new(&a, ndarray::Ix2(8, 8))?.with_fixed(goal.view())?;

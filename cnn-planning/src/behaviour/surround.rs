@@ -7,7 +7,7 @@ use crate::error::{Coord, PlanningError};
 use crate::inputs::{Inputs, Occupancy};
 use crate::report::Ending;
 use crate::world::World;
-use cnn_core::{Moore, Neighbourhood};
+use cnn_core::Moore;
 
 /// How a moving goal moves (the paper's §4.2).
 #[derive(Debug, Clone, PartialEq)]

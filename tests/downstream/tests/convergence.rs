@@ -33,7 +33,7 @@ proptest! {
     #[test]
     fn the_field_equals_dijkstra((map, cells) in map_with_free_cells(2..20, 2..20, 0.3, 1)) {
         let unit = DistanceTemplate::new(Moore(1), Metric::Chebyshev, CellSize::UNIT)?;
-        let field = Diffusion::new(&map, unit, Diagonals::All)?.single(cells[0])?;
+        let field = Diffusion::new(&map, unit, Diagonals::All)?.solve_goal(cells[0])?;
         let next = |&(i, j): &(usize, usize)| (0..9).map(move |k| ((i + k / 3).wrapping_sub(1), (j + k % 3).wrapping_sub(1)))
             .filter(|&c| map.contains(c) && map.is_free(c)).map(|c| (c, 1u32)).collect::<Vec<_>>();
         let dist = pathfinding::prelude::dijkstra_all(&cells[0], next);
@@ -61,7 +61,7 @@ proptest! {
     /// The dense, active-set and ordered schedules reach the same (max, +) fixed point.
     #[test]
     fn schedules_agree(free in free_mask(3..24, 3..24, 0.25), w in prop::collection::vec(-3.0..-0.1f64, 9), b in boundary(-5.0..=0.0)) {
-        let a = CloningTemplate::new(Moore(1), 2, w.iter().enumerate().map(|(k, &w)| if k == 4 { 0.0 } else { w }).collect())?;
+        let a = CloningTemplate::new(Moore(1).offsets(2)?, w.iter().enumerate().map(|(k, &w)| if k == 4 { 0.0 } else { w }).collect())?;
         let x0 = cnn::ndarray::Array2::from_shape_fn(free.raw_dim(), |c| if c == (1, 1) { 50.0 } else { 0.0 });
         let rule = MaxPlusRule::new(&a, free.raw_dim())?.with_gain(free.mapv(f64::from).view())?.with_fixed(x0.mapv(|v| v > 0.0).view())?;
         let stop = Stop::new(0.0, 10_000)?;

@@ -124,11 +124,12 @@ fn engine_settings() {
                 ),
                 "fixed boundary value",
             );
-            let t = CloningTemplate::new(Moore(1), 2, vec![bad; 9]).unwrap();
+            let t = CloningTemplate::new(Moore(1).offsets(2).unwrap(), vec![bad; 9]).unwrap();
             named(MaxPlusRule::new(&t, cnn::ndarray::Ix2(3, 3)), "weight");
         }
-        let a = CloningTemplate::from_fn(Moore(1), 2, |o| if o == [0, 0] { 0.0 } else { -1.0 })
-            .unwrap();
+        let a = CloningTemplate::from_fn(Moore(1).offsets(2).unwrap(), |o| {
+            if o == [0, 0] { 0.0 } else { -1.0 }
+        });
         let rule = MaxPlusRule::new(&a, cnn::ndarray::Ix2(3, 3)).unwrap();
         named(
             rule.clone()
