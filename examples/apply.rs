@@ -306,9 +306,9 @@ fn program(args: &Args) -> Result<(String, Job), String> {
             // A setting without an input beside a control template: say which input it reads.
             let no_input = file.setting().is_some_and(|s| s.input.trim() == "-");
             let control = file.blocks.iter().any(|b| {
-                matches!(b, cnn::templates::tem::Block::Matrix { kind, rows, .. }
-                if kind.contains("control")
-                    && rows.iter().flatten().any(|e| {
+                matches!(b, cnn::templates::tem::Block::Matrix(m)
+                if m.kind.contains("control")
+                    && m.rows.iter().flatten().any(|e| {
                         !matches!(e, cnn::templates::tem::Entry::Number(v) if *v == 0.0)
                     }))
             });
@@ -506,9 +506,7 @@ fn run(args: Args) -> Result<(), String> {
         let _ = match &job {
             Job::Sequence(s) => s.run(image.view(), second, &few).map(drop),
             Job::One(p) => p
-                .run_observed(image.view(), second, &few, true, |_| {
-                    ControlFlow::Continue(())
-                })
+                .run(image.view(), second, &few.with_partial(true))
                 .map(drop),
         };
     });
@@ -543,11 +541,10 @@ fn run(args: Args) -> Result<(), String> {
     let outcome: Result<Outcome, TemplateError> = match (&job, args.time, args.max_steps) {
         (Job::Sequence(s), _, _) => s.run(input.view(), second, &options),
         (Job::One(p), Some(t), _) => p.run_to(input.view(), second, &options, t),
-        (Job::One(p), None, partial) => p.run_observed(
+        (Job::One(p), None, limit) => p.run_observed(
             input.view(),
             second,
-            &options,
-            partial.is_some(),
+            &options.with_partial(limit.is_some()),
             &mut observe,
         ),
     };

@@ -76,7 +76,7 @@ pub enum TemplateError {
         "{template} did not settle within {} steps ({} time units): {}; a template whose \
          state never settles is run until its output holds (Until::OutputStable, apply \
          --until output:W) or for a set time (Program::run_to, apply --time T), or its \
-         state taken where it stopped (Program::run_partial, apply --max-steps N)",
+         state taken where it stopped (RunOptions::partial, apply --max-steps N)",
         report.steps,
         report.time,
         report.unmet(stop)

@@ -48,6 +48,10 @@ pub struct RunOptions {
     pub clamp: bool,
     /// Which integrator steps a continuous-time run's cells.
     pub schedule: Schedule,
+    /// A run that reaches its step limit gives the state it reached as its outcome
+    /// (`report.ended == Ended::StepLimit`) instead of [`crate::TemplateError::NotSettled`]:
+    /// for a caller that asks for the state after a number of steps.
+    pub partial: bool,
 }
 
 /// Which cells a continuous-time run steps.
@@ -158,6 +162,12 @@ impl RunOptions {
         self
     }
 
+    /// Whether a run that reaches its step limit is an outcome ([`RunOptions::partial`]).
+    pub fn with_partial(mut self, partial: bool) -> Self {
+        self.partial = partial;
+        self
+    }
+
     /// The rule that ends a run (checked when a run starts: a window must be finite and
     /// > 0).
     pub fn with_until(mut self, until: Until) -> Self {
@@ -178,6 +188,7 @@ impl Default for RunOptions {
             until: Until::Auto,
             clamp: false,
             schedule: Schedule::Auto,
+            partial: false,
         }
     }
 }

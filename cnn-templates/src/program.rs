@@ -532,72 +532,43 @@ impl Program {
         }
     }
 
-    /// Runs the program on `input` until stable. `second` is the image that
+    /// Runs the program on `input` until its stop rule holds. `second` is the image that
     /// [`Initial::Second`] starts from.
     ///
     /// # Errors
     /// [`TemplateError::MissingSecondImage`], shape mismatches, bad options, or a run that
-    /// does not settle ([`TemplateError::NotSettled`], naming the program and carrying the report).
+    /// reaches its step limit first ([`TemplateError::NotSettled`], naming the program and
+    /// carrying the report), unless [`RunOptions::partial`] asks for the state then.
     pub fn run(
         &self,
         input: ArrayView2<'_, f64>,
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
     ) -> Result<Outcome, TemplateError> {
-        self.settle(input, second, options, false, |_| ControlFlow::Continue(()))
+        self.run_observed(input, second, options, |_| ControlFlow::Continue(()))
     }
 
-    /// Like [`Program::run`], but a run that reaches its step limit is an outcome, not an
-    /// error: the state then, with `report.ended == Ended::StepLimit`. For a caller that asked
-    /// for the state after a number of steps.
+    /// [`Program::run`], calling `observer` after every step with the run's [`Progress`]: to
+    /// report progress on long runs, record frames, or end the run early with
+    /// `ControlFlow::Break(())` (the outcome then says [`cnn_core::Ended::Observer`]). The
+    /// uncoupled integrator ([`Schedule::Uncoupled`], which [`Schedule::Auto`] picks for
+    /// templates whose cells read no neighbour) takes its cells through blocks of up to 32
+    /// steps, and is observed after every block; ask for [`Schedule::Dense`] to see every
+    /// step.
     ///
     /// # Errors
-    /// As for [`Program::run`], except the step limit.
-    pub fn run_partial(
-        &self,
-        input: ArrayView2<'_, f64>,
-        second: Option<ArrayView2<'_, f64>>,
-        options: &RunOptions,
-    ) -> Result<Outcome, TemplateError> {
-        self.settle(input, second, options, true, |_| ControlFlow::Continue(()))
-    }
-
-    /// [`Program::run`] (or, with `partial`, [`Program::run_partial`]) calling `observer`
-    /// after every step with the run's [`Progress`]: to report progress on long runs, record
-    /// frames, or end the run early with `ControlFlow::Break(())` (the outcome then says
-    /// [`cnn_core::Ended::Observer`]). The uncoupled integrator ([`Schedule::Uncoupled`],
-    /// which [`Schedule::Auto`] picks for templates whose cells read no neighbour) takes its
-    /// cells through blocks of up to 32 steps, and is observed after every block; ask for
-    /// [`Schedule::Dense`] to see every step.
-    ///
-    /// # Errors
-    /// As for [`Program::run`] and [`Program::run_partial`].
+    /// As for [`Program::run`].
     pub fn run_observed(
         &self,
         input: ArrayView2<'_, f64>,
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
-        partial: bool,
-        observer: impl FnMut(&Progress<'_>) -> ControlFlow<()>,
-    ) -> Result<Outcome, TemplateError> {
-        self.settle(input, second, options, partial, observer)
-    }
-
-    /// Runs until the stop rule or the step limit: the one run function of recipes,
-    /// programs and `.tem` files. With `partial`, a reached limit is an outcome instead of an
-    /// error.
-    fn settle(
-        &self,
-        input: ArrayView2<'_, f64>,
-        second: Option<ArrayView2<'_, f64>>,
-        options: &RunOptions,
-        partial: bool,
         observer: impl FnMut(&Progress<'_>) -> ControlFlow<()>,
     ) -> Result<Outcome, TemplateError> {
         let (rows, cols) = input.dim();
         let network = self.network(input, second, options)?;
         let stop = self.stop(rows, cols, options)?;
-        self.drive(network, options, &stop, partial, observer)
+        self.drive(network, options, &stop, options.partial, observer)
     }
 
     /// The stop rule of a run on a `rows × cols` image: the residual tolerance (0 in

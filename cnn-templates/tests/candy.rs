@@ -12,7 +12,7 @@
 //! tests, which need no files, are in tem.rs and ship with the crate.
 
 use cnn_core::{Boundaries, Boundary, Ended, Execution, Integrator, Output, Stepper};
-use cnn_templates::tem::{Block, Entry};
+use cnn_templates::tem::{Block, Entry, MatrixBlock};
 use cnn_templates::{Initial, Program, Recipe, RunOptions, TemFile, Until, run_file};
 use cnn_testkit::{Edge, Rng};
 use ndarray::{Array2, ArrayView2};
@@ -100,9 +100,9 @@ fn every_file_of_the_library_runs() {
             nonlinear += usize::from(p.layers().iter().any(|l| !l.interactions.is_empty()));
             delayed += usize::from(p.layers().iter().any(|l| !l.delayed.is_empty()));
             multi += usize::from(p.layers().len() > 1);
-            let options = options.with_dt(p.suggested_dt());
+            let options = options.with_dt(p.suggested_dt()).with_partial(true);
             let second = p.needs_second().then_some(second.view());
-            p.run_partial(input.view(), second, &options)
+            p.run(input.view(), second, &options)
         }
         .unwrap_or_else(|e| panic!("{name}: {e}"));
         assert!(
@@ -433,12 +433,12 @@ fn settings_and_models_are_read() {
 fn nonlinear_files_keep_their_symbols_and_functions() {
     let files = candy();
     let t = TemFile::parse(&files.iter().find(|(n, _)| n == "LIFE_1L.tem").unwrap().1).unwrap();
-    let Some(Block::Matrix {
+    let Some(Block::Matrix(MatrixBlock {
         kind,
         rows,
         functions,
         ..
-    }) = t.blocks.iter().find(|b| matches!(b, Block::Matrix { .. }))
+    })) = t.blocks.iter().find(|b| matches!(b, Block::Matrix(_)))
     else {
         panic!("no matrix")
     };

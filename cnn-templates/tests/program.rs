@@ -128,7 +128,7 @@ fn an_observed_run_shows_every_step_and_can_be_ended() {
         .with_schedule(cnn_templates::Schedule::Dense);
     let mut seen = Vec::new();
     let out = edge
-        .run_observed(image.view(), None, &options, false, |p| {
+        .run_observed(image.view(), None, &options, |p| {
             assert_eq!(p.states().shape(), &[1, 6, 7]);
             seen.push((p.steps, p.time));
             if p.steps == 5 {
@@ -150,7 +150,11 @@ fn an_observed_run_shows_every_step_and_can_be_ended() {
     let full = edge.run(image.view(), None, &options).unwrap();
     assert_eq!(full.report.ended, cnn_core::Ended::Tolerance);
     let five = edge
-        .run_partial(image.view(), None, &options.with_max_steps(5))
+        .run(
+            image.view(),
+            None,
+            &options.with_max_steps(5).with_partial(true),
+        )
         .unwrap();
     assert_eq!(five.state, out.state);
     // EDGE's cells read no neighbour: by default they are taken through blocks of steps, and
@@ -158,7 +162,7 @@ fn an_observed_run_shows_every_step_and_can_be_ended() {
     let mut blocks = Vec::new();
     let options = RunOptions::default().with_execution(cnn_core::Execution::Serial);
     let out = edge
-        .run_observed(image.view(), None, &options, false, |p| {
+        .run_observed(image.view(), None, &options, |p| {
             blocks.push(p.steps);
             std::ops::ControlFlow::Break(())
         })
@@ -169,12 +173,13 @@ fn an_observed_run_shows_every_step_and_can_be_ended() {
         (cnn_core::Ended::Observer, 32)
     );
     let dense = edge
-        .run_partial(
+        .run(
             image.view(),
             None,
             &options
                 .with_schedule(cnn_templates::Schedule::Dense)
-                .with_max_steps(32),
+                .with_max_steps(32)
+                .with_partial(true),
         )
         .unwrap();
     for (p, q) in out.state.iter().zip(&dense.state) {

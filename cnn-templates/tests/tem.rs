@@ -3,7 +3,7 @@
 //! workspace test).
 
 use cnn_templates::TemFile;
-use cnn_templates::tem::{Block, Entry};
+use cnn_templates::tem::{Block, Entry, MatrixBlock};
 use proptest::prelude::*;
 use std::path::Path;
 
@@ -78,7 +78,7 @@ fn arbitrary_tem() -> impl Strategy<Value = TemFile> {
             )
                 .prop_map(|(kind, from, rows)| {
                     let symbolic = rows.iter().flatten().any(|e| matches!(e, Entry::Symbol(_)));
-                    Block::Matrix {
+                    Block::Matrix(MatrixBlock {
                         kind: kind.to_string(),
                         from,
                         header: None,
@@ -88,7 +88,7 @@ fn arbitrary_tem() -> impl Strategy<Value = TemFile> {
                         } else {
                             Vec::new()
                         },
-                    }
+                    })
                 }),
         ]
         .prop_map(move |b| vec![Block::Neighborhood(r), b])

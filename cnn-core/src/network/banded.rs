@@ -92,6 +92,24 @@ pub(super) struct Bands<T> {
     workers: Vec<Scratch<T>>,
 }
 
+/// What one RK4 step reads and never writes: the network, its plan, the state `x` of every
+/// layer and the step `dt`.
+struct Sweep<'a, T, D> {
+    net: &'a Network<T, D>,
+    plan: &'a Plan,
+    x: &'a [T],
+    dt: T,
+}
+
+// By hand: a derive would ask `D: Copy`, which `IxDyn` is not, though only a reference is kept.
+impl<T: Copy, D> Clone for Sweep<'_, T, D> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<T: Copy, D> Copy for Sweep<'_, T, D> {}
+
 /// One worker's buffers, reused by every band it takes and every step.
 #[derive(Debug, Clone)]
 struct Scratch<T> {
@@ -392,7 +410,7 @@ impl<T: Real> Bands<T> {
         let run = |(w, (scratch, mut share)): (usize, (&mut Scratch<T>, Vec<&mut [T]>))| {
             vectorised(
                 #[inline(always)]
-                || scratch.bands(net, plan, x, &mut share, w, dt),
+                || scratch.bands(Sweep { net, plan, x, dt }, &mut share, w),
             )
         };
         match net.exec {
@@ -420,13 +438,11 @@ impl<T: Real> Scratch<T> {
     #[inline(always)]
     fn bands<D: Dimension>(
         &mut self,
-        net: &Network<T, D>,
-        plan: &Plan,
-        x: &[T],
+        sweep: Sweep<'_, T, D>,
         share: &mut [&mut [T]],
         w: usize,
-        dt: T,
     ) -> f64 {
+        let Sweep { net, plan, x, dt } = sweep;
         let (extent, unit) = (plan.extent(net), plan.unit(net));
         let first = w * plan.per_worker;
         if let Some(fused) = plan.pointwise.then(|| Fused::of(net)).flatten() {
@@ -445,9 +461,9 @@ impl<T: Real> Scratch<T> {
             }
             let at = (b - first) * plan.band * unit;
             let r = if plan.pointwise {
-                self.cells(net, plan, x, share, at, (b0, b1), dt)
+                self.cells(sweep, share, at, (b0, b1))
             } else {
-                self.band(net, plan, x, share, at, (b0, b1), dt)
+                self.band(sweep, share, at, (b0, b1))
             };
             largest = max_residual(largest, r);
         }
@@ -459,17 +475,14 @@ impl<T: Real> Scratch<T> {
     /// layer by layer, each term a loop over the run, with the same arithmetic as the row
     /// kernels: the outputs, then the bias and each link's `w·y` in order, then `dx/dt`.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn cells<D: Dimension>(
         &mut self,
-        net: &Network<T, D>,
-        plan: &Plan,
-        x: &[T],
+        sweep: Sweep<'_, T, D>,
         share: &mut [&mut [T]],
         at: usize,
         (c0, c1): (usize, usize),
-        dt: T,
     ) -> f64 {
+        let Sweep { net, plan, x, dt } = sweep;
         let (n, len, shape) = (net.n, c1 - c0, net.shape());
         let rk4 = Rk4::new(dt);
         let Scratch {
@@ -528,17 +541,14 @@ impl<T: Real> Scratch<T> {
     /// All four stages of the band of slabs `b0..b1`, its new state written at `at` in each
     /// layer's share; returns the band's largest change.
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn band<D: Dimension>(
         &mut self,
-        net: &Network<T, D>,
-        plan: &Plan,
-        x: &[T],
+        sweep: Sweep<'_, T, D>,
         share: &mut [&mut [T]],
         at: usize,
         (b0, b1): (usize, usize),
-        dt: T,
     ) -> f64 {
+        let Sweep { net, plan, x, dt } = sweep;
         let n = net.n;
         let shape = net.shape();
         let (n0, cols) = (shape[0] as isize, shape[shape.len() - 1]);

@@ -180,20 +180,10 @@ impl<T: Real, D: Dimension> Ordered<T, D> {
         c: usize,
         mut push: impl FnMut(&mut Vec<Vec<u32>>, &mut BinaryHeap<Entry<T>>, usize, T),
     ) {
-        let yc = self.lat.state[c];
-        let Ordered {
-            lat,
-            loffsets,
-            scratch,
-            expanded,
-            open,
-            deep,
-            buckets,
-            heap,
-            centre,
-            ..
-        } = self;
-        let centre = *centre;
+        let (yc, centre) = (self.lat.state[c], self.centre);
+        let (open, deep, loffsets) = (&self.open, &self.deep, &self.loffsets);
+        let (expanded, buckets, heap) = (&mut self.expanded, &mut self.buckets, &mut self.heap);
+        let (lat, scratch) = (&mut self.lat, &mut self.scratch);
         let rule = &lat.rule;
         let state = &mut lat.state;
         let kernel = &rule.kernel;

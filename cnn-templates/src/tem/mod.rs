@@ -106,21 +106,8 @@ pub enum Block {
     NrLayers(usize),
     /// `layer: k` (1-based, as in the file).
     Layer(usize),
-    /// A template matrix: `feedback`, `control`, `nonlin_feedback`, … (lower case), with an
-    /// optional `from k` (1-based), an optional header line (as in `nonlin_d:`), the rows,
-    /// and the function lines that define its symbols.
-    Matrix {
-        /// The keyword, lower case, without colon.
-        kind: String,
-        /// The source layer or input of `… from k`.
-        from: Option<usize>,
-        /// A header line between the keyword and the rows.
-        header: Option<String>,
-        /// The `2r + 1` rows.
-        rows: Vec<Vec<Entry>>,
-        /// Function lines, as written.
-        functions: Vec<String>,
-    },
+    /// A template matrix.
+    Matrix(MatrixBlock),
     /// `current: z`, the bias.
     Current(f64),
     /// Any other keyword line (`template: 1`, `new`, `label 1`, `loop: …`): kept as written.
@@ -130,6 +117,51 @@ pub enum Block {
         /// The rest of the line.
         value: String,
     },
+}
+
+/// A template matrix of a `.tem` file: `feedback`, `control`, `nonlin_feedback`, … (lower
+/// case), with an optional `from k` (1-based), an optional header line (as in `nonlin_d:`),
+/// the rows, and the function lines that define its symbols.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MatrixBlock {
+    /// The keyword, lower case, without colon.
+    pub kind: String,
+    /// The source layer or input of `… from k`.
+    pub from: Option<usize>,
+    /// A header line between the keyword and the rows.
+    pub header: Option<String>,
+    /// The `2r + 1` rows.
+    pub rows: Vec<Vec<Entry>>,
+    /// Function lines, as written.
+    pub functions: Vec<String>,
+}
+
+impl MatrixBlock {
+    /// The block as the file writes it: the keyword line, the header, the rows, the
+    /// function lines.
+    fn write(&self, out: &mut String) {
+        let kind = &self.kind;
+        let _ = match self.from {
+            Some(n) => writeln!(out, "{kind} from {n}"),
+            None => writeln!(out, "{kind}:"),
+        };
+        if let Some(h) = &self.header {
+            let _ = writeln!(out, "{h}");
+        }
+        for row in &self.rows {
+            let cells: Vec<String> = row
+                .iter()
+                .map(|e| match e {
+                    Entry::Number(v) => format!("{v:?}"),
+                    Entry::Symbol(s) => s.clone(),
+                })
+                .collect();
+            let _ = writeln!(out, "{}", cells.join(" "));
+        }
+        for f in &self.functions {
+            let _ = writeln!(out, "{f}");
+        }
+    }
 }
 
 /// The `%Setting:` metadata line.
@@ -553,13 +585,13 @@ impl TemFile {
                         functions.push(r.split_whitespace().collect::<Vec<_>>().join(" "));
                         k += 1;
                     }
-                    blocks.push(Block::Matrix {
+                    blocks.push(Block::Matrix(MatrixBlock {
                         kind: word,
                         from,
                         header,
                         rows,
                         functions,
-                    });
+                    }));
                 }
                 _ => {
                     let value = match from {
@@ -617,38 +649,7 @@ impl TemFile {
                 Block::Current(z) => {
                     let _ = writeln!(out, "current: {z:?}");
                 }
-                Block::Matrix {
-                    kind,
-                    from,
-                    header,
-                    rows,
-                    functions,
-                } => {
-                    match from {
-                        Some(n) => {
-                            let _ = writeln!(out, "{kind} from {n}");
-                        }
-                        None => {
-                            let _ = writeln!(out, "{kind}:");
-                        }
-                    }
-                    if let Some(h) = header {
-                        let _ = writeln!(out, "{h}");
-                    }
-                    for row in rows {
-                        let cells: Vec<String> = row
-                            .iter()
-                            .map(|e| match e {
-                                Entry::Number(v) => format!("{v:?}"),
-                                Entry::Symbol(s) => s.clone(),
-                            })
-                            .collect();
-                        let _ = writeln!(out, "{}", cells.join(" "));
-                    }
-                    for f in functions {
-                        let _ = writeln!(out, "{f}");
-                    }
-                }
+                Block::Matrix(m) => m.write(out),
                 Block::Directive { keyword, value } => {
                     if value.is_empty() {
                         let _ = writeln!(out, "{keyword}");
@@ -735,9 +736,9 @@ impl TemFile {
                     })?;
                     layers[l].current = *z;
                 }
-                Block::Matrix {
+                Block::Matrix(MatrixBlock {
                     kind, from, rows, ..
-                } => {
+                }) => {
                     let l = current.ok_or(TemplateError::InvalidFile {
                         problem: format!("a {kind} matrix before any layer"),
                     })?;

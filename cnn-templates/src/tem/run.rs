@@ -258,20 +258,14 @@ impl TemFile {
                 Block::Directive { keyword, .. } => {
                     return Err(unsupported(format!("the `{keyword}` directive")));
                 }
-                Block::Matrix {
-                    kind,
-                    from,
-                    header,
-                    rows,
-                    functions,
-                } => {
-                    let k = layer_of(current, kind)?;
-                    let matrix = MatrixBlock {
-                        kind,
-                        rows,
-                        functions: parse_functions(functions)?,
+                Block::Matrix(m) => {
+                    let k = layer_of(current, &m.kind)?;
+                    let matrix = ParsedMatrix {
+                        kind: &m.kind,
+                        rows: &m.rows,
+                        functions: parse_functions(&m.functions)?,
                     };
-                    add_matrix(&mut layers, k, *from, header.as_deref(), &matrix, delay)?;
+                    add_matrix(&mut layers, k, m.from, m.header.as_deref(), &matrix, delay)?;
                 }
             }
         }
@@ -314,13 +308,13 @@ impl TemFile {
 }
 
 /// One matrix of a file with its functions parsed.
-struct MatrixBlock<'a> {
+struct ParsedMatrix<'a> {
     kind: &'a str,
     rows: &'a [Vec<Entry>],
     functions: HashMap<String, Piecewise<f64>>,
 }
 
-impl MatrixBlock<'_> {
+impl ParsedMatrix<'_> {
     fn side(&self) -> usize {
         self.rows.len()
     }
@@ -406,7 +400,7 @@ fn add_matrix(
     k: usize,
     from: Option<usize>,
     header: Option<&str>,
-    m: &MatrixBlock<'_>,
+    m: &ParsedMatrix<'_>,
     delay: Option<f64>,
 ) -> Result<(), TemplateError> {
     let source = from.map_or(k, |n| n.saturating_sub(1));
