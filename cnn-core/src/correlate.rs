@@ -59,9 +59,20 @@ fn correlate_from<S: Semiring<T>, T: Real, D: Dimension>(
 ) -> Result<Array<T, D>, CoreError> {
     let shape = src.shape().to_vec();
     let kernel = Kernel::compile::<S>(template, &shape)?;
-    let flat: Vec<T> = crate::rule::per_cell(what, &shape, src.view())?;
+    // A source in standard order is read where it lies; any other is copied first.
+    let copy;
+    let flat: &[T] = match src.as_slice() {
+        Some(flat) => {
+            crate::rule::check_per_cell(what, &shape, src.view())?;
+            flat
+        }
+        None => {
+            copy = crate::rule::per_cell(what, &shape, src.view())?;
+            &copy
+        }
+    };
     let mut halo = Halo::new(&shape, &kernel.offsets.radius(), boundary, T::zero())?;
-    halo.fill_from(&flat, |x, out| out.copy_from_slice(x), exec);
+    halo.fill_from(flat, |x, out| out.copy_from_slice(x), exec);
     let taps: Vec<isize> = kernel
         .offsets
         .iter()

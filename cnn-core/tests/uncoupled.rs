@@ -37,12 +37,13 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
     /// Random centre weights (below 1 some cells settle inside the linear region and never
-    /// sleep), any control, images with grey, initial states at zero, the image or beyond
-    /// ±1, both integrators at random steps: the uncoupled run ends where the dense one does,
-    /// with its outputs, and its states within rounding.
+    /// sleep; at 1, as in EDGE, cells glide through it), any control, images with grey,
+    /// initial states at zero, the image or beyond ±1, both integrators at random steps: the
+    /// uncoupled run ends where the dense one does, with its outputs, and its states within
+    /// rounding.
     #[test]
     fn the_uncoupled_run_is_the_dense_run(
-        weight in -1.0..=3.0f64,
+        weight in prop_oneof![1 => Just(1.0), 2 => -1.0..=3.0f64],
         no_feedback in proptest::bool::weighted(0.15),
         b in template(2, 1..=1, -2.0..=2.0),
         z in -1.0..=1.0f64,

@@ -31,9 +31,9 @@ fn bytes_a_pixel(file: &TemFile) -> f64 {
     (peaks[1] as f64 - peaks[0] as f64) / (64.0 * 64.0 - 32.0 * 32.0)
 }
 
-/// A one-layer program with 3 × 3 templates holds 40 bytes a pixel (the state, its RK4
-/// stages and halos: the figure `Program`'s docs give); no file of the library holds more
-/// than 900.
+/// A one-layer program with a 3 × 3 control template and a centre-only feedback holds 32
+/// bytes a pixel (the figure `Program`'s docs give); no file of the library holds more than
+/// 900.
 #[test]
 fn every_file_holds_the_bytes_a_pixel_the_docs_state() {
     let dir = std::path::Path::new(concat!(
@@ -56,7 +56,8 @@ fn every_file_holds_the_bytes_a_pixel_the_docs_state() {
         let b = bytes_a_pixel(&file);
         let name = path.file_name().unwrap().to_string_lossy().to_string();
         if ["EDGE.tem", "LOGAND.tem", "SHIFTE.tem"].contains(&name.as_str()) {
-            assert!((39.0..=42.0).contains(&b), "{name}: {b:.1} bytes a pixel");
+            eprintln!("{name}: {b:.1}");
+            assert!((31.0..=34.0).contains(&b), "{name}: {b:.1} bytes a pixel");
         }
         if b > most.0 {
             most = (b, name);

@@ -143,8 +143,14 @@ impl<T: Real, D: Dimension> NetworkBuilder<T, D> {
             });
         }
         let w = bias_map(b, u, T::zero(), input_boundary, self.exec)?;
-        for (acc, &v) in self.layers[to].bias.iter_mut().zip(w.iter()) {
-            *acc = *acc + v;
+        let bias = &mut self.layers[to].bias;
+        if bias.iter().all(|b| *b == T::zero()) {
+            // The first term of the bias: the map itself, with no second pass.
+            *bias = w.into_raw_vec_and_offset().0;
+        } else {
+            for (acc, &v) in bias.iter_mut().zip(w.iter()) {
+                *acc = *acc + v;
+            }
         }
         Ok(self)
     }
@@ -407,12 +413,14 @@ impl<T: Real, D: Dimension> NetworkBuilder<T, D> {
             delays,
             exec: self.exec,
         };
-        let x0: Vec<T> = net
-            .layers
-            .iter()
-            .flat_map(|l| l.initial.iter().copied())
-            .collect();
-        net.record(0.0, &x0);
+        if !net.delays.is_empty() {
+            let x0: Vec<T> = net
+                .layers
+                .iter()
+                .flat_map(|l| l.initial.iter().copied())
+                .collect();
+            net.record(0.0, &x0);
+        }
         Ok(net)
     }
 }

@@ -14,6 +14,13 @@
 //! the integrator's factor `R` a step (`x_n − c = R^n·(x_0 − c)`), which also gives its
 //! change at every later step in closed form. A cell whose step leaves it where it was is at
 //! rest for good. So most cells of a binary image cost a few steps, whatever the run's length.
+//!
+//! A cell that reads its own output with weight 1 (EDGE's A) and lies inside the linear
+//! region moves at the constant rate `w` there (`dx/dt = −x + x + w`), as every stage of a
+//! step does: it glides, `x_n = x_0 + n·dt·w`, up to the last step whose states all stay
+//! inside the region, and is stepped again from there. Its change at each of those steps is
+//! `|w|`, which a glide needs above the tolerance, so that no run can stop there; the state
+//! it reaches differs from the dense one by rounding, as a sleeper's does.
 
 use super::update::Rk4;
 use super::wavefront::{powers, relaxation};
@@ -70,6 +77,10 @@ struct Kernel<T> {
     factor: T,
     ln_factor: f64,
     inv_dt: f64,
+    /// A cell glides through the linear region only where its rate there, `|w|`, is above
+    /// this (twice the stop rule's tolerance; +∞, no glide, until a run sets it) and the
+    /// feedback weight is 1.
+    glide_above: f64,
 }
 
 impl<T: Real> Kernel<T> {
@@ -122,6 +133,29 @@ impl<T: Real> Kernel<T> {
         let y = if x > T::zero() { T::one() } else { -T::one() };
         let c = b + self.weight * y;
         (y * c >= T::one()).then_some(c)
+    }
+
+    /// How many steps a cell at `x` with bias `b` glides (see the module's documentation):
+    /// the steps whose states all stay inside the linear region with a margin, so that the
+    /// dense integrator's rounding cannot carry one of them out; 0 where it does not glide.
+    #[inline(always)]
+    fn glide(&self, x: T, b: T, held: bool) -> usize {
+        let margin = T::one() - T::epsilon() * real(4096.0);
+        let rate = b.abs().to_f64();
+        let per_step = self.dt * b.abs();
+        if held
+            || self.weight != T::one()
+            || rate <= self.glide_above
+            || per_step <= T::one() - margin
+        {
+            return 0;
+        }
+        // The distance to the edge of the region that the cell moves towards.
+        let room = margin - if b > T::zero() { x } else { -x };
+        if x.abs() > margin || room <= T::zero() {
+            return 0;
+        }
+        (room / per_step).to_f64().floor().min(u32::MAX as f64) as usize
     }
 
     /// The residual at step `n` of the sleepers whose largest key is `key`: each changes by
@@ -225,6 +259,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
                 factor: real(factor),
                 ln_factor: factor.ln(),
                 inv_dt: 1.0 / dt,
+                glide_above: f64::INFINITY,
             },
             steps: 0,
             sleepers: f64::NEG_INFINITY,
@@ -281,20 +316,32 @@ impl<T: Real> Lanes<T> {
         (first, xs, out): (usize, &mut [T], &mut [u32]),
     ) {
         let mut since = [AWAKE; LANES];
+        // The step of the block each cell has reached: cells that glide start later.
+        let mut at = [0; LANES];
         let mut live = [false; LANES];
-        live[..self.len].fill(true);
-        let mut left = self.len;
-        for j in 0..steps {
-            if left == 0 {
-                break;
+        for l in 0..self.len {
+            let glide = kernel.glide(self.x[l], self.b[l], self.held[l]).min(steps);
+            if glide > 0 {
+                let per_step = kernel.dt * self.b[l];
+                self.x[l] = self.x[l] + real::<T>(glide as f64) * per_step;
+                let change = per_step.abs().to_f64() * kernel.inv_dt;
+                for r in &mut tally.residual[..glide] {
+                    *r = max_residual(*r, change);
+                }
             }
+            at[l] = glide;
+            live[l] = glide < steps;
+        }
+        let mut left = live.iter().filter(|&&l| l).count();
+        while left > 0 {
             let new = kernel.step_lanes(&self.x, &self.b, &self.held);
             for l in 0..LANES {
                 if !live[l] {
                     continue;
                 }
-                let (old, x) = (self.x[l], new[l]);
+                let (old, x, j) = (self.x[l], new[l], at[l]);
                 self.x[l] = x;
+                at[l] += 1;
                 let change = if x == old {
                     0.0
                 } else {
@@ -307,14 +354,14 @@ impl<T: Real> Lanes<T> {
                 } else if let Some(c) = kernel.asleep_at(x, self.b[l]) {
                     tally.gaps[j] = tally.gaps[j].max((x - c).abs().to_f64());
                     since[l] = (n0 + j + 1) as u32;
-                } else {
+                } else if at[l] < steps {
                     continue;
                 }
                 live[l] = false;
                 left -= 1;
             }
         }
-        tally.awake += left;
+        tally.awake += since[..self.len].iter().filter(|&&s| s == AWAKE).count();
         if write {
             let lanes = self.cell.iter().zip(&self.x).zip(&since).take(self.len);
             for ((&cell, &x), &since) in lanes {
@@ -432,6 +479,7 @@ impl<T: Real, D: Dimension> Uncoupled<T, D> {
             Report::unwatched(steps, residual, ended, this.time())
         };
         let dt = self.kernel.dt.to_f64();
+        self.kernel.glide_above = 2.0 * stop.tolerance();
         let mut taken = 0;
         let mut residual = f64::INFINITY;
         while taken < stop.max_steps() {
@@ -524,18 +572,25 @@ impl<T: Real, D: Dimension> Uncoupled<T, D> {
     /// The state of every cell now (the sleepers' brought up to date), shaped as the lattice.
     pub fn state(&self) -> ndarray::Array<T, D> {
         let powers = powers(self.kernel.factor, self.steps);
-        let mut state = ndarray::Array::from_elem(self.dim.clone(), T::zero());
-        // A new array is in standard order: its cells in turn are the flat cells.
-        for (c, v) in state.iter_mut().enumerate() {
-            let x = self.x[c];
-            *v = match self.since[c] {
-                AWAKE | REST => x,
-                since => {
-                    let target = self.kernel.asleep_at(x, self.bias[c]).unwrap_or(x);
-                    target + (x - target) * powers[self.steps - since as usize]
-                }
-            };
-        }
-        state
+        let cols = self.dim.slice().last().copied().unwrap_or(1).max(1);
+        let mut state = vec![T::zero(); self.x.len()];
+        crate::execution::for_each_row(self.exec, &mut state, cols, |row, out| {
+            let first = row * cols;
+            for (k, v) in out.iter_mut().enumerate() {
+                let c = first + k;
+                let x = self.x[c];
+                *v = match self.since[c] {
+                    AWAKE | REST => x,
+                    since => {
+                        let target = self.kernel.asleep_at(x, self.bias[c]).unwrap_or(x);
+                        target + (x - target) * powers[self.steps - since as usize]
+                    }
+                };
+            }
+            0.0
+        });
+        // The cells in turn are the flat cells of an array in standard order.
+        ndarray::Array::from_shape_vec(self.dim.clone(), state)
+            .unwrap_or_else(|_| unreachable!("one value a cell"))
     }
 }

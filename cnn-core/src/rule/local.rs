@@ -150,6 +150,16 @@ pub(crate) fn per_cell<T: Cell, D: Dimension>(
     shape: &[usize],
     values: ArrayView<'_, T, D>,
 ) -> Result<Vec<T>, CoreError> {
+    check_per_cell(what, shape, values.view())?;
+    Ok(values.iter().copied().collect())
+}
+
+/// The checks of [`per_cell`] without the copy: the shape, and every value finite.
+pub(crate) fn check_per_cell<T: Cell, D: Dimension>(
+    what: &'static str,
+    shape: &[usize],
+    values: ArrayView<'_, T, D>,
+) -> Result<(), CoreError> {
     if values.shape() != shape {
         return Err(CoreError::ShapeMismatch {
             what,
@@ -157,14 +167,14 @@ pub(crate) fn per_cell<T: Cell, D: Dimension>(
             found: values.shape().to_vec(),
         });
     }
-    if let Some((flat, v)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-        return Err(CoreError::NonFiniteValue {
+    match values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        Some((flat, v)) => Err(CoreError::NonFiniteValue {
             what,
             cell: crate::grid::unravel(flat, shape),
             value: v.to_f64(),
-        });
+        }),
+        None => Ok(()),
     }
-    Ok(values.iter().copied().collect())
 }
 
 /// Whether `v` can be a cell's floor: a number or −∞ ("no floor"), not NaN or +∞.
