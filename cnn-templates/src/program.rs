@@ -779,7 +779,7 @@ impl Program {
                 }
             }
         };
-        self.outcome(states.view(), report)
+        self.outcome(states.into(), report)
     }
 
     /// The state at time `t` (in discrete time, after `t` steps, rounded up), settled or not:
@@ -827,19 +827,20 @@ impl Program {
             let mut sim = network.discrete();
             let steps = t.ceil() as usize;
             let residual = sim.run_for(steps, |_, _| {})?;
-            self.outcome(sim.view(), report(steps, residual, steps as f64))
+            self.outcome(sim.view().into(), report(steps, residual, steps as f64))
         } else {
             let mut sim = network.continuous(options.integrator, options.dt)?;
             let residual = sim.advance_to(t)?;
             let steps = sim.steps();
-            self.outcome(sim.view(), report(steps, residual, sim.time()))
+            self.outcome(sim.view().into(), report(steps, residual, sim.time()))
         }
     }
 
-    /// The outcome of a run that ended in `states` (shaped `[layers, rows, cols]`).
+    /// The outcome of a run that ended in `states` (shaped `[layers, rows, cols]`). Owned
+    /// states of one layer become the outcome's state without a copy.
     fn outcome(
         &self,
-        states: ndarray::ArrayViewD<'_, f64>,
+        states: ndarray::CowArray<'_, f64, ndarray::IxDyn>,
         report: Report,
     ) -> Result<Outcome, TemplateError> {
         let states = states.into_dimensionality::<ndarray::Ix3>().map_err(|_| {
@@ -854,7 +855,11 @@ impl Program {
             .outer_iter()
             .map(|s| s.mapv(|x| output.apply(x)))
             .collect();
-        let state = states.index_axis(ndarray::Axis(0), self.result).to_owned();
+        let state = if states.len_of(ndarray::Axis(0)) == 1 {
+            states.into_owned().index_axis_move(ndarray::Axis(0), 0)
+        } else {
+            states.index_axis(ndarray::Axis(0), self.result).to_owned()
+        };
         Ok(Outcome {
             output: layers[self.result].clone(),
             state,
