@@ -30,8 +30,8 @@ pub enum FieldMode {
     /// afresh only as far as the robots' cells and their neighbours
     /// ([`cnn_core::Ordered::repair_until`]), or, when its behaviour gave it a reach
     /// ([`crate::Inputs::reach`]), only down to the reach's level
-    /// ([`cnn_core::Ordered::repair_until`] with a level), and not at all while every change lies below the
-    /// level. What the robots read is exact either way: the runs equal
+    /// ([`cnn_core::Ordered::repair_until`] with a level), and not at all while every change
+    /// lies below the level. What the robots read is exact either way: the runs equal
     /// [`FieldMode::FromScratch`]'s. A field read elsewhere (beyond the robots' cells and the
     /// behaviour's watched cells, as a formation places its slots where layer 0 reaches) is
     /// exact after every tick in which its sources stayed put and at most four of its cells

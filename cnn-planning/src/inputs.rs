@@ -167,8 +167,8 @@ impl Inputs {
     ///
     /// What it buys is speed. A field whose sources move every tick (a formation's slots, a
     /// moving goal) is then solved each tick only down to `level`
-    /// ([`cnn_core::Ordered::repair_until`] with a level): the cells near its sources, not the whole
-    /// region out to the farthest robot, and not at all in a tick whose edits all lie below
+    /// ([`cnn_core::Ordered::repair_until`] with a level): the cells near its sources, not the
+    /// whole region out to the farthest robot, and not at all in a tick whose edits all lie below
     /// `level` with no neighbour above it. Every value at or above `level` is exact, every
     /// value below it stays below it, and a robot's own value is at or above `level` in the
     /// bounded field exactly when it is in the exact one, so the runs are identical to

@@ -20,8 +20,9 @@ use std::path::Path;
 /// Memory: a run holds a fixed part and so many bytes a pixel, for the whole run (it keeps
 /// no history that grows with the steps). One layer with a 3 × 3 control template whose
 /// cells read only their own output (EDGE), integrated by RK4, holds 32 bytes a pixel in the
-/// engine; templates that couple the cells hold their RK4 stages and halos too, and wider templates, nonlinear interactions and more layers hold more, up to about
-/// 830 for the widest file of the CANDY library (`DIFFUS3`, 7 × 7); the image read in takes
+/// engine; templates that couple the cells hold their RK4 stages and halos too, and wider
+/// templates, nonlinear interactions and more layers hold more, up to about 830 for the
+/// widest file of the CANDY library (`DIFFUS3`, 7 × 7); the image read in takes
 /// 8 more. The `apply` example measures the figure of a program on two small images before
 /// a run and refuses one that would pass its `--memory-limit`.
 ///

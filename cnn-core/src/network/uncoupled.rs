@@ -140,19 +140,20 @@ impl<T: Real> Kernel<T> {
     /// dense integrator's rounding cannot carry one of them out; 0 where it does not glide.
     #[inline(always)]
     fn glide(&self, x: T, b: T, held: bool) -> usize {
-        let margin = T::one() - T::epsilon() * real(4096.0);
-        let rate = b.abs().to_f64();
+        // The edge of the region, 4096 ulps inside ±1.
+        let edge = T::one() - T::epsilon() * real(4096.0);
         let per_step = self.dt * b.abs();
         if held
             || self.weight != T::one()
-            || rate <= self.glide_above
-            || per_step <= T::one() - margin
+            || b.abs().to_f64() <= self.glide_above
+            || per_step <= T::one() - edge
         {
             return 0;
         }
-        // The distance to the edge of the region that the cell moves towards.
-        let room = margin - if b > T::zero() { x } else { -x };
-        if x.abs() > margin || room <= T::zero() {
+        // The distance to the edge that the cell moves towards; written so that a NaN state
+        // never glides, and is stepped (and caught) as before.
+        let room = edge - if b > T::zero() { x } else { -x };
+        if !(x.abs() <= edge && room > T::zero()) {
             return 0;
         }
         (room / per_step).to_f64().floor().min(u32::MAX as f64) as usize
