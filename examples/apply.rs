@@ -597,7 +597,7 @@ fn run(args: Args) -> Result<(), String> {
 struct Progress {
     start: Instant,
     last: Instant,
-    /// Each pixel's output (state > 0) at the last line, bit-packed.
+    /// Each pixel's output (black, above 0) at the last line, bit-packed.
     outputs: Vec<u64>,
 }
 
@@ -616,12 +616,12 @@ impl Progress {
             return ControlFlow::Continue(());
         }
         self.last = Instant::now();
-        let states = p.states();
-        let words = states.len().div_ceil(64);
+        let outputs = p.outputs();
+        let words = outputs.len().div_ceil(64);
         let first = self.outputs.is_empty();
         self.outputs.resize(words, 0);
         let mut changed = 0;
-        let mut cells = states.iter();
+        let mut cells = outputs.iter();
         for word in &mut self.outputs {
             let new = cells
                 .by_ref()

@@ -35,7 +35,9 @@ proptest! {
         a in symmetric_template(2, 1..=1, -1.0..=1.0, 1.5..=3.0),
         b in template(2, 1..=1, -2.0..=2.0),
         z in -1.0..=1.0f64,
-        u in binary_grid(3..14, 3..14),
+        // Tall lattices too: a step sweeps its stages down the rows, a block of them at a
+        // time, and only a lattice of several blocks tells a wrong lag between them.
+        u in prop_oneof![binary_grid(3..14, 3..14), binary_grid(17..70, 3..6)],
         black in any::<bool>(),
         state in boundary(-1.0..=1.0),
         rk4 in any::<bool>(),
@@ -60,6 +62,8 @@ proptest! {
         // steps later, never earlier.
         prop_assert!(w.steps >= d.steps && w.steps <= d.steps + 5, "{} against {}", w.steps, d.steps);
         let x = wave.state();
+        // The outputs the cells read are the saturation of their states, sleepers and all.
+        prop_assert_eq!(wave.output(), x.mapv(|v| Output::Saturation.apply(v)));
         for (p, q) in x.iter().zip(dense.state(0).unwrap()) {
             prop_assert_eq!(*p > 0.0, *q > 0.0, "an output differs: {} against {}", p, q);
         }
@@ -120,6 +124,51 @@ fn hole_fills_holes_waking_only_its_front() {
     }
     assert!(most < n * n / 2, "{most} of {} cells awake at once", n * n);
     assert_eq!(wave.awake(), 0);
+}
+
+/// The states formed row by row on two threads are the serial twin's, bit for bit, midway
+/// through a run (sleepers brought up to date, awake cells as they are) and at its end.
+#[test]
+fn the_parallel_state_is_the_serial_one() {
+    let (a, b, z) = hole();
+    let n = 48;
+    let u = Array2::from_shape_fn(
+        (n, n),
+        |(i, j)| if (i / 6 + j / 5) % 3 == 0 { 1.0 } else { -1.0 },
+    );
+    let wave = |exec| {
+        cnn_core::ChuaYang {
+            a: a.clone(),
+            b: b.clone(),
+            z,
+        }
+        .network(
+            u.view(),
+            Array2::ones((n, n)),
+            cnn_core::Boundaries {
+                state: Boundary::Fixed(-1.0),
+                input: Boundary::Fixed(0.0),
+            },
+            Output::Saturation,
+            exec,
+        )
+        .unwrap()
+        .wavefront(Integrator::Rk4, 0.1)
+        .unwrap()
+    };
+    let (mut serial, mut parallel) = (wave(Execution::Serial), wave(Execution::Parallel));
+    for _ in 0..40 {
+        serial.step();
+        parallel.step();
+    }
+    assert!(serial.awake() > 0, "the wave is still moving");
+    let bits = |x: ndarray::Array2<f64>| x.mapv(f64::to_bits);
+    assert_eq!(bits(serial.state()), bits(parallel.state()));
+    let stop = Stop::new(1e-6, 100_000).unwrap();
+    serial.run_until_stable(&stop).unwrap();
+    parallel.run_until_stable(&stop).unwrap();
+    assert_eq!(bits(serial.state()), bits(parallel.state()));
+    assert_eq!(serial.output(), parallel.output());
 }
 
 #[test]

@@ -735,19 +735,22 @@ impl Program {
             observer: &mut impl FnMut(&Progress<'_>) -> ControlFlow<()>,
             sim: &S,
             residual: f64,
+            output: Output,
         ) -> ControlFlow<()> {
             observer(&Progress {
                 steps: sim.steps(),
                 time: sim.time(),
                 residual,
                 states: &|| sim.view().to_owned(),
+                outputs: &|| sim.view().mapv(|x| output.apply(x)),
             })
         }
         // The final states are copied out and the simulator dropped before the outcome is
         // formed: its buffers and the outcome's arrays are never alive together.
         let (states, report) = if self.discrete {
             let mut sim = network.discrete();
-            let report = settled(sim.run_observed(stop, |s, r| observed(&mut observer, s, r)))?;
+            let report =
+                settled(sim.run_observed(stop, |s, r| observed(&mut observer, s, r, self.output)))?;
             (sim.view().to_owned(), report)
         } else {
             // The one-layer schedules: the same calls on two simulator types.
@@ -760,6 +763,7 @@ impl Program {
                             time: s.time(),
                             residual: r,
                             states: &|| s.state().insert_axis(ndarray::Axis(0)).into_dyn(),
+                            outputs: &|| s.output().insert_axis(ndarray::Axis(0)).into_dyn(),
                         })
                     }))?;
                     (sim.state().insert_axis(ndarray::Axis(0)).into_dyn(), report)
@@ -775,7 +779,9 @@ impl Program {
                 _ => {
                     let mut sim = network.continuous(options.integrator, options.dt)?;
                     let report =
-                        settled(sim.run_observed(stop, |s, r| observed(&mut observer, s, r)))?;
+                        settled(sim.run_observed(stop, |s, r| {
+                            observed(&mut observer, s, r, self.output)
+                        }))?;
                     (sim.view().to_owned(), report)
                 }
             }
@@ -881,8 +887,9 @@ pub struct Progress<'a> {
     pub time: f64,
     /// The last step's residual, `max |dx/dt|`.
     pub residual: f64,
-    /// The states, formed only when asked for.
+    /// The states and the outputs, formed only when asked for.
     states: &'a dyn Fn() -> ndarray::ArrayD<f64>,
+    outputs: &'a dyn Fn() -> ndarray::ArrayD<f64>,
 }
 
 impl Progress<'_> {
@@ -890,6 +897,14 @@ impl Progress<'_> {
     /// (the wavefront integrator brings its sleeping cells up to date for it).
     pub fn states(&self) -> ndarray::ArrayD<f64> {
         (self.states)()
+    }
+
+    /// Every layer's output now, shaped as [`Progress::states`]: what a progress line that
+    /// counts changing pixels needs. The wavefront integrator copies it from the outputs its
+    /// cells read, with no sleeping cell to bring up to date, so on a large image it costs a
+    /// fraction of [`Progress::states`].
+    pub fn outputs(&self) -> ndarray::ArrayD<f64> {
+        (self.outputs)()
     }
 }
 

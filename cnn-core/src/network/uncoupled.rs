@@ -570,6 +570,13 @@ impl<T: Real, D: Dimension> Uncoupled<T, D> {
         self.awake
     }
 
+    /// The output `y = f(x)` of every cell now (the standard saturation), shaped as the
+    /// lattice.
+    pub fn output(&self) -> ndarray::Array<T, D> {
+        self.state()
+            .mapv_into(|x| crate::output::Output::Saturation.apply(x))
+    }
+
     /// The state of every cell now (the sleepers' brought up to date), shaped as the lattice.
     pub fn state(&self) -> ndarray::Array<T, D> {
         let powers = powers(self.kernel.factor, self.steps);

@@ -13,11 +13,17 @@
 //!
 //! A propagating template (CANDY's HOLE, the connected-component detectors) then costs work
 //! in proportion to the cells its wave passes, not to the lattice times the steps.
+//!
+//! A step sweeps the awake cells in lattice order with all its stages together, each stage a
+//! few axis-0 slabs behind the one before it, so that the halo around the front is read
+//! while it is in cache; an output is written only where it changed; and whether a cell can
+//! sleep is decided in the same sweep, from the targets its stages saw.
 
 use super::{Integrator, Network};
+use crate::boundary::Boundary;
 use crate::cell::{Real, real};
 use crate::error::CoreError;
-use crate::grid::Scratch;
+use crate::grid::{FastDiv, Scratch};
 use crate::kernel::TapWeight;
 use crate::output::Output;
 use crate::run::RunError;
@@ -78,28 +84,40 @@ fn unsupported(reason: &'static str) -> CoreError {
 #[derive(Debug, Clone)]
 pub struct Wavefront<T, D> {
     net: Network<T, D>,
-    /// The state: current for awake cells, as of step `since` for sleeping ones.
+    /// The state as of step `since` for sleeping cells; an awake cell's is its slot's in
+    /// `xs`, written back when it falls asleep.
     x: Vec<T>,
     /// For each cell, the step its sleep began, or `AWAKE`.
     since: Vec<u32>,
-    /// The awake cells, each one's index in the output halo, and (so that a step reads them
-    /// in turn rather than across the lattice) its state, kept equal to `x`'s, and its bias.
+    /// The awake cells, each one's index in the output halo, its state and its bias, in
+    /// lattice order up to `sorted` (cells woken since are appended).
     awake: Vec<u32>,
     pads: Vec<u32>,
     xs: Vec<T>,
     bs: Vec<T>,
+    sorted: usize,
     /// The awake cells that the last step found may leave saturation in the next one.
     leaving: Vec<u32>,
-    /// Buffers a step reuses: the awake states before it, whether each cell's output moved
-    /// at some stage, and the cells whose output changed.
+    /// Buffers a step reuses: the awake states before it, the output each awake cell shows
+    /// in the halo, whether it moved at some stage, the cells whose output changed, readers
+    /// found, and the slot orders and columns of a sort.
     old: Vec<T>,
+    shown: Vec<T>,
     moved: Vec<bool>,
     changed: Vec<u32>,
+    readers: Vec<u32>,
+    slabs: Vec<(usize, usize)>,
+    order: Vec<u32>,
+    merged: Vec<u32>,
+    column: Vec<u32>,
+    values: Vec<T>,
     /// Bit `c`: cell `c` is at least the template's radius from every edge, so that it and
     /// its readers need no boundary.
     deep: Vec<u64>,
-    /// For each cell, the last step in which a cell it reads changed its output.
-    hot: Vec<u32>,
+    /// For each awake cell, `A ⊛ y + w` at the last stage a step evaluated (at its end,
+    /// once the step is taken), and whether it varied within the step.
+    targets: Vec<T>,
+    varied: Vec<bool>,
     /// The stage slopes of the awake cells, in the order of `awake`.
     k: [Vec<T>; 4],
     /// The feedback taps: offsets in the output halo, and weights.
@@ -181,10 +199,18 @@ impl<T: Real, D: Dimension> Network<T, D> {
         let mut wave = Wavefront {
             xs: Vec::new(),
             bs: Vec::new(),
+            sorted: 0,
             leaving: Vec::new(),
             old: Vec::new(),
+            shown: Vec::new(),
             moved: Vec::new(),
             changed: Vec::new(),
+            readers: Vec::new(),
+            slabs: Vec::new(),
+            order: Vec::new(),
+            merged: Vec::new(),
+            column: Vec::new(),
+            values: Vec::new(),
             net,
             x,
             // Every cell asleep since the start, until the scan below wakes it.
@@ -192,7 +218,8 @@ impl<T: Real, D: Dimension> Network<T, D> {
             awake: Vec::new(),
             pads: Vec::new(),
             deep,
-            hot: vec![AWAKE; n],
+            targets: Vec::new(),
+            varied: Vec::new(),
             k: Default::default(),
             taps,
             offsets,
@@ -223,6 +250,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
                 wave.bs.push(wave.net.layers[0].bias[cell]);
             }
         }
+        wave.sorted = wave.awake.len();
         Ok(wave)
     }
 }
@@ -311,48 +339,200 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         self.bs.push(self.net.layers[0].bias[cell]);
     }
 
-    /// One step of the awake cells; returns the largest `|Δx| / dt` among them, and lists in
-    /// `changed` the cells whose output changed at some stage (each once).
+    /// One step of the awake cells (in lattice order); returns the largest `|Δx| / dt` among
+    /// them, and lists in `changed` the cells whose output changed at some stage (each once).
+    /// Their states stay in `xs`; an output is written to the halo only where it differs
+    /// from the one there.
+    ///
+    /// The stages sweep the lattice together, each a few slabs behind the one before it, so
+    /// that a step reads the halo around the front once while it is in cache rather than
+    /// once a stage. The cells of axis-0 slab `j` take phase `p` (a stage's slopes, or the
+    /// outputs at the next stage's point) when the sweep reaches `j + p·r`, `r` the
+    /// neighbourhood's radius along axis 0. Slopes at a slab then read the outputs of the
+    /// stage they need: every slab within `r` has published them, and none has yet published
+    /// the next. A periodic boundary reads across the lattice, so there the phases are
+    /// taken one after the other.
     fn step_awake(&mut self, changed: &mut Vec<u32>) -> f64 {
         let m = self.awake.len();
         for k in &mut self.k {
             k.resize(m, T::zero());
         }
         changed.clear();
+        let sat = |v: T| Output::Saturation.apply(v);
+        let mut shown = std::mem::take(&mut self.shown);
+        shown.clear();
+        shown.extend(self.xs.iter().map(|&x| sat(x)));
         let mut moved = std::mem::take(&mut self.moved);
         moved.clear();
         moved.resize(m, false);
-        let dt = self.dt;
-        let half = dt / (T::one() + T::one());
-        let stages: &[T] = match self.integrator {
-            Integrator::Euler => &[],
-            _ => &[half, half, dt],
+        self.targets.resize(m, T::zero());
+        self.varied.clear();
+        self.varied.resize(m, false);
+        // The slabs that hold awake cells: each one's index and first slot.
+        let geom = &self.net.halos[0].geom;
+        let lag = match self.net.halos[0].boundary {
+            Boundary::Periodic => geom.shape[0] + geom.radius[0],
+            _ => geom.radius[0],
         };
-        let sat = |v: T| Output::Saturation.apply(v);
-        // Stage s: k_s = c − (x + h_s·k_{s−1}) for every awake cell, then the stage outputs.
-        for s in 0..=stages.len() {
-            for slot in 0..m {
-                let pad = self.pads[slot] as usize;
-                let xs = match s {
-                    0 => self.xs[slot],
-                    _ => self.xs[slot] + stages[s - 1] * self.k[s - 1][slot],
-                };
-                self.k[s][slot] = self.target_slot(slot, pad) - xs;
+        let by_slab = FastDiv::new(geom.lslab);
+        let mut slabs = std::mem::take(&mut self.slabs);
+        slabs.clear();
+        for (slot, &cell) in self.awake.iter().enumerate() {
+            let slab = by_slab.div_rem(cell as usize).0;
+            if slabs.last().is_none_or(|&(last, _)| last != slab) {
+                slabs.push((slab, slot));
             }
-            if s < stages.len() {
-                for (slot, moved) in moved.iter_mut().enumerate() {
-                    let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
-                    let y = sat(self.xs[slot] + stages[s] * self.k[s][slot]);
-                    *moved |= y != sat(self.xs[slot]);
-                    self.publish(cell, pad, y);
+        }
+        // Phases: slopes of stage 0, outputs at stage 1's point, slopes of stage 1, …, the
+        // new states, and the targets after the step.
+        let phases = match self.integrator {
+            Integrator::Euler => 3,
+            _ => 9,
+        };
+        // The sweep advances a block of slabs at a time, so that each phase takes a run of
+        // cells at once; within a block the phases keep their order.
+        const BLOCK: usize = 16;
+        let mut next = [0usize; 9];
+        let mut largest: f64 = 0.0;
+        let mut now = slabs.first().map_or(0, |&(slab, _)| slab);
+        while next[phases - 1] < slabs.len() {
+            now += BLOCK;
+            for (p, next) in next.iter_mut().enumerate().take(phases) {
+                let first = *next;
+                while *next < slabs.len() && slabs[*next].0 + p * lag < now {
+                    *next += 1;
+                }
+                if *next == first {
+                    continue;
+                }
+                let slots = slabs[first].1..slabs.get(*next).map_or(m, |&(_, start)| start);
+                match p {
+                    _ if p == phases - 1 => self.slopes(4, slots),
+                    _ if p == phases - 2 => {
+                        largest = largest.max(self.advance(slots, &shown, &moved, changed));
+                    }
+                    _ if p % 2 == 0 => self.slopes(p / 2, slots),
+                    _ => self.show(p / 2, slots, &mut shown, &mut moved),
                 }
             }
         }
+        (self.moved, self.shown, self.slabs) = (moved, shown, slabs);
+        largest / self.dt.to_f64()
+    }
+
+    /// The point at which stage `s` evaluates the slopes: the state plus `h_s` times the
+    /// slope of stage `s − 1`.
+    #[inline(always)]
+    fn stage_point(&self, s: usize, slot: usize) -> T {
+        let x = self.xs[slot];
+        match s {
+            0 => x,
+            3 => x + self.dt * self.k[2][slot],
+            _ => x + self.dt / (T::one() + T::one()) * self.k[s - 1][slot],
+        }
+    }
+
+    /// Stage `s`'s slopes `k_s = A ⊛ y + w − x_s` at the awake cells in `slots`; with `s`
+    /// past the integrator's last stage, the targets after the step alone. Either way, the
+    /// cells whose target changed are marked in `varied`.
+    fn slopes(&mut self, s: usize, slots: std::ops::Range<usize>) {
+        // The common neighbourhoods with their tap count known, so that the sum unrolls.
+        if let Ok(taps) = <[(isize, T); 5]>::try_from(&self.taps[..]) {
+            self.slopes_with(&taps, s, slots);
+        } else if let Ok(taps) = <[(isize, T); 9]>::try_from(&self.taps[..]) {
+            self.slopes_with(&taps, s, slots);
+        } else {
+            let taps = std::mem::take(&mut self.taps);
+            self.slopes_with(&taps, s, slots);
+            self.taps = taps;
+        }
+    }
+
+    #[inline(always)]
+    fn slopes_with(
+        &mut self,
+        taps: &impl AsRef<[(isize, T)]>,
+        s: usize,
+        slots: std::ops::Range<usize>,
+    ) {
+        let taps = taps.as_ref();
+        let data = &self.net.halos[0].data;
+        let cells = self.pads[slots.clone()]
+            .iter()
+            .zip(&self.bs[slots.clone()])
+            .zip(
+                self.targets[slots.clone()]
+                    .iter_mut()
+                    .zip(&mut self.varied[slots.clone()]),
+            );
+        let last = self.k.len();
+        if s == last {
+            for ((&pad, &b), (target, varied)) in cells {
+                let p = pad as isize;
+                let c = taps
+                    .iter()
+                    .fold(b, |c, &(tap, w)| c + w * data[(p + tap) as usize]);
+                *varied |= c != *target;
+                *target = c;
+            }
+            return;
+        }
+        let half = self.dt / (T::one() + T::one());
+        let (done, rest) = self.k.split_at_mut(s);
+        let (lead, prev): (T, &[T]) = match s {
+            0 => (T::zero(), &self.xs[slots.clone()]),
+            3 => (self.dt, &done[2][slots.clone()]),
+            _ => (half, &done[s - 1][slots.clone()]),
+        };
+        let k = rest[0][slots.clone()].iter_mut().zip(prev);
+        for ((k, prev), (((&pad, &b), (target, varied)), &x)) in k.zip(cells.zip(&self.xs[slots])) {
+            let p = pad as isize;
+            let c = taps
+                .iter()
+                .fold(b, |c, &(tap, w)| c + w * data[(p + tap) as usize]);
+            if s > 0 {
+                *varied |= c != *target;
+            }
+            *target = c;
+            let point = if s == 0 { x } else { x + lead * *prev };
+            *k = c - point;
+        }
+    }
+
+    /// The outputs at stage `s + 1`'s point at the awake cells in `slots`, published where
+    /// they differ from the ones shown.
+    fn show(
+        &mut self,
+        s: usize,
+        slots: std::ops::Range<usize>,
+        shown: &mut [T],
+        moved: &mut [bool],
+    ) {
+        for slot in slots {
+            let y = Output::Saturation.apply(self.stage_point(s + 1, slot));
+            if y != shown[slot] {
+                shown[slot] = y;
+                moved[slot] = true;
+                let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
+                self.publish(cell, pad, y);
+            }
+        }
+    }
+
+    /// The new states of the awake cells in `slots`, their outputs published; returns the
+    /// largest `|Δx|`, and lists the cells whose output moved at some stage in `changed`.
+    fn advance(
+        &mut self,
+        slots: std::ops::Range<usize>,
+        shown: &[T],
+        moved: &[bool],
+        changed: &mut Vec<u32>,
+    ) -> f64 {
+        let sat = |v: T| Output::Saturation.apply(v);
+        let (dt, two) = (self.dt, T::one() + T::one());
         let sixth = dt / real::<T>(6.0);
-        let two = T::one() + T::one();
         let mut largest: f64 = 0.0;
-        for slot in 0..m {
-            let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
+        for slot in slots {
             let old = self.xs[slot];
             let k = &self.k;
             let new = match self.integrator {
@@ -360,23 +540,26 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
                 _ => old + sixth * (k[0][slot] + two * k[1][slot] + two * k[2][slot] + k[3][slot]),
             };
             self.xs[slot] = new;
-            self.x[cell] = new;
             largest = largest.max((new - old).abs().to_f64());
             let y = sat(new);
+            let cell = self.awake[slot] as usize;
+            // A stage output that moved and came back still moved its readers' slopes.
             if moved[slot] || y != sat(old) {
                 changed.push(cell as u32);
             }
-            self.publish(cell, pad, y);
+            if y != shown[slot] {
+                self.publish(cell, self.pads[slot] as usize, y);
+            }
         }
-        self.moved = moved;
-        largest / self.dt.to_f64()
+        largest
     }
 
     /// After a tried step: the readers of the `changed` cells. Those asleep are woken, the
     /// step undone and `true` returned, so that the step is taken again with them awake;
     /// with none asleep, they are marked hot for this step (they stay awake) and `false`.
     fn settle_readers(&mut self, old: &[T], changed: &[u32]) -> bool {
-        let mut readers = Vec::new();
+        let mut readers = std::mem::take(&mut self.readers);
+        readers.clear();
         for &cell in changed {
             self.for_each_reader(cell as usize, &mut |q| readers.push(q as u32));
         }
@@ -384,15 +567,11 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         if asleep {
             // Restore first: a woken cell's closed form reads the outputs of the step's start.
             self.undo(old);
-            for q in readers {
+            for &q in &readers {
                 self.wake(q as usize);
             }
-        } else {
-            let step = self.steps as u32;
-            for q in readers {
-                self.hot[q as usize] = step;
-            }
         }
+        self.readers = readers;
         asleep
     }
 
@@ -418,36 +597,63 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
                 }
             }
         }
-        let mut readers = Vec::new();
+        let mut readers = std::mem::take(&mut self.readers);
+        readers.clear();
         for &cell in &leaving {
-            self.for_each_reader(cell as usize, &mut |q| readers.push(q));
+            self.for_each_reader(cell as usize, &mut |q| readers.push(q as u32));
         }
-        for q in readers {
-            self.wake(q);
+        for &q in &readers {
+            self.wake(q as usize);
         }
         leaving.clear();
-        self.leaving = leaving;
+        (self.leaving, self.readers) = (leaving, readers);
     }
 
     /// The awake cells in lattice order, for the caches (after cells woke; falling asleep
-    /// keeps the order). The sort is stable, and a stable sort merges runs: the cells already
-    /// in order are one run, so only the woken ones are sorted, then merged in.
+    /// keeps the order): the woken cells, appended after the `sorted` ones, are sorted and
+    /// merged in.
     fn sort_awake(&mut self) {
         self.unsorted = false;
-        let mut order: Vec<u32> = (0..self.awake.len() as u32).collect();
-        order.sort_by_key(|&slot| self.awake[slot as usize]);
-        let permute = |v: &[u32]| order.iter().map(|&s| v[s as usize]).collect::<Vec<_>>();
-        self.awake = permute(&self.awake);
-        self.pads = permute(&self.pads);
-        self.xs = order.iter().map(|&s| self.xs[s as usize]).collect();
-        self.bs = order.iter().map(|&s| self.bs[s as usize]).collect();
+        let (m, head) = (self.awake.len(), self.sorted);
+        let cells = &self.awake;
+        let mut tail = std::mem::take(&mut self.order);
+        tail.clear();
+        tail.extend(head as u32..m as u32);
+        // A cell is awake once, so the keys are distinct.
+        tail.sort_unstable_by_key(|&slot| cells[slot as usize]);
+        let mut order = std::mem::take(&mut self.merged);
+        order.clear();
+        let (mut i, mut j) = (0, 0);
+        while i < head || j < tail.len() {
+            let take_head = j == tail.len() || (i < head && cells[i] < cells[tail[j] as usize]);
+            if take_head {
+                order.push(i as u32);
+                i += 1;
+            } else {
+                order.push(tail[j]);
+                j += 1;
+            }
+        }
+        let mut column = std::mem::take(&mut self.column);
+        for v in [&mut self.awake, &mut self.pads] {
+            column.clear();
+            column.extend(order.iter().map(|&s| v[s as usize]));
+            std::mem::swap(v, &mut column);
+        }
+        let mut values = std::mem::take(&mut self.values);
+        for v in [&mut self.xs, &mut self.bs] {
+            values.clear();
+            values.extend(order.iter().map(|&s| v[s as usize]));
+            std::mem::swap(v, &mut values);
+        }
+        (self.order, self.merged, self.column, self.values) = (tail, order, column, values);
+        self.sorted = m;
     }
 
     /// Undoes a step of the awake cells: their states `old` and outputs restored.
     fn undo(&mut self, old: &[T]) {
         for (slot, &x) in old.iter().enumerate() {
             let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
-            self.x[cell] = x;
             self.xs[slot] = x;
             self.publish(cell, pad, Output::Saturation.apply(x));
         }
@@ -458,19 +664,19 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
     /// in the next step are listed for [`Wavefront::foresee`].
     fn fall_asleep(&mut self) {
         let ln_r = self.factor.to_f64().ln();
-        let step = self.steps as u32 - 1;
         let mut kept = 0;
         for slot in 0..self.awake.len() {
             let (cell, pad) = (self.awake[slot] as usize, self.pads[slot] as usize);
-            let x = self.xs[slot];
-            let c = self.target_slot(slot, pad);
+            let (x, c) = (self.xs[slot], self.targets[slot]);
+            let saturated = x.abs() >= T::one();
             let side = if x > T::zero() { T::one() } else { -T::one() };
-            if self.hot[cell] != step && x.abs() >= T::one() && side * c >= T::one() {
+            if !self.varied[slot] && saturated && side * c >= T::one() {
                 self.since[cell] = self.steps as u32;
+                self.x[cell] = x;
                 let key = (x - c).abs().to_f64().ln() - self.steps as f64 * ln_r;
                 self.sleepers = self.sleepers.max(key);
             } else {
-                if self.may_leave(x, c) {
+                if saturated && self.may_leave(x, c) {
                     self.leaving.push(cell as u32);
                 }
                 self.awake[kept] = cell as u32;
@@ -484,6 +690,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         self.pads.truncate(kept);
         self.xs.truncate(kept);
         self.bs.truncate(kept);
+        self.sorted = kept;
     }
 
     /// A bound on the sleepers' residual at the current step: each relaxes by the factor R a
@@ -517,10 +724,11 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         let mut changed = std::mem::take(&mut self.changed);
         let mut old = std::mem::take(&mut self.old);
         self.foresee();
-        if self.unsorted {
-            self.sort_awake();
-        }
         loop {
+            // The sweep takes the awake cells in lattice order.
+            if self.unsorted {
+                self.sort_awake();
+            }
             old.clear();
             old.extend_from_slice(&self.xs);
             self.last_awake = self.step_awake(&mut changed);
@@ -564,10 +772,11 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
             residual = self.step();
             if !residual.is_finite() {
                 // An awake cell diverged (a sleeper's state stays between two finite values).
-                return Err(crate::run::diverged(
-                    self.steps,
-                    self.net.all_layers(&self.x),
-                ));
+                let mut x = self.x.clone();
+                for (&cell, &v) in self.awake.iter().zip(&self.xs) {
+                    x[cell as usize] = v;
+                }
+                return Err(crate::run::diverged(self.steps, self.net.all_layers(&x)));
             }
             if residual > stop.tolerance() && self.last_awake <= stop.tolerance() && !self.exact {
                 // The awake cells are settled and only the bound keeps the run going:
@@ -601,20 +810,46 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         self.awake.len()
     }
 
-    /// The state of every cell now (the sleepers' brought up to date), shaped as the lattice.
+    /// The output `y = f(x)` of every cell now, shaped as the lattice: a copy of the outputs
+    /// the cells read, with no closed form to evaluate, so much cheaper than
+    /// [`Wavefront::state`] where most cells sleep.
+    pub fn output(&self) -> ndarray::Array<T, D> {
+        let halo = &self.net.halos[0];
+        let geom = &halo.geom;
+        let mut out = Vec::with_capacity(geom.len);
+        for row in 0..geom.rows {
+            let base = geom.row_base(row);
+            out.extend_from_slice(&halo.data[base..base + geom.cols]);
+        }
+        self.shaped(out)
+    }
+
+    /// The state of every cell now (the sleepers' brought up to date, row by row on the
+    /// network's execution), shaped as the lattice.
     pub fn state(&self) -> ndarray::Array<T, D> {
         let powers = powers(self.factor, self.steps);
-        // A new array is in standard order: its cells in turn are the flat cells.
-        let mut state = ndarray::Array::from_elem(self.net.dim.clone(), T::zero());
-        for (cell, v) in state.iter_mut().enumerate() {
-            *v = match self.since[cell] {
-                AWAKE => self.x[cell],
-                since => {
+        let cols = self.net.halos[0].geom.cols;
+        let mut state = self.x.clone();
+        crate::execution::for_each_row(self.net.exec, &mut state, cols, |row, out| {
+            for (cell, v) in (row * cols..).zip(out) {
+                let since = self.since[cell];
+                if since != AWAKE {
                     let c = self.target(cell);
-                    c + (self.x[cell] - c) * powers[self.steps - since as usize]
+                    *v = c + (*v - c) * powers[self.steps - since as usize];
                 }
-            };
+            }
+            0.0
+        });
+        for (&cell, &x) in self.awake.iter().zip(&self.xs) {
+            state[cell as usize] = x;
         }
-        state
+        self.shaped(state)
+    }
+
+    /// The cells in lattice order as an array shaped as the lattice (a new array in standard
+    /// order takes them in turn).
+    fn shaped(&self, cells: Vec<T>) -> ndarray::Array<T, D> {
+        ndarray::Array::from_shape_vec(self.net.dim.clone(), cells)
+            .unwrap_or_else(|_| unreachable!("one value a cell"))
     }
 }
