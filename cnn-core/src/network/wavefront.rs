@@ -96,8 +96,10 @@ pub struct Wavefront<T, D> {
     xs: Vec<T>,
     bs: Vec<T>,
     sorted: usize,
-    /// The awake cells that the last step found may leave saturation in the next one.
-    leaving: Vec<u32>,
+    /// The readers of the awake cells that the last step found may leave saturation in the
+    /// next one (perhaps repeated), and a bit set of them while a step decides who sleeps.
+    ahead: Vec<u32>,
+    keep: Vec<u64>,
     /// Buffers a step reuses: the awake states before it, the output each awake cell shows
     /// in the halo, whether it moved at some stage, the cells whose output changed, readers
     /// found, and the slot orders and columns of a sort.
@@ -200,7 +202,8 @@ impl<T: Real, D: Dimension> Network<T, D> {
             xs: Vec::new(),
             bs: Vec::new(),
             sorted: 0,
-            leaving: Vec::new(),
+            ahead: Vec::new(),
+            keep: vec![0; n.div_ceil(64)],
             old: Vec::new(),
             shown: Vec::new(),
             moved: Vec::new(),
@@ -583,30 +586,25 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         x.abs() >= T::one() && (guess.abs() < T::one() || (guess > T::zero()) != (x > T::zero()))
     }
 
-    /// Before a step: the saturated awake cells that may leave saturation within it wake
-    /// their sleeping readers, so that the step is rarely taken twice. The cells are those
-    /// the last step's [`Wavefront::fall_asleep`] listed (all awake cells before the first).
+    /// Before a step: the sleeping readers of the saturated awake cells that may leave
+    /// saturation within it wake, so that the step is rarely taken twice. The last step's
+    /// [`Wavefront::fall_asleep`] listed them (before the first, they are found here).
     fn foresee(&mut self) {
-        let mut leaving = std::mem::take(&mut self.leaving);
+        let mut ahead = std::mem::take(&mut self.ahead);
         if self.steps == 0 {
-            leaving.clear();
+            ahead.clear();
             for slot in 0..self.awake.len() {
                 let c = self.target_slot(slot, self.pads[slot] as usize);
                 if self.may_leave(self.xs[slot], c) {
-                    leaving.push(self.awake[slot]);
+                    self.for_each_reader(self.awake[slot] as usize, &mut |q| ahead.push(q as u32));
                 }
             }
         }
-        let mut readers = std::mem::take(&mut self.readers);
-        readers.clear();
-        for &cell in &leaving {
-            self.for_each_reader(cell as usize, &mut |q| readers.push(q as u32));
-        }
-        for &q in &readers {
+        for &q in &ahead {
             self.wake(q as usize);
         }
-        leaving.clear();
-        (self.leaving, self.readers) = (leaving, readers);
+        ahead.clear();
+        self.ahead = ahead;
     }
 
     /// The awake cells in lattice order, for the caches (after cells woke; falling asleep
@@ -659,10 +657,22 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         }
     }
 
-    /// After a step: the awake cells whose output can no longer change, and whose inputs did
-    /// not change in the step, fall asleep; of the others, those that may leave saturation
-    /// in the next step are listed for [`Wavefront::foresee`].
+    /// After a step: the awake cells whose output can no longer change, and whose targets
+    /// did not vary in the step, fall asleep, unless they read a cell that may leave
+    /// saturation in the next step; those readers are listed for [`Wavefront::foresee`].
     fn fall_asleep(&mut self) {
+        // The readers of the cells that may leave saturation stay awake: the next step
+        // would wake them again.
+        let mut ahead = std::mem::take(&mut self.ahead);
+        for slot in 0..self.awake.len() {
+            let (x, c) = (self.xs[slot], self.targets[slot]);
+            if x.abs() >= T::one() && self.may_leave(x, c) {
+                self.for_each_reader(self.awake[slot] as usize, &mut |q| ahead.push(q as u32));
+            }
+        }
+        for &q in &ahead {
+            self.keep[q as usize / 64] |= 1 << (q % 64);
+        }
         let ln_r = self.factor.to_f64().ln();
         let mut kept = 0;
         for slot in 0..self.awake.len() {
@@ -670,15 +680,13 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
             let (x, c) = (self.xs[slot], self.targets[slot]);
             let saturated = x.abs() >= T::one();
             let side = if x > T::zero() { T::one() } else { -T::one() };
-            if !self.varied[slot] && saturated && side * c >= T::one() {
+            let kept_awake = self.keep[cell / 64] >> (cell % 64) & 1 == 1;
+            if !kept_awake && !self.varied[slot] && saturated && side * c >= T::one() {
                 self.since[cell] = self.steps as u32;
                 self.x[cell] = x;
                 let key = (x - c).abs().to_f64().ln() - self.steps as f64 * ln_r;
                 self.sleepers = self.sleepers.max(key);
             } else {
-                if saturated && self.may_leave(x, c) {
-                    self.leaving.push(cell as u32);
-                }
                 self.awake[kept] = cell as u32;
                 self.pads[kept] = pad as u32;
                 self.xs[kept] = x;
@@ -686,6 +694,10 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
                 kept += 1;
             }
         }
+        for &q in &ahead {
+            self.keep[q as usize / 64] = 0;
+        }
+        self.ahead = ahead;
         self.awake.truncate(kept);
         self.pads.truncate(kept);
         self.xs.truncate(kept);
