@@ -114,12 +114,79 @@ impl<T: Real> Piecewise<T> {
     }
 
     /// `f(v)`. A NaN argument gives NaN, so that divergence is never hidden.
-    #[inline]
+    #[inline(always)]
     pub fn eval(&self, v: T) -> T {
+        // Few points (CANDY's staircases have two to four): a scan with no branch to
+        // mispredict on a noisy image, and small enough to inline into a row's loop.
+        let n = self.xs.len();
+        if n > 8 {
+            return self.search(v);
+        }
+        let (xs, ys) = (&self.xs[..n], &self.ys[..n]);
+        let mut y = ys[0];
+        match self.interpolation {
+            Interpolation::Step => {
+                for (&x, &next) in xs.iter().zip(&ys[1..]) {
+                    y = if x < v { next } else { y };
+                }
+            }
+            Interpolation::Linear => {
+                for ((&x, &at), &slope) in xs.iter().zip(ys).zip(&self.slopes) {
+                    y = if x <= v { at + slope * (v - x) } else { y };
+                }
+                y = if xs[n - 1] <= v { ys[n - 1] } else { y };
+            }
+        }
+        if v.is_nan() { v } else { y }
+    }
+
+    /// `out[j] = f(args[j])` for every `j` (the shorter of the two sets the length): the
+    /// values of [`Piecewise::eval`], taken a breakpoint at a time over the whole slice, so
+    /// that each pass is a compare and a select the compiler vectorises.
+    #[inline(always)]
+    pub fn eval_into(&self, args: &[T], out: &mut [T]) {
+        let n = self.xs.len();
+        let len = args.len().min(out.len());
+        let out = &mut out[..len];
+        if n > 8 {
+            for (y, &v) in out.iter_mut().zip(args) {
+                *y = self.search(v);
+            }
+            return;
+        }
+        let (xs, ys) = (&self.xs[..n], &self.ys[..n]);
+        out.fill(ys[0]);
+        match self.interpolation {
+            Interpolation::Step => {
+                for (&x, &next) in xs.iter().zip(&ys[1..]) {
+                    for (y, &v) in out.iter_mut().zip(args) {
+                        *y = if x < v { next } else { *y };
+                    }
+                }
+            }
+            Interpolation::Linear => {
+                for ((&x, &at), &slope) in xs.iter().zip(ys).zip(&self.slopes) {
+                    for (y, &v) in out.iter_mut().zip(args) {
+                        *y = if x <= v { at + slope * (v - x) } else { *y };
+                    }
+                }
+                let (last, top) = (xs[n - 1], ys[n - 1]);
+                for (y, &v) in out.iter_mut().zip(args) {
+                    *y = if last <= v { top } else { *y };
+                }
+            }
+        }
+        for (y, &v) in out.iter_mut().zip(args) {
+            *y = if v.is_nan() { v } else { *y };
+        }
+    }
+
+    /// [`Piecewise::eval`] by binary search, for functions of many points; the same values.
+    #[inline(never)]
+    fn search(&self, v: T) -> T {
         if v.is_nan() {
             return v;
         }
-        // Binary search, as functions can have many points.
         match self.interpolation {
             Interpolation::Step => {
                 // The first breakpoint at or above v.

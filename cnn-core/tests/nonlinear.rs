@@ -399,3 +399,54 @@ fn divergence_through_an_interaction_is_an_error() {
         .unwrap_err();
     assert!(matches!(e, cnn_core::RunError::Diverged { .. }), "{e}");
 }
+
+/// `f(v)` from the definition of a piecewise function, point by point: a step takes the
+/// value of the first breakpoint at or above `v` (the last one's above them all); a line
+/// holds its end values outside the breakpoints and runs straight between them.
+fn piecewise_reference(interpolation: Interpolation, points: &[(f64, f64)], v: f64) -> f64 {
+    if v.is_nan() {
+        return v;
+    }
+    let last = points[points.len() - 1];
+    match interpolation {
+        Interpolation::Step => points.iter().find(|p| p.0 >= v).unwrap_or(&last).1,
+        Interpolation::Linear => {
+            if v < points[0].0 {
+                return points[0].1;
+            }
+            match points.windows(2).find(|w| v < w[1].0) {
+                Some(w) => w[0].1 + (w[1].1 - w[0].1) / (w[1].0 - w[0].0) * (v - w[0].0),
+                None => last.1,
+            }
+        }
+    }
+}
+
+proptest! {
+    /// Functions of one to twelve points (scanned up to eight, searched above), at random
+    /// arguments, at the breakpoints themselves and at NaN: `eval` and the slice-wide
+    /// `eval_into` both give the definition's values.
+    #[test]
+    fn piecewise_functions_take_their_defined_values(
+        steps in proptest::collection::vec((0.01..2.0f64, -3.0..3.0f64), 1..=12),
+        start in -3.0..3.0f64,
+        linear in any::<bool>(),
+        mut args in proptest::collection::vec(-6.0..6.0f64, 0..40),
+    ) {
+        let mut x = start;
+        let points: Vec<(f64, f64)> = steps.iter().map(|&(dx, y)| { x += dx; (x, y) }).collect();
+        let interpolation = if linear { Interpolation::Linear } else { Interpolation::Step };
+        let f = Piecewise::new(interpolation, &points).unwrap();
+        args.extend(points.iter().map(|p| p.0));
+        args.push(f64::NAN);
+        let mut values = vec![0.0; args.len()];
+        f.eval_into(&args, &mut values);
+        for (&v, &y) in args.iter().zip(&values) {
+            let want = piecewise_reference(interpolation, &points, v);
+            let close = |a: f64| a == want || (a.is_nan() && want.is_nan()) || (a - want).abs() <= 1e-12;
+            prop_assert!(close(f.eval(v)), "f({}) = {} against {}", v, f.eval(v), want);
+            prop_assert!(close(y), "eval_into at {}: {} against {}", v, y, want);
+            prop_assert_eq!(y.to_bits(), f.eval(v).to_bits(), "eval_into and eval differ at {}", v);
+        }
+    }
+}

@@ -114,7 +114,9 @@ impl<T: Real> Compiled<T> {
     }
 
     /// `acc[j] += Σ_k f_k(arg_k) · m_k` over lattice row `row`, tap by tap, so that each
-    /// tap reads contiguous slices of the halos.
+    /// tap reads contiguous slices of the halos. Inlined, so that it is compiled for the
+    /// vector unit the row's caller dispatched to.
+    #[inline(always)]
     pub(super) fn accumulate(&self, sources: &Sources<'_, T>, row: usize, acc: &mut [T]) {
         let argument = RowReader::new(&self.argument, sources, row);
         let factor = self
@@ -122,25 +124,40 @@ impl<T: Real> Compiled<T> {
             .as_ref()
             .map(|f| RowReader::new(f, sources, row));
         let cols = acc.len();
+        // A chunk of arguments and of function values at a time, on the stack.
+        const CHUNK: usize = 64;
+        let (mut args, mut values) = ([T::zero(); CHUNK], [T::zero(); CHUNK]);
         for (k, f) in self.functions.iter().enumerate() {
             let (centre, neighbour) = argument.tap(k, cols);
-            match (&factor, centre) {
-                (None, None) => {
-                    for (a, &q) in acc.iter_mut().zip(neighbour) {
-                        *a = *a + f.eval(q);
+            let weight = factor.as_ref().map(|m| m.tap(k, cols));
+            for start in (0..cols).step_by(CHUNK) {
+                let end = (start + CHUNK).min(cols);
+                let (args, values) = (&mut args[..end - start], &mut values[..end - start]);
+                match centre {
+                    None => args.copy_from_slice(&neighbour[start..end]),
+                    Some(p) => {
+                        for ((a, &p), &q) in args
+                            .iter_mut()
+                            .zip(&p[start..end])
+                            .zip(&neighbour[start..end])
+                        {
+                            *a = p - q;
+                        }
                     }
                 }
-                (None, Some(p)) => {
-                    for ((a, &q), &p) in acc.iter_mut().zip(neighbour).zip(p) {
-                        *a = *a + f.eval(p - q);
+                f.eval_into(args, values);
+                let acc = &mut acc[start..end];
+                match weight {
+                    None => {
+                        for (a, &v) in acc.iter_mut().zip(values.iter()) {
+                            *a = *a + v;
+                        }
                     }
-                }
-                (Some(m), _) => {
-                    let (mc, mn) = m.tap(k, cols);
-                    for (j, a) in acc.iter_mut().enumerate() {
-                        let arg = centre.map_or(neighbour[j], |p| p[j] - neighbour[j]);
-                        let w = mc.map_or(mn[j], |p| p[j] - mn[j]);
-                        *a = *a + f.eval(arg) * w;
+                    Some((mc, mn)) => {
+                        for (j, (a, &v)) in acc.iter_mut().zip(values.iter()).enumerate() {
+                            let w = mc.map_or(mn[start + j], |p| p[start + j] - mn[start + j]);
+                            *a = *a + v * w;
+                        }
                     }
                 }
             }
