@@ -117,6 +117,38 @@ fn the_outcome_writes_a_thresholded_png() {
     assert_eq!(back, dilate(&image, 2));
 }
 
+/// Under every schedule HOLE runs with, the outputs an observer is shown are the saturation
+/// of the states it is shown, step after step (the wavefront copies them from its halo).
+#[test]
+fn an_observer_sees_the_outputs_of_the_states() {
+    let hole = Recipe::lookup("HOLE").unwrap().program().unwrap();
+    let image = Array2::from_shape_fn((12, 11), |(i, j)| {
+        if (3..9).contains(&i) && (3..8).contains(&j) && !(i == 5 && j == 5) {
+            1.0
+        } else {
+            -1.0
+        }
+    });
+    for schedule in [
+        cnn_templates::Schedule::Dense,
+        cnn_templates::Schedule::Wavefront,
+    ] {
+        let options = RunOptions::default().with_schedule(schedule);
+        let mut shown = 0;
+        hole.run_observed(image.view(), None, &options, |p| {
+            assert_eq!(
+                p.outputs(),
+                p.states().mapv(|x| x.clamp(-1.0, 1.0)),
+                "{schedule:?}"
+            );
+            shown += 1;
+            std::ops::ControlFlow::Continue(())
+        })
+        .unwrap();
+        assert!(shown > 10, "{schedule:?}: {shown} steps shown");
+    }
+}
+
 /// The observer of a program's run sees every step in order, with the simulated time and the
 /// states, and can end the run, which the outcome then says.
 #[test]
@@ -130,6 +162,7 @@ fn an_observed_run_shows_every_step_and_can_be_ended() {
     let out = edge
         .run_observed(image.view(), None, &options, |p| {
             assert_eq!(p.states().shape(), &[1, 6, 7]);
+            assert_eq!(p.outputs(), p.states().mapv(|x| x.clamp(-1.0, 1.0)));
             seen.push((p.steps, p.time));
             if p.steps == 5 {
                 std::ops::ControlFlow::Break(())
