@@ -193,10 +193,11 @@ impl<T: Real, D: Dimension> Network<T, D> {
         }
         // Every link's taps: a layer may read itself through several feedback templates.
         let offsets = crate::Offsets::new(geom.shape.len(), &all).ok();
-        let x: Vec<T> = layer.initial.clone();
-        let n = x.len();
         let (deep, _) = geom.deep_cells();
         let mut net = self;
+        // The initial states become the integrator's: the network keeps no copy of them.
+        let x = std::mem::take(&mut net.layers[0].initial);
+        let n = x.len();
         net.fill(&x, 0.0);
         let mut wave = Wavefront {
             xs: Vec::new(),
