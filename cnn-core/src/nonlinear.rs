@@ -116,33 +116,15 @@ impl<T: Real> Piecewise<T> {
     /// `f(v)`. A NaN argument gives NaN, so that divergence is never hidden.
     #[inline(always)]
     pub fn eval(&self, v: T) -> T {
-        // Few points (CANDY's staircases have two to four): a scan with no branch to
-        // mispredict on a noisy image, and small enough to inline into a row's loop.
-        let n = self.xs.len();
-        if n > 8 {
-            return self.search(v);
-        }
-        let (xs, ys) = (&self.xs[..n], &self.ys[..n]);
-        let mut y = ys[0];
-        match self.interpolation {
-            Interpolation::Step => {
-                for (&x, &next) in xs.iter().zip(&ys[1..]) {
-                    y = if x < v { next } else { y };
-                }
-            }
-            Interpolation::Linear => {
-                for ((&x, &at), &slope) in xs.iter().zip(ys).zip(&self.slopes) {
-                    y = if x <= v { at + slope * (v - x) } else { y };
-                }
-                y = if xs[n - 1] <= v { ys[n - 1] } else { y };
-            }
-        }
-        if v.is_nan() { v } else { y }
+        let mut y = [v];
+        self.eval_into(&[v], &mut y);
+        y[0]
     }
 
-    /// `out[j] = f(args[j])` for every `j` (the shorter of the two sets the length): the
-    /// values of [`Piecewise::eval`], taken a breakpoint at a time over the whole slice, so
-    /// that each pass is a compare and a select the compiler vectorises.
+    /// `out[j] = f(args[j])` for every `j` (the shorter of the two sets the length). A
+    /// function of few points (CANDY's staircases have two to four) is taken a breakpoint at
+    /// a time over the whole slice, each pass a compare and a select the compiler vectorises
+    /// and no branch to mispredict on a noisy image; one of many, by binary search.
     #[inline(always)]
     pub fn eval_into(&self, args: &[T], out: &mut [T]) {
         let n = self.xs.len();

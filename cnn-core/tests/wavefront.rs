@@ -273,3 +273,38 @@ fn a_layer_read_through_two_templates_is_the_dense_run() {
         }
     }
 }
+
+/// Weights so large that the slopes overflow: the states turn infinite, then NaN, and the
+/// run ends in divergence, never in a settled state.
+#[test]
+fn an_overflowing_run_diverges() {
+    let big = f64::MAX / 4.0;
+    let a = CloningTemplate::from_dense(
+        ndarray::arr2(&[[0.0, big, 0.0], [big, big, big], [0.0, big, 0.0]]).view(),
+    )
+    .unwrap();
+    let b = CloningTemplate::centre(2, 1.0).unwrap();
+    let u = Array2::from_shape_fn((20, 20), |(i, j)| if (i + j) % 3 == 0 { 1.0 } else { -1.0 });
+    for rk4 in [false, true] {
+        let integrator = if rk4 {
+            Integrator::Rk4
+        } else {
+            Integrator::Euler
+        };
+        let net = network(
+            &a,
+            &b,
+            0.0,
+            &u,
+            u.clone(),
+            Boundary::Fixed(-1.0),
+            Output::Saturation,
+        );
+        let mut wave = net.wavefront(integrator, 0.1).unwrap();
+        let run = wave.run_until_stable(&Stop::new(1e-6, 1_000).unwrap());
+        assert!(
+            matches!(run, Err(cnn_core::RunError::Diverged { .. })),
+            "{integrator:?}: {run:?}"
+        );
+    }
+}

@@ -23,6 +23,7 @@ use super::{Integrator, Network};
 use crate::boundary::Boundary;
 use crate::cell::{Real, real};
 use crate::error::CoreError;
+use crate::execution::max_residual;
 use crate::grid::{FastDiv, Scratch};
 use crate::kernel::TapWeight;
 use crate::output::Output;
@@ -102,7 +103,8 @@ pub struct Wavefront<T, D> {
     keep: Vec<u64>,
     /// Buffers a step reuses: the awake states before it, the output each awake cell shows
     /// in the halo, whether it moved at some stage, the cells whose output changed, readers
-    /// found, and the slot orders and columns of a sort.
+    /// found, the slabs of the sweep (index, first slot), and the slot orders and columns of
+    /// a sort.
     old: Vec<T>,
     shown: Vec<T>,
     moved: Vec<bool>,
@@ -413,7 +415,8 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
                 match p {
                     _ if p == phases - 1 => self.slopes(4, slots),
                     _ if p == phases - 2 => {
-                        largest = largest.max(self.advance(slots, &shown, &moved, changed));
+                        largest =
+                            max_residual(largest, self.advance(slots, &shown, &moved, changed));
                     }
                     _ if p % 2 == 0 => self.slopes(p / 2, slots),
                     _ => self.show(p / 2, slots, &mut shown, &mut moved),
@@ -424,15 +427,24 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         largest / self.dt.to_f64()
     }
 
+    /// `h_s`, how far along the slope of stage `s − 1` stage `s` evaluates its own: none
+    /// for the first, half a step for the next two, a step for the last.
+    #[inline(always)]
+    fn lead(&self, s: usize) -> T {
+        match s {
+            0 => T::zero(),
+            3 => self.dt,
+            _ => self.dt / (T::one() + T::one()),
+        }
+    }
+
     /// The point at which stage `s` evaluates the slopes: the state plus `h_s` times the
     /// slope of stage `s − 1`.
     #[inline(always)]
     fn stage_point(&self, s: usize, slot: usize) -> T {
-        let x = self.xs[slot];
         match s {
-            0 => x,
-            3 => x + self.dt * self.k[2][slot],
-            _ => x + self.dt / (T::one() + T::one()) * self.k[s - 1][slot],
+            0 => self.xs[slot],
+            _ => self.xs[slot] + self.lead(s) * self.k[s - 1][slot],
         }
     }
 
@@ -460,6 +472,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         slots: std::ops::Range<usize>,
     ) {
         let taps = taps.as_ref();
+        let lead = self.lead(s);
         let data = &self.net.halos[0].data;
         let cells = self.pads[slots.clone()]
             .iter()
@@ -481,12 +494,11 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
             }
             return;
         }
-        let half = self.dt / (T::one() + T::one());
         let (done, rest) = self.k.split_at_mut(s);
-        let (lead, prev): (T, &[T]) = match s {
-            0 => (T::zero(), &self.xs[slots.clone()]),
-            3 => (self.dt, &done[2][slots.clone()]),
-            _ => (half, &done[s - 1][slots.clone()]),
+        // The first stage has no slope before it: `prev` is then unread.
+        let prev = match s {
+            0 => &self.xs[slots.clone()],
+            _ => &done[s - 1][slots.clone()],
         };
         let k = rest[0][slots.clone()].iter_mut().zip(prev);
         for ((k, prev), (((&pad, &b), (target, varied)), &x)) in k.zip(cells.zip(&self.xs[slots])) {
@@ -544,7 +556,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
                 _ => old + sixth * (k[0][slot] + two * k[1][slot] + two * k[2][slot] + k[3][slot]),
             };
             self.xs[slot] = new;
-            largest = largest.max((new - old).abs().to_f64());
+            largest = max_residual(largest, (new - old).abs().to_f64());
             let y = sat(new);
             let cell = self.awake[slot] as usize;
             // A stage output that moved and came back still moved its readers' slopes.
@@ -560,7 +572,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
 
     /// After a tried step: the readers of the `changed` cells. Those asleep are woken, the
     /// step undone and `true` returned, so that the step is taken again with them awake;
-    /// with none asleep, they are marked hot for this step (they stay awake) and `false`.
+    /// with none asleep, `false`.
     fn settle_readers(&mut self, old: &[T], changed: &[u32]) -> bool {
         let mut readers = std::mem::take(&mut self.readers);
         readers.clear();
@@ -785,10 +797,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
             residual = self.step();
             if !residual.is_finite() {
                 // An awake cell diverged (a sleeper's state stays between two finite values).
-                let mut x = self.x.clone();
-                for (&cell, &v) in self.awake.iter().zip(&self.xs) {
-                    x[cell as usize] = v;
-                }
+                let x = self.states_as_kept();
                 return Err(crate::run::diverged(self.steps, self.net.all_layers(&x)));
             }
             if residual > stop.tolerance() && self.last_awake <= stop.tolerance() && !self.exact {
@@ -842,7 +851,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
     pub fn state(&self) -> ndarray::Array<T, D> {
         let powers = powers(self.factor, self.steps);
         let cols = self.net.halos[0].geom.cols;
-        let mut state = self.x.clone();
+        let mut state = self.states_as_kept();
         crate::execution::for_each_row(self.net.exec, &mut state, cols, |row, out| {
             for (cell, v) in (row * cols..).zip(out) {
                 let since = self.since[cell];
@@ -853,10 +862,17 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
             }
             0.0
         });
-        for (&cell, &x) in self.awake.iter().zip(&self.xs) {
-            state[cell as usize] = x;
-        }
         self.shaped(state)
+    }
+
+    /// Every cell's state as kept: an awake cell's from its slot, a sleeper's as of the
+    /// step its sleep began.
+    fn states_as_kept(&self) -> Vec<T> {
+        let mut x = self.x.clone();
+        for (&cell, &v) in self.awake.iter().zip(&self.xs) {
+            x[cell as usize] = v;
+        }
+        x
     }
 
     /// The cells in lattice order as an array shaped as the lattice (a new array in standard
