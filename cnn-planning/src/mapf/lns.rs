@@ -217,10 +217,24 @@ impl<'a> Paths<'a> {
     /// `None` when none does (or the search passes `MAX_STATES` states): SIPP, A* over the
     /// cells' safe intervals (Phillips and Likhachev, 2011) on the agent's goal distances.
     /// The agent must reach its goal in the goal's last interval, so that it can rest there.
+    ///
+    /// The agent cannot rest on its goal before the goal's last interval opens, at `free`
+    /// (after the others' last visit), so a state that arrives at tick t in a cell at
+    /// distance h costs at least max(t + h, free). That bound is consistent (it never falls
+    /// along a move), so the search stays optimal, and where the goal is visited late it
+    /// explores the cells near the goal first instead of every state that could arrive
+    /// early; a goal that opens only after `bound` ends the search before it starts.
     fn plan(&self, k: usize, out: &[bool], bound: usize) -> Option<Vec<u32>> {
         let (start, goal) = (self.paths[k][0], self.goals[k]);
-        let h = |v: u32| self.table.dist(k, v) as usize;
         let mut segments = Vec::new();
+        self.safe(goal, 0, usize::MAX - 1, out, &mut segments);
+        let &(free, _, _) = segments.last().filter(|s| s.1 == usize::MAX)?;
+        if free > bound {
+            return None;
+        }
+        let h = |v: u32| self.table.dist(k, v) as usize;
+        // The least cost of a state at `v` at tick `t`, and the tie-break: nearer the goal.
+        let f = |v: u32, t: usize| (t + h(v)).max(free);
         self.safe(start, 0, 0, out, &mut segments);
         let &(_, hi, id) = segments.first()?;
         let mut states = vec![State {
@@ -233,8 +247,8 @@ impl<'a> Paths<'a> {
         let mut best: HashMap<u64, usize, Fast> = HashMap::default();
         best.insert(key(id, start), 0);
         let mut open = BinaryHeap::new();
-        open.push(Reverse((h(start), Reverse(0usize), 0u32)));
-        while let Some(Reverse((_, Reverse(t), at))) = open.pop() {
+        open.push(Reverse((f(start, 0), h(start), Reverse(0usize), 0u32)));
+        while let Some(Reverse((_, _, Reverse(t), at))) = open.pop() {
             let s = states[at as usize];
             if best.get(&key(s.id, s.v)).is_some_and(|&b| b < t) {
                 continue;
@@ -265,7 +279,7 @@ impl<'a> Paths<'a> {
                     {
                         arrive += 1;
                     }
-                    if arrive > hi.min(last) || arrive + h(u) > bound {
+                    if arrive > hi.min(last) || f(u, arrive) > bound {
                         continue;
                     }
                     let slot = best.entry(key(id, u)).or_insert(usize::MAX);
@@ -284,7 +298,8 @@ impl<'a> Paths<'a> {
                         parent: at,
                     });
                     open.push(Reverse((
-                        arrive + h(u),
+                        f(u, arrive),
+                        h(u),
                         Reverse(arrive),
                         (states.len() - 1) as u32,
                     )));
@@ -431,9 +446,10 @@ fn fill_at_random(group: &mut Vec<usize>, n: usize, random: &mut dyn FnMut(usize
     }
 }
 
-/// A group round the late agent `a`: `a`, the agents beside its path (one move away, at the
-/// same tick), and random ones to make up the number. `out` marks no agent (none is taken
-/// out between groups).
+/// A group round the late agent `a`: `a`; the agents that pass its goal after it could have
+/// arrived there (they keep it from resting, the commonest delay where goals lie in
+/// corridors); the agents beside its path (one move away, at the same tick); and random
+/// ones to make up the number. `out` marks no agent (none is taken out between groups).
 fn around(
     paths: &Paths<'_>,
     a: usize,
@@ -442,6 +458,17 @@ fn around(
 ) -> Vec<usize> {
     let n = paths.goals.len();
     let mut group = vec![a];
+    let goal = paths.goals[a];
+    let arrive = paths.table.dist(a, paths.paths[a][0]);
+    for &(t, b) in &paths.visits[goal as usize] {
+        let b = b as usize;
+        if t >= arrive && !group.contains(&b) {
+            group.push(b);
+            if group.len() == GROUP.min(n) {
+                return group;
+            }
+        }
+    }
     'walk: for (t, &v) in paths.paths[a].iter().enumerate() {
         for &u in paths.graph.neighbours(v) {
             if let Some(b) = paths.occupant(u, t, out)
