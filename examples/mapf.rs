@@ -221,6 +221,14 @@ fn run(args: &Args) -> Result<bool, String> {
             );
         }
     });
+    let filled = plan.exceeded.as_ref().map_or("-".to_string(), |e| {
+        format!(
+            "{} held {} and asked for {} more",
+            e.what,
+            cnn::show_bytes(e.used),
+            cnn::show_bytes(e.wanted)
+        )
+    });
     let outcome = match plan.outcome {
         MapfOutcome::Solved => "solved".to_string(),
         MapfOutcome::TickLimit => format!("no plan within {} ticks", args.max_ticks),
@@ -235,12 +243,7 @@ fn run(args: &Args) -> Result<bool, String> {
             "the run reached its memory limit of {} without a plan: {} (raise \
              --memory-limit{})",
             args.memory_limit,
-            plan.exceeded.as_ref().map_or("-".to_string(), |e| format!(
-                "{} held {} and asked for {} more",
-                e.what,
-                cnn::show_bytes(e.used),
-                cnn::show_bytes(e.wanted)
-            )),
+            filled,
             match args.search {
                 Search::Local => ", or lower --max-ticks",
                 _ => "",
@@ -250,12 +253,21 @@ fn run(args: &Args) -> Result<bool, String> {
     };
     let outcome = match (plan.optimal, args.time_limit.is_zero()) {
         (true, _) => format!("{outcome}, proved optimal in the sum of loss"),
-        (false, false) if plan.outcome == MapfOutcome::Solved => {
+        (false, false) if plan.outcome == MapfOutcome::Solved && plan.exceeded.is_none() => {
             format!(
                 "{outcome}, refined for {:.1} s",
                 args.time_limit.as_secs_f64()
             )
         }
+        _ => outcome,
+    };
+    // A refinement cut short by the memory limit is said, with the way out.
+    let outcome = match (plan.outcome, &plan.exceeded) {
+        (MapfOutcome::Solved, Some(_)) => format!(
+            "{outcome}, its refinement cut short by the memory limit of {}: {filled} \
+             (raise --memory-limit)",
+            args.memory_limit
+        ),
         _ => outcome,
     };
     println!(

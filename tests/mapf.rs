@@ -288,6 +288,42 @@ fn a_time_limit_refines_the_plan() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A refinement that the memory limit cuts short is said, with the way out: the run is
+/// still solved (exit 0), its plan replays validly, and it does not claim to have refined
+/// for the whole time.
+#[test]
+fn a_refinement_cut_short_by_the_memory_limit_says_so() {
+    let (map_path, scen_path) = (
+        data("random-32-32-10.map"),
+        data("random-32-32-10-random-1.scen"),
+    );
+    let (free, _, cols) = read_map(&map_path);
+    let pairs = read_scen(&scen_path, 200);
+    let csv = std::env::temp_dir().join(format!("cnn-mapf-cut-{}.csv", std::process::id()));
+    let out = example("mapf")
+        .args([&map_path, &scen_path, "--agents", "200", "--csv"])
+        .arg(&csv)
+        .args(["--time-limit", "1", "--memory-limit", "4M"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let (makespan, soc, _) = replay(&std::fs::read_to_string(&csv).unwrap(), &free, cols, &pairs);
+    std::fs::remove_file(&csv).unwrap();
+    let stdout = text(&out.stdout);
+    let lines: Vec<&str> = stdout.lines().collect();
+    let said = lines[lines.len() - 2];
+    assert!(
+        said.starts_with("solved, its refinement cut short by the memory limit of 4 MiB: "),
+        "{said}"
+    );
+    assert!(said.contains("(raise --memory-limit)"), "{said}");
+    assert!(!said.contains("refined for"), "{said}");
+    assert_eq!(
+        lines[lines.len() - 1],
+        format!("agents 200, solved 200/200, makespan {makespan}, sum of costs {soc}")
+    );
+}
+
 /// A run that does not bring every agent to its goal exits 1, says what ended it, and gives
 /// no makespan or sum of costs.
 #[test]

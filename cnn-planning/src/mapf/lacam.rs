@@ -18,6 +18,7 @@
 //! bound of every plan through them) is no less than the solution's are dropped. When none is
 //! left, the solution is optimal in the sum of loss.
 
+use super::guide::Guide;
 use super::pibt::Pibt;
 use super::plan_bytes;
 use super::table::{GoalTable, Graph};
@@ -107,12 +108,20 @@ pub(crate) struct Searched {
     pub sum_of_costs: Option<usize>,
 }
 
-/// When the search stops: at its first solution, or once `deadline` has passed (having found
-/// one).
+/// When the search stops: at its first solution; at its first solution or at a deadline,
+/// whichever comes first; or once a deadline has passed (having found one).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Until {
     First,
+    FirstBefore(std::time::Instant),
     Deadline(std::time::Instant),
+}
+
+impl Until {
+    /// Whether the search ends at its first solution (plain LaCAM, which keeps no costs).
+    fn first(self) -> bool {
+        matches!(self, Until::First | Until::FirstBefore(_))
+    }
 }
 
 /// How a search ended.
@@ -125,6 +134,8 @@ pub(crate) enum Found {
     Exhausted,
     /// The node budget ran out.
     Budget,
+    /// The deadline of [`Until::FirstBefore`] passed first.
+    OutOfTime,
 }
 
 /// Priorities as PIBT updates them: +1 for an agent not on its goal, the fractional
@@ -251,7 +262,7 @@ pub(crate) fn search(
     starts: &[u32],
     goals: &[u32],
     initial_priorities: Vec<f64>,
-    (seed, swap): (u64, bool),
+    (seed, swap, guide): (u64, bool, Option<&Guide>),
     (max_depth, max_nodes): (usize, usize),
     until: Until,
     budget: &mut MemoryBudget,
@@ -312,6 +323,7 @@ pub(crate) fn search(
     let mut best: Option<(u64, usize)> = None;
     let mut rewire: Vec<usize> = Vec::new();
     let mut ended = false;
+    let mut late = false;
     // Whether the depth limit cut the search, so that an empty open list proves nothing.
     let mut cut = false;
     while let Some(&top) = open.last() {
@@ -321,7 +333,7 @@ pub(crate) fn search(
         if let Some(gid) = goal {
             improved(&nodes, gid, goals, &mut off, &mut best, progress);
             match until {
-                Until::First => break,
+                Until::First | Until::FirstBefore(_) => break,
                 Until::Deadline(at) if std::time::Instant::now() >= at => break,
                 Until::Deadline(_) => {}
             }
@@ -374,8 +386,23 @@ pub(crate) fn search(
         }
         pairs.reverse();
         calls += 1;
+        if let Until::FirstBefore(at) = until
+            && calls.is_multiple_of(256)
+            && std::time::Instant::now() >= at
+        {
+            late = true;
+            break;
+        }
         let node = &nodes[top];
-        let Some(config) = pibt.step(graph, table, &node.config, &node.order, &pairs, calls) else {
+        let Some(config) = pibt.step(
+            graph,
+            table,
+            guide,
+            &node.config,
+            &node.order,
+            &pairs,
+            calls,
+        ) else {
             continue;
         };
         if let Some(&known) = seen.get(&config) {
@@ -387,7 +414,7 @@ pub(crate) fn search(
                 known
             };
             // Plain LaCAM, stopping at its first solution, needs no costs.
-            if until == Until::First {
+            if until.first() {
                 budget.reserve_one(&mut open, NODES)?;
                 open.push(next);
                 continue;
@@ -442,7 +469,7 @@ pub(crate) fn search(
             budget,
             Node::new(config, Some(top), (g, h), priorities, depth),
         )?;
-        if until != Until::First {
+        if !until.first() {
             budget.reserve_one(&mut nodes[top].successors, NODES)?;
             nodes[top].successors.push(id as u32);
         }
@@ -468,6 +495,7 @@ pub(crate) fn search(
             (Found::Solution(path_to(&nodes, gid), optimal), plan)
         }
         None if ended => (Found::Budget, 0),
+        None if late => (Found::OutOfTime, 0),
         None => (Found::Exhausted, 0),
     };
     // The configurations, their table and the open list go as the search returns: only the

@@ -1,6 +1,7 @@
 //! Priority inheritance with backtracking (PIBT; Okumura, Machida, Défago and Tamura, 2022):
 //! the local rule that turns the distance fields into one tick of moves without collisions.
 
+use super::guide::Guide;
 use super::table::{GoalTable, Graph, UNREACHABLE};
 use crate::random::mix;
 use std::mem::size_of;
@@ -18,6 +19,9 @@ const NONE: u32 = u32::MAX;
 /// pass, it takes its choices in reverse (backing away first) and pulls the other one into
 /// the cell it leaves; the same when an agent behind it would have to swap with it one tick
 /// later. Repeated, this walks both to the branch, where they pass.
+///
+/// With a [`Guide`], an agent on its guide path tries the path's next cell first, and its
+/// other choices by distance as before.
 #[derive(Debug, Clone)]
 pub(crate) struct Pibt {
     /// Agent in each cell now, and after the tick.
@@ -55,10 +59,12 @@ impl Pibt {
     /// The next configuration from `now`, agents taken in `order` (highest priority first),
     /// with `constraints` (agent, cell) imposed first (LaCAM's low-level search). `salt`
     /// varies the tie-breaking between calls. `None` when the constraints conflict.
+    #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
         graph: &Graph,
         table: &GoalTable,
+        guide: Option<&Guide>,
         now: &[u32],
         order: &[u32],
         constraints: &[(u32, u32)],
@@ -85,7 +91,8 @@ impl Pibt {
             for &a in order {
                 // An agent taken at the top level can always stay, unless a constrained agent
                 // moves into its cell: then the constraints cannot be met.
-                if self.next[a as usize] == NONE && !self.push(a as usize, graph, table, now, salt)
+                if self.next[a as usize] == NONE
+                    && !self.push(a as usize, (graph, table, guide), now, salt)
                 {
                     ok = false;
                     break;
@@ -106,7 +113,13 @@ impl Pibt {
     }
 
     /// PIBT for agent `i`: returns whether it found a cell other than a forced wait.
-    fn push(&mut self, i: usize, graph: &Graph, table: &GoalTable, now: &[u32], salt: u64) -> bool {
+    fn push(
+        &mut self,
+        i: usize,
+        (graph, table, guide): (&Graph, &GoalTable, Option<&Guide>),
+        now: &[u32],
+        salt: u64,
+    ) -> bool {
         let v = now[i];
         let first = self.candidates.len();
         for &c in graph.neighbours(v).iter().chain(std::iter::once(&v)) {
@@ -120,6 +133,11 @@ impl Pibt {
             self.candidates.push((d, busy, tie, c));
         }
         self.candidates[first..].sort_unstable();
+        if let Some(next) = guide.and_then(|g| g.next(i, v))
+            && let Some(at) = self.candidates[first..].iter().position(|c| c.3 == next)
+        {
+            self.candidates[first..=first + at].rotate_right(1);
+        }
         let partner = if self.swap {
             self.swap_partner(i, self.candidates[first].3, graph, table, now)
         } else {
@@ -149,7 +167,7 @@ impl Pibt {
             self.next[i] = c;
             if occupant != NONE && occupant as usize != i && self.next[occupant as usize] == NONE {
                 // The occupant inherits i's priority; if it cannot move, try the next cell.
-                if !self.push(occupant as usize, graph, table, now, salt) {
+                if !self.push(occupant as usize, (graph, table, guide), now, salt) {
                     continue;
                 }
             }
