@@ -16,16 +16,18 @@
 //!
 //! `--time-limit S` makes the search anytime: it keeps its first solution and refines it
 //! until S seconds have passed since the run began, the fields' time included, as LaCAM3
-//! counts its limit (`--refiner lns`, the default: large-neighbourhood search, groups of
-//! agents planned again by SIPP, A* over safe intervals; or `--refiner lacam`: LaCAM*, the
-//! search continued); `--time-limit 0`, the default, returns the first solution. Each better plan
-//! prints a progress line on stderr with the elapsed time, its sum of costs and the lower
-//! bound; the line before the last says whether the plan was proved optimal (in the sum of
-//! loss) before the time ran out.
+//! counts its limit. `--refiner lns`, the default: guide paths that spread the agents out and
+//! LaCAM again along them (the cheaper plan is kept), then large-neighbourhood search, groups
+//! of agents planned again by SIPP, A* over safe intervals. `--refiner lacam`: LaCAM*, the
+//! search continued. `--time-limit 0`, the default, returns the first solution. Each better
+//! plan prints a progress line on stderr with the elapsed time, its sum of costs and the
+//! lower bound; the line before the last says whether the plan was proved optimal (in the
+//! sum of loss) before the time ran out, or that the memory limit cut its refinement short.
 //!
 //! `--memory-limit` (default 2 GiB; `512M`, `4G`, …) bounds what the goals' tables and the
-//! search hold together: a run that would pass it ends and says so, with exit code 1, and
-//! never aborts for want of memory.
+//! search hold together: a run that would pass it before its first solution ends and says
+//! so, with exit code 1; a refinement that would pass it is cut short, and the solved run
+//! says so and exits 0. It never aborts for want of memory.
 //!
 //! Exit codes: 0 when every agent reached its goal, 1 when not (the search ran out of its
 //! budget or its ticks, or proved that no plan exists), 2 for bad arguments or files (one line
@@ -85,8 +87,8 @@ struct Args {
     /// solution refines it; 0 returns the first solution.
     #[arg(long, value_name = "S", value_parser = seconds, default_value = "0")]
     time_limit: Duration,
-    /// How the time limit refines the first solution: lns (groups of agents planned again)
-    /// or lacam (LaCAM*, the search continued).
+    /// How the time limit refines the first solution: lns (guide paths, then groups of
+    /// agents planned again) or lacam (LaCAM*, the search continued).
     #[arg(long, value_name = "R", value_parser = refiner, default_value = "lns")]
     refiner: Refiner,
     /// PIBT without the swap (agents facing each other in a corridor only push).

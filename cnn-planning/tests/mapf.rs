@@ -193,8 +193,8 @@ proptest! {
     }
 
     /// Refined plans are valid, reach every goal, and cost no more than the first solution
-    /// in what their refiner optimises; LNS's observer hears of every lower sum of costs,
-    /// ending with the plan's own.
+    /// in what their refiner optimises; the observer of the default refiner (the guided
+    /// search, then LNS) hears of every lower sum of costs, ending with the plan's own.
     #[test]
     fn refined_plans_are_valid_and_no_worse(
         (map, cells) in map_with_free_cells(6..14, 6..14, 0.2, 24),
@@ -233,7 +233,7 @@ proptest! {
         }
         prop_assert!(soc <= first.sum_of_costs().unwrap());
         {
-            // LNS lowers the sum of costs itself, and says so each time.
+            // The guided search and LNS lower the sum of costs itself, and say so each time.
             prop_assert_eq!(heard.first().copied(), first.sum_of_costs());
             prop_assert_eq!(heard.last(), Some(&soc));
             prop_assert!(heard.windows(2).all(|w| w[1] < w[0]), "{:?}", heard);

@@ -5,10 +5,13 @@
 //!
 //! Plain PIBT sends every agent down its own shortest path, so agents crowd the same
 //! corridors and pass over each other's goals, and each such meeting costs waits. The guide
-//! paths are found one agent at a time, in random order, by A* over the cells that minimises
-//! first the meetings with the other paths (a cell held at the same tick, an edge crossed the
-//! other way at the same tick, or a goal where an agent already rests) and then the length;
-//! rounds over all agents go on while they lower the meetings. Nothing here is a plan: the
+//! paths are found one agent at a time, in random order, by A* over the cells ordered first
+//! by the meetings with the other paths (a cell held at the same tick, an edge crossed the
+//! other way at the same tick, or a goal where an agent already rests) and then by the
+//! length; rounds over all agents go on while they lower the meetings. Each cell is closed
+//! at its first visit, as in LaCAM3, although its meetings depend on the tick it is reached:
+//! a heuristic that keeps the search as cheap as one A*, not a path proved to meet the
+//! others least. Nothing here is a plan: the
 //! paths take no waits and may collide; PIBT and LaCAM still make every move.
 
 use super::table::{GoalTable, Graph};
@@ -33,6 +36,8 @@ const WHAT: &str = "the guide paths";
 pub(crate) struct Guide {
     /// Per agent, the (cell, next cell) pairs of its path, sorted by cell.
     next: Vec<Vec<(u32, u32)>>,
+    /// The bytes charged for the guide, which its owner releases.
+    charged: usize,
 }
 
 impl Guide {
@@ -44,8 +49,14 @@ impl Guide {
         Some(steps[i].1)
     }
 
+    /// The bytes charged to the budget of [`build`] for the guide (no fewer than it holds),
+    /// to be released when it is dropped.
+    pub fn charged(&self) -> usize {
+        self.charged
+    }
+
     /// The bytes the guide holds.
-    pub fn bytes(&self) -> usize {
+    fn bytes(&self) -> usize {
         self.next
             .iter()
             .map(|s| s.capacity() * size_of::<(u32, u32)>() + size_of::<Vec<(u32, u32)>>())
@@ -139,10 +150,11 @@ impl Meetings {
 /// round no longer lowers the meetings (at least two rounds) or `deadline` passes; the paths
 /// of the round with the fewest meetings are kept.
 ///
-/// Memory: every agent's path at most [`MARGIN`] moves longer than its shortest, held three
-/// times (the paths, the best round's and the guide) and twice more in the cells' lists
-/// (8 bytes a tick, doubled for their growth), 36 bytes a cell, and one search's open list;
-/// charged to `budget` first, and all but the guide's [`Guide::bytes`] released at the end.
+/// Memory: every agent's path at most [`MARGIN`] moves longer than its shortest, held as the
+/// paths, the best round's and its copy (4 bytes a tick each), in the cells' lists (8 bytes
+/// a tick, doubled for their growth) and as the guide (8 bytes a tick); 40 bytes a cell, the
+/// order of the agents, and one search's open list (at most 8 entries a cell); charged to
+/// `budget` first, and all but the guide's [`Guide::charged`] released at the end.
 ///
 /// # Errors
 /// [`MemoryExceeded`] when they would not fit.
@@ -159,9 +171,10 @@ pub(crate) fn build(
     let ticks: usize = (0..n)
         .map(|k| table.dist(k, starts[k]) as usize + MARGIN as usize + 1)
         .sum();
-    let scratch = 2 * ticks * size_of::<u32>()
+    let scratch = 3 * (ticks * size_of::<u32>() + n * size_of::<Vec<u32>>())
         + 2 * ticks * size_of::<(u32, u32)>()
-        + cells * (size_of::<Vec<(u32, u32)>>() + size_of::<(u32, u32)>() + size_of::<u32>())
+        + cells * (size_of::<Vec<(u32, u32)>>() + size_of::<(u32, u32)>() + 2 * size_of::<u32>())
+        + n * size_of::<usize>()
         + 8 * cells * size_of::<(u32, u32, Reverse<u32>, u64, u32, u32)>();
     let kept = ticks * size_of::<(u32, u32)>() + n * size_of::<Vec<(u32, u32)>>();
     budget.charge(scratch + kept, WHAT)?;
@@ -205,8 +218,10 @@ pub(crate) fn build(
             steps
         })
         .collect();
-    let guide = Guide { next };
-    budget.release(scratch + kept - guide.bytes().min(kept));
+    let mut guide = Guide { next, charged: 0 };
+    // The guide's lists are collected to their length, within its bound.
+    guide.charged = guide.bytes().min(kept);
+    budget.release(scratch + kept - guide.charged);
     Ok(guide)
 }
 
@@ -329,8 +344,13 @@ mod tests {
         let guide = build(&graph, &table, (&starts, &goals), 7, deadline, &mut budget).unwrap();
         assert_eq!(
             budget.used() as usize,
-            guide.bytes(),
+            guide.charged(),
             "all but the guide is released"
+        );
+        assert_eq!(
+            guide.charged(),
+            guide.bytes(),
+            "the guide is charged what it holds"
         );
         (graph, table, starts, goals, guide)
     }
@@ -363,6 +383,24 @@ mod tests {
                     "a swap at tick {t}"
                 );
             }
+        }
+    }
+
+    /// PIBT takes an agent's next guide cell first, even a step away from its goal, and the
+    /// cell nearest the goal without a guide.
+    #[test]
+    fn pibt_follows_the_guide() {
+        let free = ndarray::Array2::from_elem((3, 3), true);
+        let (graph, table, starts, _, _) = guide_of(free, &[(1, 0)], &[(1, 2)]);
+        let cell = |c| graph.vertex(c).unwrap();
+        let detour = Guide {
+            next: vec![vec![(cell((1, 0)), cell((0, 0)))]],
+            charged: 0,
+        };
+        let mut pibt = super::super::pibt::Pibt::new(graph.vertices(), 1, 3, true);
+        for (guide, want) in [(Some(&detour), (0, 0)), (None, (1, 1))] {
+            let next = pibt.step(&graph, &table, guide, &starts, &[0], &[], 1);
+            assert_eq!(next, Some(vec![cell(want)]), "guided: {}", guide.is_some());
         }
     }
 

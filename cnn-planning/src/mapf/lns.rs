@@ -4,7 +4,8 @@
 //! SIPP, A* over the intervals in which each cell is free of the others (Phillips and
 //! Likhachev, ICRA 2011); the new paths are kept when their sum of costs is lower, else the
 //! old ones go back. Groups are drawn at random, or round an agent that is late (its cost
-//! above its distance), with the agents its path meets.
+//! above its distance): the agents that pass its goal after it could have arrived, latest
+//! first, then the agents its path meets.
 //!
 //! This is search, as the rest of `mapf` is: the distance tables of the goals' fields are its
 //! heuristic, and nothing else of the paper's behaviours uses it.
@@ -29,8 +30,8 @@ const MAX_STATES: usize = 100_000;
 const WHAT: &str = "the refinement of the plan";
 
 /// A hasher for the keys here, which are integers already well spread in their low bits
-/// (cells) and high bits (the numbers of their safe intervals): one multiply, instead of SipHash's rounds, which took a
-/// quarter of the refinement's time. The keys come from the plan, not from outside, so
+/// (cells) and high bits (the numbers of their safe intervals): one multiply, instead of
+/// SipHash's rounds, which took a quarter of the refinement's time. The keys come from the plan, not from outside, so
 /// they need no defence against chosen collisions.
 #[derive(Debug, Default, Clone, Copy)]
 struct KeyHasher(u64);
@@ -447,8 +448,8 @@ fn fill_at_random(group: &mut Vec<usize>, n: usize, random: &mut dyn FnMut(usize
 }
 
 /// A group round the late agent `a`: `a`; the agents that pass its goal after it could have
-/// arrived there (they keep it from resting, the commonest delay where goals lie in
-/// corridors); the agents beside its path (one move away, at the same tick); and random
+/// arrived there, latest first (they keep it from resting, the commonest delay where goals
+/// lie in corridors); the agents beside its path (one move away, at the same tick); and random
 /// ones to make up the number. `out` marks no agent (none is taken out between groups).
 fn around(
     paths: &Paths<'_>,
@@ -460,7 +461,8 @@ fn around(
     let mut group = vec![a];
     let goal = paths.goals[a];
     let arrive = paths.table.dist(a, paths.paths[a][0]);
-    for &(t, b) in &paths.visits[goal as usize] {
+    // The latest first: the last to pass is the one that keeps it from resting sooner.
+    for &(t, b) in paths.visits[goal as usize].iter().rev() {
         let b = b as usize;
         if t >= arrive && !group.contains(&b) {
             group.push(b);

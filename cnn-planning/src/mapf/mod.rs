@@ -54,7 +54,8 @@
 //! free.row_mut(0).fill(true);
 //! free[(1, 3)] = true;
 //! let map = GridMap::new(free)?;
-//! let mapf = Mapf::new(&map, &[(0, 0), (0, 6)], &[(0, 6), (0, 0)], Moves::Four, Execution::Serial)?;
+//! let (starts, goals) = ([(0, 0), (0, 6)], [(0, 6), (0, 0)]);
+//! let mapf = Mapf::new(&map, &starts, &goals, Moves::Four, Execution::Serial)?;
 //! let plan = mapf.solve(&MapfConfig::default(), |_| {});
 //! assert_eq!(plan.solved(), 2);
 //! assert!(plan.sum_of_costs().is_some_and(|c| c >= mapf.lower_bound()));
@@ -135,9 +136,9 @@ pub struct MapfConfig {
     pub memory: MemoryLimit,
     /// How long the search may refine its plan, from the start of [`Mapf::solve`]: zero (the
     /// default) returns the first solution; a longer limit refines it with
-    /// [`MapfConfig::refiner`] until it has passed. The first solution is always waited for, however long it takes (the node
-    /// budget and the memory limit bound that), so a run may end later than the limit.
-    /// The local rule takes no time limit.
+    /// [`MapfConfig::refiner`] until it has passed. The first solution is always waited
+    /// for, however long it takes (the node budget and the memory limit bound that), so a
+    /// run may end later than the limit. The local rule takes no time limit.
     pub time_limit: Duration,
     /// How the time limit refines the first solution.
     pub refiner: Refiner,
@@ -259,7 +260,8 @@ impl Mapf {
     /// # Errors
     /// [`PlanningError::NoRobots`], [`PlanningError::Count`] when the lists differ in length,
     /// [`PlanningError::OutsideMap`] / [`PlanningError::OnObstacle`] for a bad cell,
-    /// [`PlanningError::SharedStart`], [`PlanningError::SharedGoal`], and [`PlanningError::Unreachable`] when a goal cannot be reached from its start.
+    /// [`PlanningError::SharedStart`], [`PlanningError::SharedGoal`], and
+    /// [`PlanningError::Unreachable`] when a goal cannot be reached from its start.
     pub fn new(
         map: &GridMap,
         starts: &[Coord],
@@ -386,7 +388,10 @@ impl Mapf {
     /// rule keeps `4 N` bytes a tick for N robots; the search about `20 N + 200` bytes a
     /// configuration, besides its low-level constraints (16 bytes each). Whatever the limit,
     /// a run holds the plan's frame, `16 N + 48` bytes: the starts, the goals and the
-    /// priorities.
+    /// priorities. The refinement's steps charge theirs too: the guide paths about 40 bytes
+    /// a tick of every robot's path and 300 bytes a cell, LNS 20 bytes a tick and 28 a cell
+    /// and about 19 MB for its search; a step that would pass the limit is skipped, and
+    /// [`MapfPlan::exceeded`] says which.
     pub fn solve(&self, config: &MapfConfig, mut progress: impl FnMut(&MapfProgress)) -> MapfPlan {
         let started = Instant::now();
         // When a time limit ends the refinement of the first solution.
@@ -451,21 +456,25 @@ impl Mapf {
                                     tell(configurations, Some(sum))
                                 });
                             exceeded = exceeded.or(full);
-                            match lns::refine(
-                                &self.graph,
-                                &self.table,
-                                &self.goals,
-                                &path,
-                                (config.seed, deadline),
-                                &mut budget,
-                                &mut |sum| tell(configurations, Some(sum)),
-                            ) {
-                                Ok(better) => better,
-                                // The refinement did not fit: the first solution stands, and
-                                // the plan says what filled the limit.
-                                Err(e) => {
-                                    exceeded = Some(e);
-                                    path
+                            if Instant::now() >= deadline {
+                                path
+                            } else {
+                                match lns::refine(
+                                    &self.graph,
+                                    &self.table,
+                                    &self.goals,
+                                    &path,
+                                    (config.seed, deadline),
+                                    &mut budget,
+                                    &mut |sum| tell(configurations, Some(sum)),
+                                ) {
+                                    Ok(better) => better,
+                                    // LNS did not fit: the plan so far (guided or first) stands,
+                                    // and the plan says what filled the limit.
+                                    Err(e) => {
+                                        exceeded = Some(e);
+                                        path
+                                    }
                                 }
                             }
                         } else {
@@ -479,10 +488,10 @@ impl Mapf {
                         (vec![self.starts.clone()], MapfOutcome::Impossible)
                     }
                     Ok(Found::Exhausted) => (vec![self.starts.clone()], MapfOutcome::TickLimit),
-                    // (The search here has no deadline before its first solution.)
-                    Ok(Found::Budget | Found::OutOfTime) => {
-                        (vec![self.starts.clone()], MapfOutcome::NodeBudget)
-                    }
+                    Ok(Found::Budget) => (vec![self.starts.clone()], MapfOutcome::NodeBudget),
+                    // Only `Until::FirstBefore` ends so, and this search waits for its first
+                    // solution.
+                    Ok(Found::OutOfTime) => unreachable!("the first search has no deadline"),
                     Err(e) => {
                         exceeded = Some(e);
                         (vec![self.starts.clone()], MapfOutcome::MemoryLimit)
@@ -525,7 +534,8 @@ impl Mapf {
 
     /// The first refinement of the solution `first`: guide paths that spread the robots out
     /// (see `guide`), built in at most half the time left before `deadline`, and LaCAM again
-    /// with PIBT preferring them, until its first solution or the deadline. Returns the
+    /// with PIBT preferring them, until its first solution or half the time then left (the
+    /// rest is LNS's whatever happens here). Returns the
     /// solution of the lower sum of costs (told to `progress` when it is the new one), and
     /// what filled the memory limit when the guide or its search would have passed it (the
     /// solution is then `first`).
@@ -537,8 +547,11 @@ impl Mapf {
         budget: &mut MemoryBudget,
         progress: &mut dyn FnMut(usize),
     ) -> (Vec<Vec<u32>>, Option<MemoryExceeded>) {
-        let now = Instant::now();
-        let built = now + deadline.saturating_duration_since(now) / 2;
+        let half = || {
+            let now = Instant::now();
+            now + deadline.saturating_duration_since(now) / 2
+        };
+        let built = half();
         let guide = match guide::build(
             &self.graph,
             &self.table,
@@ -550,6 +563,8 @@ impl Mapf {
             Ok(guide) => guide,
             Err(e) => return (first, Some(e)),
         };
+        // A search that fails hands back what it held (its error leaves it charged).
+        let held = budget.used();
         let found = lacam::search(
             &self.graph,
             &self.table,
@@ -558,12 +573,15 @@ impl Mapf {
             self.priorities(config.seed),
             (config.seed, config.swap, Some(&guide)),
             (config.max_ticks, config.max_nodes),
-            lacam::Until::FirstBefore(deadline),
+            lacam::Until::FirstBefore(half()),
             budget,
             &mut |_| {},
             &mut lacam::Work::default(),
         );
-        budget.release(guide.bytes());
+        if found.is_err() {
+            budget.release((budget.used() - held) as usize);
+        }
+        budget.release(guide.charged());
         let sum = |configs: &[Vec<u32>]| -> usize {
             (0..self.robots())
                 .map(|k| cost(configs, &self.goals, k))
@@ -764,6 +782,42 @@ impl MapfPlan {
 mod tests {
     use super::lacam::{self, Found, Work};
     use super::*;
+
+    /// A search with [`lacam::Until::FirstBefore`] whose deadline passes before its first
+    /// solution ends as `OutOfTime`, holding nothing more than before it began; without the
+    /// deadline the same search is solved.
+    #[test]
+    fn a_search_past_its_deadline_ends_out_of_time() {
+        // One robot 599 moves from its goal: 599 configurations, one PIBT call each.
+        let map = GridMap::new(ndarray::Array2::from_elem((1, 600), true)).unwrap();
+        let mapf = Mapf::new(&map, &[(0, 0)], &[(0, 599)], Moves::Four, Execution::Serial).unwrap();
+        let past = std::time::Instant::now();
+        for (until, solved) in [
+            (lacam::Until::FirstBefore(past), false),
+            (lacam::Until::First, true),
+        ] {
+            let mut budget = MemoryBudget::new(MemoryLimit::DEFAULT);
+            let found = lacam::search(
+                &mapf.graph,
+                &mapf.table,
+                &mapf.starts,
+                &mapf.goals,
+                vec![0.5],
+                (1, true, None),
+                (10_000, 100_000),
+                until,
+                &mut budget,
+                &mut |_| {},
+                &mut Work::default(),
+            );
+            if solved {
+                assert!(matches!(found, Ok(Found::Solution(..))), "{found:?}");
+            } else {
+                assert_eq!(found, Ok(Found::OutOfTime));
+                assert_eq!(budget.used(), 0);
+            }
+        }
+    }
 
     /// A depth limit too small for a solution bounds the low-level search by the configurations
     /// below the limit: the low-level tree of a configuration at the limit, up to 5^N

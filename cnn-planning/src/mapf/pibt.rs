@@ -21,7 +21,8 @@ const NONE: u32 = u32::MAX;
 /// later. Repeated, this walks both to the branch, where they pass.
 ///
 /// With a [`Guide`], an agent on its guide path tries the path's next cell first, and its
-/// other choices by distance as before.
+/// other choices by distance as before; unless it must swap, which is judged by distance
+/// alone.
 #[derive(Debug, Clone)]
 pub(crate) struct Pibt {
     /// Agent in each cell now, and after the tick.
@@ -133,16 +134,18 @@ impl Pibt {
             self.candidates.push((d, busy, tie, c));
         }
         self.candidates[first..].sort_unstable();
-        if let Some(next) = guide.and_then(|g| g.next(i, v))
-            && let Some(at) = self.candidates[first..].iter().position(|c| c.3 == next)
-        {
-            self.candidates[first..=first + at].rotate_right(1);
-        }
+        // The swap is judged by distance (its tests follow the fields), so before the guide.
         let partner = if self.swap {
             self.swap_partner(i, self.candidates[first].3, graph, table, now)
         } else {
             NONE
         };
+        if partner == NONE
+            && let Some(next) = guide.and_then(|g| g.next(i, v))
+            && let Some(at) = self.candidates[first..].iter().position(|c| c.3 == next)
+        {
+            self.candidates[first..=first + at].rotate_right(1);
+        }
         if partner != NONE {
             // Backing away: the farthest cells first, and among them the free ones (a plain
             // reversal would put the occupied cells first, and the pair would then push each
