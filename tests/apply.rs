@@ -8,13 +8,12 @@
 
 mod common;
 
+use cnn_testkit::Scratch;
 use common::{example, refused, text};
 use std::path::{Path, PathBuf};
 
-fn dir(test: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("cnn-apply-{}-{test}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn dir(test: &str) -> Scratch {
+    Scratch::new(&format!("apply-{test}"))
 }
 
 /// A 12 × 12 image: a black square on white, and a mid-gray stripe.
@@ -59,7 +58,7 @@ fn help_list_and_show() {
 #[test]
 fn runs_to_a_time_with_a_threshold_and_boundaries() {
     let d = dir("runs");
-    let input = image(&d);
+    let input = image(d.path());
     let out_png = d.join("out.png");
     let run = |extra: &[&str]| {
         example("apply")
@@ -96,13 +95,12 @@ fn runs_to_a_time_with_a_threshold_and_boundaries() {
     ]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     assert!(text(&out.stdout).contains("state boundary Fixed(-1.0), input boundary ZeroFlux"));
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
 fn initial_is_never_silently_ignored() {
     let d = dir("initial");
-    let input = image(&d);
+    let input = image(d.path());
     let out = example("apply")
         .args(["--template", "EDGE"])
         .arg(&input)
@@ -117,13 +115,12 @@ fn initial_is_never_silently_ignored() {
         "{}",
         text(&out.stderr)
     );
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
 fn conflicts_and_runs_that_do_not_settle() {
     let d = dir("conflicts");
-    let input = image(&d);
+    let input = image(d.path());
     let out_png = d.join("out.png");
     let with = |extra: &[&str]| {
         example("apply")
@@ -171,7 +168,6 @@ fn conflicts_and_runs_that_do_not_settle() {
     );
     assert!(out_png.exists(), "--max-steps asked for the state then");
     std::fs::remove_file(&out_png).unwrap();
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 fn candy(name: &str) -> PathBuf {
@@ -275,7 +271,6 @@ fn nonlinear_sequenced_and_multi_layer_files() {
         &run("HISTOGR.tem", &["--integrator", "heun"]),
         "expected euler, rk4 or dopri5",
     );
-    std::fs::remove_dir_all(&d).unwrap();
 }
 
 /// MEDIAN with no options at all: the state chatters for ever, so the run ends when the

@@ -2,14 +2,7 @@
 
 use cnn::planning::{AsciiMap, CommonGoal, SimConfig, Simulator};
 use cnn::render::{self, Animation, Canvas};
-
-/// A file in a directory of the test's own, so that tests running at once never see each
-/// other's temporary files.
-fn temp(test: &str, name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("cnn-render-{}-{test}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
+use cnn_testkit::Scratch;
 
 #[test]
 fn png_round_trips_through_the_decoder() {
@@ -17,7 +10,8 @@ fn png_round_trips_through_the_decoder() {
     c.fill_rect(2, 3, 4, 2, [10, 20, 30]);
     c.line((0, 0), (16, 8), 1, [200, 0, 0], Some((2, 2)), 0);
     c.text(1, 1, "G-X 0", 1, [0, 0, 0]);
-    let path = temp("round", "round.png");
+    let scratch = Scratch::new("render-round");
+    let path = scratch.join("round.png");
     c.save_png(&path).unwrap();
     let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
     let mut reader = decoder.read_info().unwrap();
@@ -37,7 +31,8 @@ fn png_round_trips_through_the_decoder() {
 #[test]
 fn a_failed_write_leaves_no_file() {
     let c = Canvas::new(2, 2, [0, 0, 0]);
-    let missing = temp("failed", "no-such-dir").join("x.png");
+    let scratch = Scratch::new("render-failed");
+    let missing = scratch.join("no-such-dir").join("x.png");
     let err = c.save_png(&missing).unwrap_err();
     assert!(err.to_string().contains("x.png"));
     assert!(!missing.exists());
@@ -71,7 +66,8 @@ fn a_run_animates_frame_by_frame() {
         );
         animation.push(&frame, 10);
     }
-    let path = temp("run", "run.gif");
+    let scratch = Scratch::new("render-run");
+    let path = scratch.join("run.gif");
     animation.save_gif(&path).unwrap();
     let mut decoder = gif::DecodeOptions::new()
         .read_info(std::fs::File::open(&path).unwrap())
@@ -116,7 +112,8 @@ fn the_field_picture_grows_brighter_towards_the_goal() {
 fn an_animation_too_wide_for_gif_is_an_error() {
     let mut animation = Animation::new(70_000, 1);
     animation.push(&Canvas::new(70_000, 1, [0, 0, 0]), 1);
-    let path = temp("wide", "wide.gif");
+    let scratch = Scratch::new("render-wide");
+    let path = scratch.join("wide.gif");
     let err = animation.save_gif(&path).unwrap_err();
     assert!(err.to_string().contains("65535"), "{err}");
     assert!(!path.exists());

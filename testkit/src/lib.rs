@@ -240,3 +240,39 @@ pub fn life(board: ndarray::ArrayView2<'_, bool>, generations: usize) -> Array2<
     }
     board
 }
+
+/// A directory of a test's own under the system's temporary directory,
+/// `cnn-{label}-{process id}`, made empty and removed when dropped, so that tests running at
+/// once never see each other's files and none are left behind. A test that panics keeps its
+/// directory for inspection and says where it is.
+#[derive(Debug)]
+pub struct Scratch(std::path::PathBuf);
+
+impl Scratch {
+    pub fn new(label: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("cnn-{label}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        Scratch(dir)
+    }
+
+    /// The directory.
+    pub fn path(&self) -> &std::path::Path {
+        &self.0
+    }
+
+    /// A path inside the directory.
+    pub fn join(&self, name: impl AsRef<std::path::Path>) -> std::path::PathBuf {
+        self.0.join(name)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("kept the failed test's files in {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
