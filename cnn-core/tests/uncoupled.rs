@@ -116,7 +116,13 @@ fn serial_and_parallel_runs_are_equal_bit_for_bit() {
                 ControlFlow::Continue(())
             })
             .unwrap();
-        (report, awake, cells.state())
+        let state = cells.state();
+        // The state made in the integrator's own buffer is the same.
+        assert_eq!(
+            state.mapv(f64::to_bits),
+            cells.into_state().mapv(f64::to_bits)
+        );
+        (report, awake, state)
     };
     let (serial, parallel) = (run(Execution::Serial), run(Execution::Parallel));
     assert_eq!(serial.0, parallel.0);

@@ -164,11 +164,14 @@ fn the_parallel_state_is_the_serial_one() {
     assert!(serial.awake() > 0, "the wave is still moving");
     let bits = |x: ndarray::Array2<f64>| x.mapv(f64::to_bits);
     assert_eq!(bits(serial.state()), bits(parallel.state()));
+    // The state made in the integrator's own buffer is the same, midway and at the end.
+    assert_eq!(bits(serial.state()), bits(parallel.clone().into_state()));
     let stop = Stop::new(1e-6, 100_000).unwrap();
     serial.run_until_stable(&stop).unwrap();
     parallel.run_until_stable(&stop).unwrap();
     assert_eq!(bits(serial.state()), bits(parallel.state()));
     assert_eq!(serial.output(), parallel.output());
+    assert_eq!(bits(serial.state()), bits(serial.into_state()));
 }
 
 #[test]

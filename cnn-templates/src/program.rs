@@ -766,7 +766,11 @@ impl Program {
                             outputs: &|| s.output().insert_axis(ndarray::Axis(0)).into_dyn(),
                         })
                     }))?;
-                    (sim.state().insert_axis(ndarray::Axis(0)).into_dyn(), report)
+                    // Made in the integrator's own buffer: no second copy of the state.
+                    (
+                        sim.into_state().insert_axis(ndarray::Axis(0)).into_dyn(),
+                        report,
+                    )
                 }};
             }
             match self.stepping(options, stop)? {
@@ -857,20 +861,22 @@ impl Program {
                 found: 0,
             }
         })?;
-        let output = self.output;
-        let layers: Vec<Array2<f64>> = states
+        let f = self.output;
+        let mut others: Vec<Array2<f64>> = states
             .outer_iter()
-            .map(|s| s.mapv(|x| output.apply(x)))
+            .map(|s| s.mapv(|x| f.apply(x)))
             .collect();
+        let output = others.remove(self.result);
         let state = if states.len_of(ndarray::Axis(0)) == 1 {
             states.into_owned().index_axis_move(ndarray::Axis(0), 0)
         } else {
             states.index_axis(ndarray::Axis(0), self.result).to_owned()
         };
         Ok(Outcome {
-            output: layers[self.result].clone(),
+            output,
             state,
-            layers,
+            others,
+            result: self.result,
             steps: report.steps,
             time: report.time,
             report,
@@ -966,8 +972,11 @@ pub struct Outcome {
     pub output: Array2<f64>,
     /// The final state of the result layer.
     pub state: Array2<f64>,
-    /// The outputs of every layer, in order.
-    pub layers: Vec<Array2<f64>>,
+    /// The outputs of the other layers, in order (the result layer's is `output`, kept once;
+    /// [`Outcome::layer`] reads any layer's).
+    others: Vec<Array2<f64>>,
+    /// The result layer.
+    result: usize,
     /// Steps taken.
     pub steps: usize,
     /// Simulated time: `steps · dt` for fixed steps, the integrated time for Dormand–Prince,
@@ -978,6 +987,22 @@ pub struct Outcome {
 }
 
 impl Outcome {
+    /// The number of layers of the network that ran.
+    pub fn layers(&self) -> usize {
+        self.others.len() + 1
+    }
+
+    /// The output of layer `k` (0-based; the result layer's is [`Outcome::output`]), or
+    /// `None` for a layer the network did not have.
+    pub fn layer(&self, k: usize) -> Option<ArrayView2<'_, f64>> {
+        match k.cmp(&self.result) {
+            std::cmp::Ordering::Less => self.others.get(k),
+            std::cmp::Ordering::Equal => Some(&self.output),
+            std::cmp::Ordering::Greater => self.others.get(k - 1),
+        }
+        .map(|a| a.view())
+    }
+
     /// Writes the output as a PNG: thresholded at 0 (black where `y > 0`) or in grays.
     ///
     /// # Errors

@@ -264,8 +264,19 @@ fn life_1_gives_the_next_generation_in_two_layers() {
         let board = binary(&mut rng, 9, 10, 0.35);
         let p = program("LIFE_1.tem");
         let out = p.run(board.view(), None, &RunOptions::default()).unwrap();
-        let next = out.layers[0].mapv(|y| y > 0.0) & out.layers[1].mapv(|y| y <= 0.0);
+        let next =
+            out.layer(0).unwrap().mapv(|y| y > 0.0) & out.layer(1).unwrap().mapv(|y| y <= 0.0);
         assert_eq!(next, life(&board, 1), "{board}");
+        // Both layers are there, the result layer's output once, as `output`.
+        assert_eq!(out.layers(), 2);
+        assert_eq!(out.layer(p.result_layer()).unwrap(), out.output);
+        assert_eq!(out.layer(2), None);
+        let f = p.output();
+        assert_eq!(
+            out.output,
+            out.state.mapv(|x| f.apply(x)),
+            "the output is f(state)"
+        );
     }
 }
 

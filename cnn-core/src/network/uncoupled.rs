@@ -247,11 +247,17 @@ impl<T: Real, D: Dimension> Network<T, D> {
         };
         let x = std::mem::take(&mut layer.initial);
         let n = x.len();
+        let bias = std::mem::take(&mut layer.bias);
+        let fixed = layer.fixed.take();
+        let (exec, dim) = (net.exec, net.dim.clone());
+        // The rest of the network (the output halo, which no cell here reads) goes before
+        // the integrator's own buffer is made: the two are never held together.
+        drop(net);
         Ok(Uncoupled {
             x,
             since: vec![AWAKE; n],
-            bias: std::mem::take(&mut layer.bias),
-            fixed: layer.fixed.take(),
+            bias,
+            fixed,
             kernel: Kernel {
                 integrator,
                 rk4: Rk4::new(real(dt)),
@@ -266,8 +272,8 @@ impl<T: Real, D: Dimension> Network<T, D> {
             sleepers: f64::NEG_INFINITY,
             awake: n,
             list: None,
-            exec: net.exec,
-            dim: net.dim,
+            exec,
+            dim,
         })
     }
 }
@@ -579,26 +585,39 @@ impl<T: Real, D: Dimension> Uncoupled<T, D> {
 
     /// The state of every cell now (the sleepers' brought up to date), shaped as the lattice.
     pub fn state(&self) -> ndarray::Array<T, D> {
+        let mut state = self.x.clone();
+        self.bring_up_to_date(&mut state);
+        self.shaped(state)
+    }
+
+    /// [`Uncoupled::state`], taking the integrator: the state is made in the integrator's
+    /// own buffer, so that no second copy of it is ever held.
+    pub fn into_state(mut self) -> ndarray::Array<T, D> {
+        let mut state = std::mem::take(&mut self.x);
+        self.bring_up_to_date(&mut state);
+        self.shaped(state)
+    }
+
+    /// Brings the sleepers of `x` (the states as kept) up to date, in closed form.
+    fn bring_up_to_date(&self, x: &mut [T]) {
         let powers = powers(self.kernel.factor, self.steps);
         let cols = self.dim.slice().last().copied().unwrap_or(1).max(1);
-        let mut state = vec![T::zero(); self.x.len()];
-        crate::execution::for_each_row(self.exec, &mut state, cols, |row, out| {
-            let first = row * cols;
-            for (k, v) in out.iter_mut().enumerate() {
-                let c = first + k;
-                let x = self.x[c];
-                *v = match self.since[c] {
-                    AWAKE | REST => x,
-                    since => {
-                        let target = self.kernel.asleep_at(x, self.bias[c]).unwrap_or(x);
-                        target + (x - target) * powers[self.steps - since as usize]
-                    }
-                };
+        crate::execution::for_each_row(self.exec, x, cols, |row, out| {
+            for (c, v) in (row * cols..).zip(out) {
+                let since = self.since[c];
+                if since != AWAKE && since != REST {
+                    let target = self.kernel.asleep_at(*v, self.bias[c]).unwrap_or(*v);
+                    *v = target + (*v - target) * powers[self.steps - since as usize];
+                }
             }
             0.0
         });
+    }
+
+    /// The cells in lattice order as an array shaped as the lattice.
+    fn shaped(&self, cells: Vec<T>) -> ndarray::Array<T, D> {
         // The cells in turn are the flat cells of an array in standard order.
-        ndarray::Array::from_shape_vec(self.dim.clone(), state)
+        ndarray::Array::from_shape_vec(self.dim.clone(), cells)
             .unwrap_or_else(|_| unreachable!("one value a cell"))
     }
 }

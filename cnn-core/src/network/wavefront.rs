@@ -849,10 +849,41 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
     /// The state of every cell now (the sleepers' brought up to date, row by row on the
     /// network's execution), shaped as the lattice.
     pub fn state(&self) -> ndarray::Array<T, D> {
+        let mut state = self.states_as_kept();
+        self.bring_up_to_date(&mut state);
+        self.shaped(state)
+    }
+
+    /// [`Wavefront::state`], taking the integrator: the state is made in the lattice's own
+    /// buffer, so that no second copy of it is ever held.
+    pub fn into_state(mut self) -> ndarray::Array<T, D> {
+        let mut state = std::mem::take(&mut self.x);
+        self.keep_awake(&mut state);
+        self.bring_up_to_date(&mut state);
+        self.shaped(state)
+    }
+
+    /// Every cell's state as kept: an awake cell's from its slot, a sleeper's as of the
+    /// step its sleep began.
+    fn states_as_kept(&self) -> Vec<T> {
+        let mut x = self.x.clone();
+        self.keep_awake(&mut x);
+        x
+    }
+
+    /// Writes the awake cells' states from their slots into `x`, the lattice's states as
+    /// kept.
+    fn keep_awake(&self, x: &mut [T]) {
+        for (&cell, &v) in self.awake.iter().zip(&self.xs) {
+            x[cell as usize] = v;
+        }
+    }
+
+    /// Brings the sleepers of `x` (every cell's state as kept) up to date, in closed form.
+    fn bring_up_to_date(&self, x: &mut [T]) {
         let powers = powers(self.factor, self.steps);
         let cols = self.net.halos[0].geom.cols;
-        let mut state = self.states_as_kept();
-        crate::execution::for_each_row(self.net.exec, &mut state, cols, |row, out| {
+        crate::execution::for_each_row(self.net.exec, x, cols, |row, out| {
             for (cell, v) in (row * cols..).zip(out) {
                 let since = self.since[cell];
                 if since != AWAKE {
@@ -862,17 +893,6 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
             }
             0.0
         });
-        self.shaped(state)
-    }
-
-    /// Every cell's state as kept: an awake cell's from its slot, a sleeper's as of the
-    /// step its sleep began.
-    fn states_as_kept(&self) -> Vec<T> {
-        let mut x = self.x.clone();
-        for (&cell, &v) in self.awake.iter().zip(&self.xs) {
-            x[cell as usize] = v;
-        }
-        x
     }
 
     /// The cells in lattice order as an array shaped as the lattice (a new array in standard
