@@ -12,7 +12,7 @@ use crate::kernel::Kernel;
 use crate::neighbourhood::Offsets;
 use crate::nonlinear::{Interaction, Operand};
 use crate::output::Output;
-use crate::rule::per_cell;
+use crate::rule::{per_cell, per_cell_owned};
 use crate::semiring::SumProduct;
 use crate::template::Template;
 use ndarray::{Array, ArrayView, Dimension};
@@ -78,7 +78,7 @@ impl<T: Real, D: Dimension> NetworkBuilder<T, D> {
         output: Output,
         boundary: Boundary<T>,
     ) -> Result<usize, CoreError> {
-        let initial = per_cell("initial state", self.dim.slice(), initial.view())?;
+        let initial = per_cell_owned("initial state", self.dim.slice(), initial)?;
         output.check()?;
         boundary.check()?;
         self.layers.push(Layer {

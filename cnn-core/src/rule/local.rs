@@ -154,6 +154,28 @@ pub(crate) fn per_cell<T: Cell, D: Dimension>(
     Ok(values.iter().copied().collect())
 }
 
+/// [`per_cell`] for an array given by value: its own buffer is taken when it holds the
+/// cells in standard order and nothing else, so that no second copy is made (a buffer of
+/// zeros fresh from the allocator then stays untouched until it is written).
+pub(crate) fn per_cell_owned<T: Cell, D: Dimension>(
+    what: &'static str,
+    shape: &[usize],
+    values: ndarray::Array<T, D>,
+) -> Result<Vec<T>, CoreError> {
+    check_per_cell(what, shape, values.view())?;
+    if !values.is_standard_layout() {
+        return Ok(values.iter().copied().collect());
+    }
+    let n = values.len();
+    match values.into_raw_vec_and_offset() {
+        (cells, Some(0) | None) if cells.len() == n => Ok(cells),
+        (cells, offset) => {
+            let first = offset.unwrap_or(0);
+            Ok(cells[first..first + n].to_vec())
+        }
+    }
+}
+
 /// The checks of [`per_cell`] without the copy: the shape, and every value finite.
 pub(crate) fn check_per_cell<T: Cell, D: Dimension>(
     what: &'static str,
@@ -191,5 +213,37 @@ pub(crate) fn check_same(lattice: &[usize], rule: &[usize]) -> Result<(), CoreEr
             expected: lattice.to_vec(),
             found: rule.to_vec(),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ndarray::{Array2, Axis, Slice};
+
+    /// An array given by value gives its cells in standard order however it lies: its own
+    /// buffer, a slice of a larger one (an offset into it), or a transposed view made owned.
+    #[test]
+    fn owned_cells_come_in_standard_order() {
+        let a = Array2::from_shape_fn((3, 4), |(i, j)| (10 * i + j) as f64);
+        let want: Vec<f64> = a.iter().copied().collect();
+        assert_eq!(per_cell_owned("a", &[3, 4], a.clone()).unwrap(), want);
+        // Rows 1.. of a 4 × 4 array: standard layout, starting past the buffer's start.
+        let big = Array2::from_shape_fn((4, 4), |(i, j)| (10 * i + j) as f64 - 10.0);
+        let mut tail = big;
+        tail.slice_axis_inplace(Axis(0), Slice::from(1..));
+        let b = Array2::from_shape_fn((3, 4), |(i, j)| (10 * i + j) as f64);
+        assert_eq!(
+            per_cell_owned("b", &[3, 4], tail).unwrap(),
+            b.iter().copied().collect::<Vec<_>>()
+        );
+        // A transposed array: not in standard layout, so copied in standard order.
+        let t = Array2::from_shape_fn((4, 3), |(j, i)| (10 * i + j) as f64).reversed_axes();
+        assert_eq!(per_cell_owned("t", &[3, 4], t).unwrap(), want);
+        // The checks of per_cell still hold.
+        assert!(per_cell_owned("bad", &[4, 3], a.clone()).is_err());
+        let mut nan = a;
+        nan[(1, 2)] = f64::NAN;
+        assert!(per_cell_owned("nan", &[3, 4], nan).is_err());
     }
 }

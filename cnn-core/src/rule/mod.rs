@@ -10,5 +10,5 @@ mod maxplus;
 pub use closure::FnRule;
 pub use dtcnn::DtCnnRule;
 pub use local::LocalRule;
-pub(crate) use local::{check_per_cell, is_floor, per_cell};
+pub(crate) use local::{check_per_cell, is_floor, per_cell, per_cell_owned};
 pub use maxplus::MaxPlusRule;
