@@ -616,21 +616,20 @@ impl Progress {
             return ControlFlow::Continue(());
         }
         self.last = Instant::now();
-        let outputs = p.outputs();
-        let words = outputs.len().div_ceil(64);
+        // One bit a pixel, never a copy of the outputs (on a large image that copy was the
+        // run's peak memory).
+        let now = p.positive();
         let first = self.outputs.is_empty();
-        self.outputs.resize(words, 0);
-        let mut changed = 0;
-        let mut cells = outputs.iter();
-        for word in &mut self.outputs {
-            let new = cells
-                .by_ref()
-                .take(64)
-                .enumerate()
-                .fold(0u64, |w, (bit, &x)| w | u64::from(x > 0.0) << bit);
-            changed += (*word ^ new).count_ones();
-            *word = new;
-        }
+        let changed: u32 = if first {
+            0
+        } else {
+            self.outputs
+                .iter()
+                .zip(&now)
+                .map(|(a, b)| (a ^ b).count_ones())
+                .sum()
+        };
+        self.outputs = now;
         let changed = if first {
             String::new()
         } else {

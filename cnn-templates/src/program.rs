@@ -743,6 +743,7 @@ impl Program {
                 residual,
                 states: &|| sim.view().to_owned(),
                 outputs: &|| sim.view().mapv(|x| output.apply(x)),
+                positive: &|| positive_bits(sim.view().iter().map(|&x| output.apply(x))),
             })
         }
         // The final states are copied out and the simulator dropped before the outcome is
@@ -764,6 +765,7 @@ impl Program {
                             residual: r,
                             states: &|| s.state().insert_axis(ndarray::Axis(0)).into_dyn(),
                             outputs: &|| s.output().insert_axis(ndarray::Axis(0)).into_dyn(),
+                            positive: &|| s.positive(),
                         })
                     }))?;
                     // Made in the integrator's own buffer: no second copy of the state.
@@ -896,6 +898,7 @@ pub struct Progress<'a> {
     /// The states and the outputs, formed only when asked for.
     states: &'a dyn Fn() -> ndarray::ArrayD<f64>,
     outputs: &'a dyn Fn() -> ndarray::ArrayD<f64>,
+    positive: &'a dyn Fn() -> Vec<u64>,
 }
 
 impl Progress<'_> {
@@ -912,6 +915,28 @@ impl Progress<'_> {
     pub fn outputs(&self) -> ndarray::ArrayD<f64> {
         (self.outputs)()
     }
+
+    /// Where every layer's output is above 0 now (black), one bit a cell in the order of
+    /// [`Progress::outputs`], 64 to a word (bit k of word w is cell 64 w + k): what a
+    /// progress line that counts changing pixels needs, at 1 bit a cell instead of a copy of
+    /// the outputs (8 bytes a cell, which on a large image set the run's peak memory).
+    pub fn positive(&self) -> Vec<u64> {
+        (self.positive)()
+    }
+}
+
+/// `values` packed 64 to a word: bit k of word w set where value 64 w + k is above 0.
+fn positive_bits(values: impl Iterator<Item = f64>) -> Vec<u64> {
+    let mut words = Vec::new();
+    for (i, v) in values.enumerate() {
+        if i % 64 == 0 {
+            words.push(0);
+        }
+        if v > 0.0 {
+            words[i / 64] |= 1u64 << (i % 64);
+        }
+    }
+    words
 }
 
 impl std::fmt::Debug for Progress<'_> {

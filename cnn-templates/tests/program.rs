@@ -117,10 +117,26 @@ fn the_outcome_writes_a_thresholded_png() {
     assert_eq!(back, dilate(&image, 2));
 }
 
-/// Under every schedule HOLE runs with, the outputs an observer is shown are the saturation
-/// of the states it is shown, step after step (the wavefront copies them from its halo).
+/// The outputs above 0, packed here 64 to a word, the first cell in the lowest bit.
+fn black_bits(outputs: &ndarray::ArrayD<f64>) -> Vec<u64> {
+    let cells: Vec<f64> = outputs.iter().copied().collect();
+    cells
+        .chunks(64)
+        .map(|c| c.iter().rev().fold(0, |w, &y| w << 1 | u64::from(y > 0.0)))
+        .collect()
+}
+
+/// Under every schedule HOLE and EDGE run with, the outputs an observer is shown are the
+/// saturation of the states it is shown, step after step (the wavefront copies them from its
+/// halo), and its bits of the black pixels are those of the outputs.
 #[test]
 fn an_observer_sees_the_outputs_of_the_states() {
+    use cnn_templates::Schedule;
+    let edge = Recipe::lookup("EDGE").unwrap().program().unwrap();
+    let noisy = Array2::from_shape_fn(
+        (13, 70),
+        |(i, j)| if (i * j + i) % 7 < 3 { 1.0 } else { -1.0 },
+    );
     let hole = Recipe::lookup("HOLE").unwrap().program().unwrap();
     let image = Array2::from_shape_fn((12, 11), |(i, j)| {
         if (3..9).contains(&i) && (3..8).contains(&j) && !(i == 5 && j == 5) {
@@ -129,23 +145,27 @@ fn an_observer_sees_the_outputs_of_the_states() {
             -1.0
         }
     });
-    for schedule in [
-        cnn_templates::Schedule::Dense,
-        cnn_templates::Schedule::Wavefront,
+    // The least number of steps each run shows: the uncoupled integrator shows a block of
+    // 32 steps at a time.
+    for (program, input, schedule, least) in [
+        (&edge, &noisy, Schedule::Dense, 10),
+        (&edge, &noisy, Schedule::Uncoupled, 2),
+        (&hole, &image, Schedule::Dense, 10),
+        (&hole, &image, Schedule::Wavefront, 10),
     ] {
         let options = RunOptions::default().with_schedule(schedule);
         let mut shown = 0;
-        hole.run_observed(image.view(), None, &options, |p| {
-            assert_eq!(
-                p.outputs(),
-                p.states().mapv(|x| x.clamp(-1.0, 1.0)),
-                "{schedule:?}"
-            );
-            shown += 1;
-            std::ops::ControlFlow::Continue(())
-        })
-        .unwrap();
-        assert!(shown > 10, "{schedule:?}: {shown} steps shown");
+        program
+            .run_observed(input.view(), None, &options, |p| {
+                let outputs = p.outputs();
+                let saturated = p.states().mapv(|x| x.clamp(-1.0, 1.0));
+                assert_eq!(outputs, saturated, "{}, {schedule:?}", program.name());
+                assert_eq!(p.positive(), black_bits(&outputs), "{schedule:?}");
+                shown += 1;
+                std::ops::ControlFlow::Continue(())
+            })
+            .unwrap();
+        assert!(shown >= least, "{schedule:?}: {shown} steps shown");
     }
 }
 

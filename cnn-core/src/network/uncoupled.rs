@@ -598,20 +598,42 @@ impl<T: Real, D: Dimension> Uncoupled<T, D> {
         self.shaped(state)
     }
 
+    /// Where the output is above 0 now (the state is, under the saturation), one bit a
+    /// cell in lattice order, 64 to a word (bit k of word w is cell 64 w + k): each state
+    /// brought up to date on the fly, with no copy of the lattice.
+    pub fn positive(&self) -> Vec<u64> {
+        let powers = powers(self.kernel.factor, self.steps);
+        let now = self
+            .x
+            .iter()
+            .enumerate()
+            .map(|(c, &x)| self.now(c, x, &powers) > T::zero());
+        crate::bits::pack(now, self.x.len())
+    }
+
     /// Brings the sleepers of `x` (the states as kept) up to date, in closed form.
     fn bring_up_to_date(&self, x: &mut [T]) {
         let powers = powers(self.kernel.factor, self.steps);
         let cols = self.dim.slice().last().copied().unwrap_or(1).max(1);
         crate::execution::for_each_row(self.exec, x, cols, |row, out| {
             for (c, v) in (row * cols..).zip(out) {
-                let since = self.since[c];
-                if since != AWAKE && since != REST {
-                    let target = self.kernel.asleep_at(*v, self.bias[c]).unwrap_or(*v);
-                    *v = target + (*v - target) * powers[self.steps - since as usize];
-                }
+                *v = self.now(c, *v, &powers);
             }
             0.0
         });
+    }
+
+    /// Cell `c`'s state now, from `x`, its state as kept (`powers` the factor's powers up to
+    /// the steps taken).
+    #[inline]
+    fn now(&self, c: usize, x: T, powers: &[T]) -> T {
+        match self.since[c] {
+            AWAKE | REST => x,
+            since => {
+                let target = self.kernel.asleep_at(x, self.bias[c]).unwrap_or(x);
+                target + (x - target) * powers[self.steps - since as usize]
+            }
+        }
     }
 
     /// The cells in lattice order as an array shaped as the lattice.

@@ -846,6 +846,19 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         self.shaped(out)
     }
 
+    /// Where the output is above 0 now, one bit a cell in lattice order, 64 to a word (bit
+    /// k of word w is cell 64 w + k): read from the outputs the cells read, with no copy of
+    /// them, so 1 bit a cell where [`Wavefront::output`] takes a whole value.
+    pub fn positive(&self) -> Vec<u64> {
+        let halo = &self.net.halos[0];
+        let geom = &halo.geom;
+        let rows = (0..geom.rows).flat_map(|row| {
+            let base = geom.row_base(row);
+            &halo.data[base..base + geom.cols]
+        });
+        crate::bits::pack(rows.map(|&y| y > T::zero()), geom.len)
+    }
+
     /// The state of every cell now (the sleepers' brought up to date, row by row on the
     /// network's execution), shaped as the lattice.
     pub fn state(&self) -> ndarray::Array<T, D> {
