@@ -30,7 +30,7 @@ mod template;
 pub mod verify;
 mod window;
 
-pub use bits::{BitElementary, BitGenerations, BitGrid, BitLife};
+pub use bits::{BitElementary, BitGenerations, BitGrid, BitLife, pack_bits};
 pub use boundary::{Boundaries, Boundary};
 pub use cell::{Cell, Real};
 pub use correlate::{bias_map, correlate};

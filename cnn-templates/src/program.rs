@@ -743,7 +743,10 @@ impl Program {
                 residual,
                 states: &|| sim.view().to_owned(),
                 outputs: &|| sim.view().mapv(|x| output.apply(x)),
-                positive: &|| positive_bits(sim.view().iter().map(|&x| output.apply(x))),
+                positive: &|| {
+                    let view = sim.view();
+                    cnn_core::pack_bits(view.iter().map(|&x| output.apply(x) > 0.0), view.len())
+                },
             })
         }
         // The final states are copied out and the simulator dropped before the outcome is
@@ -923,20 +926,6 @@ impl Progress<'_> {
     pub fn positive(&self) -> Vec<u64> {
         (self.positive)()
     }
-}
-
-/// `values` packed 64 to a word: bit k of word w set where value 64 w + k is above 0.
-fn positive_bits(values: impl Iterator<Item = f64>) -> Vec<u64> {
-    let mut words = Vec::new();
-    for (i, v) in values.enumerate() {
-        if i % 64 == 0 {
-            words.push(0);
-        }
-        if v > 0.0 {
-            words[i / 64] |= 1u64 << (i % 64);
-        }
-    }
-    words
 }
 
 impl std::fmt::Debug for Progress<'_> {

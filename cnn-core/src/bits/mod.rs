@@ -22,8 +22,9 @@ pub use grid::BitGrid;
 pub use life::BitLife;
 
 /// `flags` (at most `len` of them) packed 64 to a word, bit k of word w the flag of index
-/// 64 w + k.
-pub(crate) fn pack(flags: impl Iterator<Item = bool>, len: usize) -> Vec<u64> {
+/// 64 w + k: one bit a cell, as [`Uncoupled::positive`](crate::Uncoupled::positive) gives
+/// it.
+pub fn pack_bits(flags: impl Iterator<Item = bool>, len: usize) -> Vec<u64> {
     let mut words = vec![0u64; len.div_ceil(64)];
     for (i, on) in flags.take(len).enumerate() {
         words[i / 64] |= u64::from(on) << (i % 64);

@@ -608,7 +608,7 @@ impl<T: Real, D: Dimension> Uncoupled<T, D> {
             .iter()
             .enumerate()
             .map(|(c, &x)| self.now(c, x, &powers) > T::zero());
-        crate::bits::pack(now, self.x.len())
+        crate::bits::pack_bits(now, self.x.len())
     }
 
     /// Brings the sleepers of `x` (the states as kept) up to date, in closed form.

@@ -856,7 +856,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
             let base = geom.row_base(row);
             &halo.data[base..base + geom.cols]
         });
-        crate::bits::pack(rows.map(|&y| y > T::zero()), geom.len)
+        crate::bits::pack_bits(rows.map(|&y| y > T::zero()), geom.len)
     }
 
     /// The state of every cell now (the sleepers' brought up to date, row by row on the

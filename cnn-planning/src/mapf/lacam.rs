@@ -232,8 +232,8 @@ fn table_bytes(capacity: usize, entry: usize) -> usize {
 
 /// Runs the search from `starts` to `goals` (flat cells). `max_depth` bounds the length of a
 /// solution in ticks; `max_nodes` the configurations kept; `budget` the bytes held; `until`
-/// when to stop (the first solution is waited for, except by [`Until::FirstBefore`]). `progress` is called every 4 096
-/// configurations and at every better solution.
+/// when to stop (the first solution is waited for, except by [`Until::FirstBefore`]).
+/// `progress` is called every 4 096 configurations and at every better solution.
 ///
 /// After the first solution the search goes on as LaCAM* (see the module's docs) until the
 /// deadline, the node budget or the end of the configurations; the best solution found is

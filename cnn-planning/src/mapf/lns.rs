@@ -31,8 +31,8 @@ const WHAT: &str = "the refinement of the plan";
 
 /// A hasher for the keys here, which are integers already well spread in their low bits
 /// (cells) and high bits (the numbers of their safe intervals): one multiply, instead of
-/// SipHash's rounds, which took a quarter of the refinement's time. The keys come from the plan, not from outside, so
-/// they need no defence against chosen collisions.
+/// SipHash's rounds, which took a quarter of the refinement's time. The keys come from the
+/// plan, not from outside, so they need no defence against chosen collisions.
 #[derive(Debug, Default, Clone, Copy)]
 struct KeyHasher(u64);
 

@@ -535,8 +535,8 @@ impl Mapf {
     /// The first refinement of the solution `first`: guide paths that spread the robots out
     /// (see `guide`), built in at most half the time left before `deadline`, and LaCAM again
     /// with PIBT preferring them, until its first solution or half the time then left (the
-    /// rest is LNS's whatever happens here). Returns the
-    /// solution of the lower sum of costs (told to `progress` when it is the new one), and
+    /// rest is LNS's whatever happens here). Returns the solution of the lower sum of costs
+    /// (told to `progress` when it is the new one), and
     /// what filled the memory limit when the guide or its search would have passed it (the
     /// solution is then `first`).
     fn guided(
@@ -578,9 +578,6 @@ impl Mapf {
             &mut |_| {},
             &mut lacam::Work::default(),
         );
-        if found.is_err() {
-            budget.release((budget.used() - held) as usize);
-        }
         budget.release(guide.charged());
         let sum = |configs: &[Vec<u32>]| -> usize {
             (0..self.robots())
@@ -601,7 +598,10 @@ impl Mapf {
                 }
             }
             Ok(_) => (first, None),
-            Err(e) => (first, Some(e)),
+            Err(e) => {
+                budget.release((budget.used() - held) as usize);
+                (first, Some(e))
+            }
         }
     }
 
