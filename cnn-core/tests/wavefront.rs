@@ -288,18 +288,38 @@ fn an_overflowing_run_diverges() {
     .unwrap();
     let b = CloningTemplate::centre(2, 1.0).unwrap();
     let u = Array2::from_shape_fn((20, 20), |(i, j)| if (i + j) % 3 == 0 { 1.0 } else { -1.0 });
-    for rk4 in [false, true] {
-        let integrator = if rk4 {
-            Integrator::Rk4
-        } else {
-            Integrator::Euler
-        };
+    assert_diverges(&a, &b, &u, &u);
+}
+
+/// One awake cell whose target overflows (its state turns NaN in the first step) among
+/// sleepers whose residual bound stays finite: the run ends in divergence, never settled. The
+/// step's residual once took the larger of the two by `f64::max`, which drops the NaN.
+#[test]
+fn a_nan_among_sleepers_diverges() {
+    let big = f64::MAX;
+    let a = CloningTemplate::centre(2, big).unwrap();
+    let b = CloningTemplate::centre(2, big).unwrap();
+    let n = 8;
+    let u = Array2::from_shape_fn((n, n), |(i, j)| if (i, j) == (3, 4) { 1.0 } else { 0.0 });
+    let x0 = Array2::from_shape_fn((n, n), |(i, j)| if (i, j) == (3, 4) { 0.5 } else { 1.0 });
+    assert_diverges(&a, &b, &u, &x0);
+}
+
+/// With either integrator, the network of feedback `a`, control `b` on `u` and initial state
+/// `x0` ends its wavefront run in divergence.
+fn assert_diverges(
+    a: &CloningTemplate<f64>,
+    b: &CloningTemplate<f64>,
+    u: &Array2<f64>,
+    x0: &Array2<f64>,
+) {
+    for integrator in [Integrator::Euler, Integrator::Rk4] {
         let net = network(
-            &a,
-            &b,
+            a,
+            b,
             0.0,
-            &u,
-            u.clone(),
+            u,
+            x0.clone(),
             Boundary::Fixed(-1.0),
             Output::Saturation,
         );

@@ -766,7 +766,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         (self.changed, self.old) = (changed, old);
         self.steps += 1;
         self.fall_asleep();
-        self.last_awake.max(self.sleeping_residual())
+        max_residual(self.last_awake, self.sleeping_residual())
     }
 
     /// Steps until the residual is at most the stop rule's tolerance, or its time: the rule's
@@ -804,7 +804,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
                 // The awake cells are settled and only the bound keeps the run going:
                 // replace the bound by the sleepers' own residual.
                 self.rescan_sleepers();
-                residual = self.sleeping_residual().max(self.last_awake);
+                residual = max_residual(self.sleeping_residual(), self.last_awake);
             }
             let flow = observer(self, residual);
             if let Some(ended) = stop.ended(residual, false, self.time(), taken, flow) {
