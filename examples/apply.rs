@@ -30,6 +30,7 @@ use cnn::templates::{
     TemplateError, Until, read_image, side_by_side, tem::parse_boundary, write_image,
 };
 use cnn::{Boundaries, Boundary, Ended, Integrator};
+use ndarray::{CowArray, Ix2};
 use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -501,13 +502,16 @@ fn run(args: Args) -> Result<(), String> {
         let image = ndarray::Array2::from_shape_fn((n, n), |(i, j)| {
             if (i * 7 + j * 3) % 5 < 2 { 1.0 } else { -1.0 }
         });
-        let second = initial.as_ref().map(|_| image.view());
         let few = options.with_max_steps(3);
-        let _ = match &job {
-            Job::Sequence(s) => s.run(image.view(), second, &few).map(drop),
-            Job::One(p) => p
-                .run(image.view(), second, &few.with_partial(true))
+        // Given as the run below is given it: a single program's input handed over.
+        let _ = match (&job, initial.is_some()) {
+            (Job::Sequence(s), second) => s
+                .run(image.view(), second.then(|| image.view()), &few)
                 .map(drop),
+            (Job::One(p), true) => p
+                .run(image.view(), Some(image.view()), &few.with_partial(true))
+                .map(drop),
+            (Job::One(p), false) => p.run(image, None, &few.with_partial(true)).map(drop),
         };
     });
     // The delayed links' histories grow until the run passes their delay, which the small
@@ -538,11 +542,14 @@ fn run(args: Args) -> Result<(), String> {
     let second = initial.as_ref().map(|i| i.view());
     let mut progress = Progress::new();
     let mut observe = |p: &cnn::templates::Progress<'_>| progress.observe(p);
+    // The input is handed over to a single program, which drops it before the run (a
+    // sequence's later templates read it, so it lends it). --compare reads it again.
+    let input: CowArray<'_, f64, Ix2> = input.into();
     let outcome: Result<Outcome, TemplateError> = match (&job, args.time, args.max_steps) {
         (Job::Sequence(s), _, _) => s.run(input.view(), second, &options),
-        (Job::One(p), Some(t), _) => p.run_to(input.view(), second, &options, t),
+        (Job::One(p), Some(t), _) => p.run_to(input, second, &options, t),
         (Job::One(p), None, limit) => p.run_observed(
-            input.view(),
+            input,
             second,
             &options.with_partial(limit.is_some()),
             &mut observe,
@@ -556,6 +563,7 @@ fn run(args: Args) -> Result<(), String> {
     };
     write_image(&output_path, outcome.output.view(), mode).map_err(|e| e.to_string())?;
     if let Some(path) = &args.compare {
+        let input = read_image(&input_path).map_err(|e| e.to_string())?;
         write_image(
             path,
             side_by_side(input.view(), outcome.output.view(), 4).view(),
@@ -582,8 +590,8 @@ fn run(args: Args) -> Result<(), String> {
     };
     println!(
         "{name}: {} × {} image, {} steps, simulated time {:.2}, {how}, wrote {}",
-        input.ncols(),
-        input.nrows(),
+        cols,
+        rows,
         outcome.steps,
         outcome.time,
         output_path.display()

@@ -388,11 +388,14 @@ impl Recipe {
     /// # Ok::<(), cnn_templates::TemplateError>(())
     /// ```
     ///
+    /// `input` is a view or an owned array; an owned one is dropped before the run, as for
+    /// [`Program::run`].
+    ///
     /// # Errors
     /// [`TemplateError::MissingSecondImage`], shape mismatches, or a run that does not settle.
-    pub fn run(
+    pub fn run<'a>(
         &self,
-        input: ArrayView2<'_, f64>,
+        input: impl Into<ndarray::CowArray<'a, f64, ndarray::Ix2>>,
         second: Option<ArrayView2<'_, f64>>,
     ) -> Result<Outcome, TemplateError> {
         self.run_with(input, second, &RunOptions::default())
@@ -414,9 +417,9 @@ impl Recipe {
     ///
     /// # Errors
     /// As for [`Recipe::run`], plus [`TemplateError::Core`] for a bad `dt` or tolerance.
-    pub fn run_with(
+    pub fn run_with<'a>(
         &self,
-        input: ArrayView2<'_, f64>,
+        input: impl Into<ndarray::CowArray<'a, f64, ndarray::Ix2>>,
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
     ) -> Result<Outcome, TemplateError> {

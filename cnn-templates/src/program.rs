@@ -9,7 +9,7 @@ use cnn_core::{
     Boundaries, Boundary, ChuaYang, CloningTemplate, Interaction, Network, NetworkBuilder, Output,
     Report, Stepper, StepperExt, Stop,
 };
-use ndarray::{Array2, ArrayView2, Ix2};
+use ndarray::{Array2, ArrayView2, CowArray, Ix2};
 use std::ops::ControlFlow;
 #[cfg(feature = "image")]
 use std::path::Path;
@@ -536,13 +536,17 @@ impl Program {
     /// Runs the program on `input` until its stop rule holds. `second` is the image that
     /// [`Initial::Second`] starts from.
     ///
+    /// `input` is a view, or an owned array (anything that becomes a [`CowArray`]): an owned
+    /// input is dropped once the network is built, before the run, so that a large image is
+    /// not held beside the network's own buffers (8 bytes a pixel of a run's peak).
+    ///
     /// # Errors
     /// [`TemplateError::MissingSecondImage`], shape mismatches, bad options, or a run that
     /// reaches its step limit first ([`TemplateError::NotSettled`], naming the program and
     /// carrying the report), unless [`RunOptions::partial`] asks for the state then.
-    pub fn run(
+    pub fn run<'a>(
         &self,
-        input: ArrayView2<'_, f64>,
+        input: impl Into<CowArray<'a, f64, Ix2>>,
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
     ) -> Result<Outcome, TemplateError> {
@@ -555,19 +559,22 @@ impl Program {
     /// uncoupled integrator ([`Schedule::Uncoupled`], which [`Schedule::Auto`] picks for
     /// templates whose cells read no neighbour) takes its cells through blocks of up to 32
     /// steps, and is observed after every block; ask for [`Schedule::Dense`] to see every
-    /// step.
+    /// step. An owned `input` is dropped before the run, as for [`Program::run`].
     ///
     /// # Errors
     /// As for [`Program::run`].
-    pub fn run_observed(
+    pub fn run_observed<'a>(
         &self,
-        input: ArrayView2<'_, f64>,
+        input: impl Into<CowArray<'a, f64, Ix2>>,
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
         observer: impl FnMut(&Progress<'_>) -> ControlFlow<()>,
     ) -> Result<Outcome, TemplateError> {
+        let input = input.into();
         let (rows, cols) = input.dim();
-        let network = self.network(input, second, options)?;
+        let network = self.network(input.view(), second, options)?;
+        // The network holds what it needs of the input: an owned one is given back now.
+        drop(input);
         let stop = self.stop(rows, cols, options)?;
         self.drive(network, options, &stop, options.partial, observer)
     }
@@ -802,14 +809,14 @@ impl Program {
     /// for templates read "after a certain time" and for oscillating ones. With
     /// [`Until::OutputStable`] in `options` the run ends earlier when the output holds for
     /// the window (and at an exact fixed point); [`Until::Auto`] and [`Until::Settled`] run
-    /// to `t`.
+    /// to `t`. An owned `input` is dropped before the run, as for [`Program::run`].
     ///
     /// # Errors
     /// As for [`Program::network`], bad options, a `t` that is negative or not finite, or a
     /// state that diverges.
-    pub fn run_to(
+    pub fn run_to<'a>(
         &self,
-        input: ArrayView2<'_, f64>,
+        input: impl Into<CowArray<'a, f64, Ix2>>,
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
         t: f64,
@@ -820,7 +827,9 @@ impl Program {
                 value: t,
             });
         }
-        let network = self.network(input, second, options)?;
+        let input = input.into();
+        let network = self.network(input.view(), second, options)?;
+        drop(input);
         if let Until::OutputStable { window, by } = options.until {
             let t = by.map_or(t, |by| by.min(t));
             // Enough steps to reach t in either time.
