@@ -505,9 +505,8 @@ fn run(args: Args) -> Result<(), String> {
         let few = options.with_max_steps(3);
         // Given as the run below is given it: a single program's input handed over.
         let _ = match (&job, initial.is_some()) {
-            (Job::Sequence(s), second) => s
-                .run(image.view(), second.then(|| image.view()), &few)
-                .map(drop),
+            (Job::Sequence(s), true) => s.run(image.view(), Some(image.view()), &few).map(drop),
+            (Job::Sequence(s), false) => s.run(image, None, &few).map(drop),
             (Job::One(p), true) => p
                 .run(image.view(), Some(image.view()), &few.with_partial(true))
                 .map(drop),
@@ -542,11 +541,11 @@ fn run(args: Args) -> Result<(), String> {
     let second = initial.as_ref().map(|i| i.view());
     let mut progress = Progress::new();
     let mut observe = |p: &cnn::templates::Progress<'_>| progress.observe(p);
-    // The input is handed over to a single program, which drops it before the run (a
-    // sequence's later templates read it, so it lends it). --compare reads it again.
+    // The input is handed over: a program drops it before its run, a sequence before its
+    // last stage's. --compare reads it again.
     let input: CowArray<'_, f64, Ix2> = input.into();
     let outcome: Result<Outcome, TemplateError> = match (&job, args.time, args.max_steps) {
-        (Job::Sequence(s), _, _) => s.run(input.view(), second, &options),
+        (Job::Sequence(s), _, _) => s.run(input, second, &options),
         (Job::One(p), Some(t), _) => p.run_to(input, second, &options, t),
         (Job::One(p), None, limit) => p.run_observed(
             input,

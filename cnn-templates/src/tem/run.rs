@@ -11,7 +11,7 @@ use cnn_core::{
     Argument, Boundaries, Boundary, CloningTemplate, Interaction, Interpolation, Operand, Output,
     Piecewise,
 };
-use ndarray::{Array2, ArrayView2};
+use ndarray::{Array2, ArrayView2, CowArray, Ix2};
 use std::collections::HashMap;
 
 /// A file defect, as opposed to a feature the runner lacks.
@@ -55,17 +55,26 @@ impl Sequence {
     /// time; one without runs until stable. The outcome is the last stage's, with the steps
     /// and the simulated time of all of them.
     ///
+    /// `input` is a view or an owned array, as for [`Program::run`]: every stage reads it,
+    /// and the last one is handed it, so an owned input is dropped before the last stage
+    /// runs (before the only one, for a file of one template).
+    ///
     /// # Errors
     /// As for [`Program::run`] and [`Program::run_to`], for the first stage that fails.
-    pub fn run(
+    pub fn run<'a>(
         &self,
-        input: ArrayView2<'_, f64>,
+        input: impl Into<CowArray<'a, f64, Ix2>>,
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
     ) -> Result<Outcome, TemplateError> {
+        let order = self.order();
+        let Some((&final_stage, before)) = order.split_last() else {
+            return Err(invalid("a file without templates"));
+        };
+        let input = input.into();
         let mut last: Option<Outcome> = None;
         let (mut steps, mut elapsed) = (0, 0.0);
-        for i in self.order() {
+        let mut stage = |i: usize, input: CowArray<'_, f64, Ix2>| -> Result<(), TemplateError> {
             let (program, time) = &self.stages[i];
             let (program, from) = match &last {
                 Some(previous) => (
@@ -81,7 +90,13 @@ impl Sequence {
             steps += outcome.steps;
             elapsed += outcome.time;
             last = Some(outcome);
+            Ok(())
+        };
+        // The stages before the last borrow the input; the last takes it.
+        for &i in before {
+            stage(i, input.view().into())?;
         }
+        stage(final_stage, input)?;
         // The last stage's state and report, with the steps and time of the whole sequence.
         let mut outcome = last.ok_or_else(|| invalid("a file without templates"))?;
         outcome.steps = steps;
@@ -594,15 +609,15 @@ fn initial(text: &str) -> Initial {
 }
 
 /// Runs a `.tem` file on `input`: [`TemFile::sequence`], with `initial` as the first x(0)
-/// whenever it is given.
+/// whenever it is given. `input` is a view or an owned array, as for [`Sequence::run`].
 ///
 /// # Errors
 /// [`TemplateError::InvalidFile`] or [`TemplateError::Unsupported`] as for
 /// [`TemFile::sequence`], [`TemplateError::MissingSecondImage`] for a file that needs P2 without one, shape errors,
 /// or a run that does not settle.
-pub fn run_file(
+pub fn run_file<'a>(
     file: &TemFile,
-    input: ArrayView2<'_, f64>,
+    input: impl Into<CowArray<'a, f64, Ix2>>,
     initial: Option<ArrayView2<'_, f64>>,
     options: &RunOptions,
 ) -> Result<Outcome, TemplateError> {
