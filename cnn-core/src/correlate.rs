@@ -86,8 +86,8 @@ fn correlate_from<S: Semiring<T>, T: Real, D: Dimension>(
     Array::from_shape_vec(src.raw_dim(), out).map_err(|_| CoreError::TooLarge { shape })
 }
 
-/// About how many cells a band of [`Correlation::banded`] takes: enough for the row kernels to run long,
-/// few enough that a band's halo is a small part of a large lattice.
+/// About how many cells a band of [`Correlation::banded`] takes: enough for the row kernels
+/// to run long, few enough that a band's halo is a small part of a large lattice.
 const BAND_CELLS: usize = 1 << 16;
 
 /// A correlation to make: `kernel` over the lattice `flat` of shape `shape`, reading
@@ -273,13 +273,8 @@ mod tests {
             band_cells in 1usize..200,
         ) {
             let shape = if three { shape } else { shape[..2].to_vec() };
-            let mut state = seed | 1;
-            let mut next = move || {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                (state % 7) as f64 - 3.0
-            };
+            let mut rng = cnn_testkit::Rng::new(seed);
+            let mut next = move || rng.below(7) as f64 - 3.0;
             let side = 2 * reach + 1;
             let weights = ndarray::ArrayD::from_shape_fn(vec![side; shape.len()], |_| next());
             let src = ndarray::ArrayD::from_shape_fn(shape.clone(), |_| next());

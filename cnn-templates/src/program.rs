@@ -419,15 +419,23 @@ impl Program {
     /// second image where it is read as an image (not as x(0) alone), must lie in [−1, 1], or
     /// be clamped into it by `options.clamp`.
     ///
+    /// `input` is a view or an owned array (anything that becomes a [`CowArray`]). The
+    /// network keeps what it needs of it, so an owned input is dropped once the network is
+    /// built. [`Program::run`] and the other runs hand theirs on, so that none holds a large
+    /// image beside the network's own buffers (8 bytes a pixel of a run's peak).
+    ///
     /// # Errors
     /// [`TemplateError::OutOfRange`] naming the first pixel outside [−1, 1],
     /// [`TemplateError::MissingSecondImage`] or shape mismatches.
-    pub fn network(
+    pub fn network<'a>(
         &self,
-        input: ArrayView2<'_, f64>,
+        input: impl Into<CowArray<'a, f64, Ix2>>,
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
     ) -> Result<Network<f64, Ix2>, TemplateError> {
+        // Held to the end of the build, then dropped with it when owned.
+        let given = input.into();
+        let input = given.view();
         // The second image as an image (a bias or fixed-state map, an operand); as x(0)
         // alone it is a state, which may lie anywhere (a sequence's previous stage).
         let second_is_image = self.layers.iter().any(Layer::reads_second_image);
@@ -537,8 +545,7 @@ impl Program {
     /// [`Initial::Second`] starts from.
     ///
     /// `input` is a view, or an owned array (anything that becomes a [`CowArray`]): an owned
-    /// input is dropped once the network is built, before the run, so that a large image is
-    /// not held beside the network's own buffers (8 bytes a pixel of a run's peak).
+    /// input is dropped once the network is built, before the run ([`Program::network`]).
     ///
     /// # Errors
     /// [`TemplateError::MissingSecondImage`], shape mismatches, bad options, or a run that
@@ -572,9 +579,7 @@ impl Program {
     ) -> Result<Outcome, TemplateError> {
         let input = input.into();
         let (rows, cols) = input.dim();
-        let network = self.network(input.view(), second, options)?;
-        // The network holds what it needs of the input: an owned one is given back now.
-        drop(input);
+        let network = self.network(input, second, options)?;
         let stop = self.stop(rows, cols, options)?;
         self.drive(network, options, &stop, options.partial, observer)
     }
@@ -827,9 +832,7 @@ impl Program {
                 value: t,
             });
         }
-        let input = input.into();
-        let network = self.network(input.view(), second, options)?;
-        drop(input);
+        let network = self.network(input, second, options)?;
         if let Until::OutputStable { window, by } = options.until {
             let t = by.map_or(t, |by| by.min(t));
             // Enough steps to reach t in either time.

@@ -72,11 +72,14 @@ impl Sequence {
             return Err(invalid("a file without templates"));
         };
         let input = input.into();
-        let mut last: Option<Outcome> = None;
         let (mut steps, mut elapsed) = (0, 0.0);
-        let mut stage = |i: usize, input: CowArray<'_, f64, Ix2>| -> Result<(), TemplateError> {
+        // Stage `i` from the outcome of the one before it, if any.
+        let mut stage = |i: usize,
+                         input: CowArray<'_, f64, Ix2>,
+                         previous: Option<&Outcome>|
+         -> Result<Outcome, TemplateError> {
             let (program, time) = &self.stages[i];
-            let (program, from) = match &last {
+            let (program, from) = match previous {
                 Some(previous) => (
                     program.clone().with_initial(Initial::Second),
                     Some(previous.state.view()),
@@ -89,16 +92,15 @@ impl Sequence {
             };
             steps += outcome.steps;
             elapsed += outcome.time;
-            last = Some(outcome);
-            Ok(())
+            Ok(outcome)
         };
         // The stages before the last borrow the input; the last takes it.
+        let mut last: Option<Outcome> = None;
         for &i in before {
-            stage(i, input.view().into())?;
+            last = Some(stage(i, input.view().into(), last.as_ref())?);
         }
-        stage(final_stage, input)?;
         // The last stage's state and report, with the steps and time of the whole sequence.
-        let mut outcome = last.ok_or_else(|| invalid("a file without templates"))?;
+        let mut outcome = stage(final_stage, input, last.as_ref())?;
         outcome.steps = steps;
         outcome.time = elapsed;
         Ok(outcome)
