@@ -9,7 +9,7 @@
 mod common;
 
 use cnn::planning::GridMap;
-use cnn_testkit::Rng;
+use cnn_testkit::{Rng, Scratch};
 use common::text;
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -21,10 +21,9 @@ fn data(path: &str) -> PathBuf {
         .join(path)
 }
 
-fn scratch(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("cnn-memory-{}-{test}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A directory of the test's own, removed when it passes.
+fn scratch(test: &str) -> Scratch {
+    Scratch::new(&format!("memory-{test}"))
 }
 
 /// `example` with `args`, in a shell whose address space is limited to 4 GB.
@@ -50,13 +49,18 @@ fn ended(out: &Output, code: i32) -> String {
         text(&out.stdout)
     );
     assert!(!err.contains("panicked"), "{err}");
-    let peak = err
-        .lines()
-        .find_map(|l| l.split_once("peak memory ").map(|(_, p)| p.to_string()))
-        .unwrap_or_else(|| panic!("no peak on stderr: {err}"));
-    let bytes: cnn::MemoryLimit = peak.parse().unwrap();
-    assert!(bytes <= cnn::MemoryLimit::gib(2), "peak memory {peak}");
+    let bytes = peak(&err);
+    assert!(bytes <= cnn::MemoryLimit::gib(2), "peak memory {bytes}");
     err
+}
+
+/// The peak a run printed on stderr.
+fn peak(err: &str) -> cnn::MemoryLimit {
+    err.lines()
+        .find_map(|l| l.split_once("peak memory ").map(|(_, p)| p.to_string()))
+        .unwrap_or_else(|| panic!("no peak on stderr: {err}"))
+        .parse()
+        .unwrap()
 }
 
 /// A scen file of `n` distinct random starts and distinct random goals in the largest
@@ -161,7 +165,6 @@ fn a_crowded_maze_ends_with_every_tick_limit() {
         "{}",
         text(&out.stdout)
     );
-    std::fs::remove_dir_all(dir).ok();
 }
 
 /// 10 000 agents on a warehouse: the tables (2 bytes a cell each) and the search fit the
@@ -196,7 +199,6 @@ fn ten_thousand_agents_fit_the_default_limit() {
         ),
         "{err}"
     );
-    std::fs::remove_dir_all(dir).ok();
 }
 
 /// A binary graymap of `n × n` pixels: black disks on white.
@@ -254,7 +256,39 @@ fn large_images_run_or_are_refused_before_the_run() {
             && err.contains("above the memory limit of 2 GiB: raise --memory-limit"),
         "{err}"
     );
-    std::fs::remove_dir_all(dir).ok();
+}
+
+/// The image programs BENCHMARKS.md measures at 4096² hold at most 24 bytes a pixel at
+/// their peak, as the counting allocator sees it, on a 2048² image: EDGE (the uncoupled
+/// integrator), HOLE (the wavefront one, its bias kept as a table of values) and DIAG.tem (a
+/// radius-2 control template, x(0) the input, which is moved into the state, not copied).
+#[test]
+fn image_programs_hold_at_most_24_bytes_a_pixel() {
+    let dir = scratch("bytes-a-pixel");
+    let (image, out_png) = (dir.join("2048.pgm"), dir.join("out.png"));
+    let n = 2048;
+    disks(n, &image);
+    let diag = data("candy/DIAG.tem");
+    for program in [
+        ["--template", "EDGE"],
+        ["--template", "HOLE"],
+        ["--tem", diag.to_str().unwrap()],
+    ] {
+        let mut args = program.to_vec();
+        args.extend([
+            image.to_str().unwrap(),
+            out_png.to_str().unwrap(),
+            "--max-steps",
+            "3",
+        ]);
+        let out = limited("apply", &args);
+        // The state after the step limit is the output: exit 0.
+        let per_pixel = peak(&ended(&out, 0)).get() as f64 / (n * n) as f64;
+        assert!(
+            per_pixel <= 24.0,
+            "{program:?}: {per_pixel:.1} bytes a pixel"
+        );
+    }
 }
 
 /// A simulation whose trajectories fill the limit stops there, says so and exits 1.

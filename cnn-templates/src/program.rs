@@ -420,9 +420,11 @@ impl Program {
     /// be clamped into it by `options.clamp`.
     ///
     /// `input` is a view or an owned array (anything that becomes a [`CowArray`]). The
-    /// network keeps what it needs of it, so an owned input is dropped once the network is
-    /// built. [`Program::run`] and the other runs hand theirs on, so that none holds a large
-    /// image beside the network's own buffers (8 bytes a pixel of a run's peak).
+    /// network keeps what it needs of it: an owned input becomes the x(0) of the last layer
+    /// that starts from it ([`Initial::Input`]), without a copy, or is dropped once the
+    /// control terms have read it. [`Program::run`] and the other runs hand theirs on, so
+    /// that none holds a large image beside the network's own buffers (8 bytes a pixel of a
+    /// run's peak).
     ///
     /// # Errors
     /// [`TemplateError::OutOfRange`] naming the first pixel outside [−1, 1],
@@ -433,26 +435,25 @@ impl Program {
         second: Option<ArrayView2<'_, f64>>,
         options: &RunOptions,
     ) -> Result<Network<f64, Ix2>, TemplateError> {
-        // Held to the end of the build, then dropped with it when owned.
+        // Held to the end of the build, then dropped with it when owned, or moved into the
+        // last layer whose x(0) is the input.
         let given = input.into();
-        let input = given.view();
         // The second image as an image (a bias or fixed-state map, an operand); as x(0)
         // alone it is a state, which may lie anywhere (a sequence's previous stage).
         let second_is_image = self.layers.iter().any(Layer::reads_second_image);
         let clamped = |image: ArrayView2<'_, f64>| image.mapv(|v| v.clamp(-1.0, 1.0));
-        let (input_clamped, second_clamped);
-        let (input, second) = if options.clamp {
-            input_clamped = clamped(input);
-            second_clamped = second.filter(|_| second_is_image).map(clamped);
-            let second = second_clamped.as_ref().map(|s| s.view()).or(second);
-            (input_clamped.view(), second)
-        } else {
+        let input_clamped = options.clamp.then(|| clamped(given.view()));
+        let second_clamped = second
+            .filter(|_| options.clamp && second_is_image)
+            .map(clamped);
+        let input = input_clamped.as_ref().map_or(given.view(), |c| c.view());
+        let second = second_clamped.as_ref().map(|s| s.view()).or(second);
+        if !options.clamp {
             self.check_range("input", input)?;
             if let (Some(s), true) = (second, second_is_image) {
                 self.check_range("second image", s)?;
             }
-            (input, second)
-        };
+        }
         let dim = input.raw_dim();
         let second = match second {
             Some(s) if s.dim() != input.dim() => {
@@ -479,10 +480,18 @@ impl Program {
         };
         let boundaries = options.boundaries.unwrap_or(self.boundaries);
         let mut b = NetworkBuilder::new(dim, options.execution)?;
-        for l in &self.layers {
+        // The last layer that starts from the input takes it once the control terms have
+        // read it, and constant states are made once the input is gone: until then their
+        // x(0) is zeros, which the allocator hands out untouched. So no more than two
+        // images' worth (the input and the bias) is held while the bias is made.
+        let takes_input = self
+            .layers
+            .iter()
+            .rposition(|l| matches!(l.initial, Initial::Input));
+        for (k, l) in self.layers.iter().enumerate() {
             let initial = match l.initial {
-                Initial::Input => input.to_owned(),
-                Initial::Constant(c) => Array2::from_elem(dim, c),
+                Initial::Input if Some(k) != takes_input => input.to_owned(),
+                Initial::Input | Initial::Constant(_) => Array2::zeros(dim),
                 Initial::Second => image(InputImage::Second)?.to_owned(),
             };
             b.layer(initial, self.output, boundaries.state)?;
@@ -514,6 +523,18 @@ impl Program {
             }
             if let Some(which) = l.fixed {
                 b.fixed(k, image(which)?.mapv(|v| v > 0.0).view())?;
+            }
+        }
+        // The input is read no more.
+        match takes_input {
+            Some(k) => {
+                b.initial(k, input_clamped.unwrap_or_else(|| given.into_owned()))?;
+            }
+            None => drop((given, input_clamped)),
+        }
+        for (k, l) in self.layers.iter().enumerate() {
+            if let Initial::Constant(c) = l.initial {
+                b.initial(k, Array2::from_elem(dim, c))?;
             }
         }
         Ok(b.build()?)
@@ -767,7 +788,7 @@ impl Program {
             let mut sim = network.discrete();
             let report =
                 settled(sim.run_observed(stop, |s, r| observed(&mut observer, s, r, self.output)))?;
-            (sim.view().to_owned(), report)
+            (sim.into_states(), report)
         } else {
             // The one-layer schedules: the same calls on two simulator types.
             macro_rules! one_layer {
@@ -803,7 +824,7 @@ impl Program {
                         settled(sim.run_observed(stop, |s, r| {
                             observed(&mut observer, s, r, self.output)
                         }))?;
-                    (sim.view().to_owned(), report)
+                    (sim.into_states(), report)
                 }
             }
         };

@@ -94,6 +94,21 @@ impl<T: Real, D: Dimension> NetworkBuilder<T, D> {
         Ok(self.layers.len() - 1)
     }
 
+    /// Replaces the initial state of layer `to` by `initial`, taken without a copy when it
+    /// is in standard order. A caller whose x(0) is also the image the control terms read
+    /// can add the layer with [`Array::zeros`] (whose pages the allocator hands out
+    /// untouched), read the image for the control terms, and move it in here last: then the
+    /// image and a copy of it are never held together.
+    ///
+    /// # Errors
+    /// [`CoreError::NoSuchLayer`]; [`CoreError::ShapeMismatch`] or
+    /// [`CoreError::NonFiniteValue`] for `initial`.
+    pub fn initial(&mut self, to: usize, initial: Array<T, D>) -> Result<&mut Self, CoreError> {
+        self.check_layer(to)?;
+        self.layers[to].initial = per_cell_owned("initial state", self.dim.slice(), initial)?;
+        Ok(self)
+    }
+
     fn check_layer(&self, index: usize) -> Result<(), CoreError> {
         if index < self.layers.len() {
             Ok(())
@@ -422,5 +437,47 @@ impl<T: Real, D: Dimension> NetworkBuilder<T, D> {
             net.record(0.0, &x0);
         }
         Ok(net)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::NetworkBuilder;
+    use crate::{Boundary, CoreError, Execution, Output};
+    use ndarray::Array2;
+
+    /// `initial` replaces a layer's x(0), and names what is wrong with a bad one.
+    #[test]
+    fn initial_replaces_the_state_a_layer_starts_from() {
+        let mut b = NetworkBuilder::new(ndarray::Ix2(2, 3), Execution::Serial).unwrap();
+        let l = b
+            .layer(
+                Array2::zeros((2, 3)),
+                Output::Saturation,
+                Boundary::Fixed(0.0),
+            )
+            .unwrap();
+        let x0 = Array2::from_shape_fn((2, 3), |(i, j)| (i * 3 + j) as f64 / 10.0);
+        b.initial(l, x0.clone()).unwrap();
+        assert!(matches!(
+            b.initial(1, x0.clone()),
+            Err(CoreError::NoSuchLayer {
+                index: 1,
+                layers: 1
+            })
+        ));
+        assert!(matches!(
+            b.initial(l, Array2::zeros((3, 2))),
+            Err(CoreError::ShapeMismatch { .. })
+        ));
+        assert!(matches!(
+            b.initial(l, Array2::from_elem((2, 3), f64::NAN)),
+            Err(CoreError::NonFiniteValue { .. })
+        ));
+        // The failed calls left the state that was set.
+        assert_eq!(
+            b.build().unwrap().layers[0].initial,
+            x0.into_raw_vec_and_offset().0
+        );
     }
 }

@@ -2,12 +2,34 @@
 
 use super::banded::Bands;
 use super::update::{Rk4, update_row};
-use super::{Mode, Network, State};
+use super::{Layer, Mode, Network, State};
 use crate::cell::{Real, real};
 use crate::error::CoreError;
 use crate::execution::{Execution, for_each_row, max_residual};
 use crate::run::Stepper;
 use ndarray::{Array, ArrayView, Dimension};
+
+/// Every layer's initial state in layer order, taken from the layers so that the network
+/// keeps no copy: a single layer's without a copy, several copied in turn, each layer's freed
+/// once it is read.
+fn take_initial<T: Real>(layers: &mut [Layer<T>]) -> Vec<T> {
+    if let [layer] = layers {
+        return std::mem::take(&mut layer.initial);
+    }
+    let mut x = Vec::with_capacity(layers.iter().map(|l| l.initial.len()).sum());
+    for layer in layers {
+        x.extend_from_slice(&std::mem::take(&mut layer.initial));
+    }
+    x
+}
+
+/// The states `x` of every layer of `net`, shaped `[layers, lattice…]`.
+fn shaped_states<T: Real, D: Dimension>(net: &Network<T, D>, x: Vec<T>) -> ndarray::ArrayD<T> {
+    let mut shape = vec![net.layers.len()];
+    shape.extend_from_slice(net.dim.slice());
+    ndarray::ArrayD::from_shape_vec(shape, x)
+        .unwrap_or_else(|_| unreachable!("one value a cell of each layer"))
+}
 
 impl<T: Real, D: Dimension> Network<T, D> {
     /// A continuous-time simulator integrating with `integrator` and step `dt`.
@@ -22,26 +44,24 @@ impl<T: Real, D: Dimension> Network<T, D> {
         if !(dt.is_finite() && dt > 0.0) {
             return Err(CoreError::InvalidTimeStep { dt });
         }
-        let x: Vec<T> = self
-            .layers
-            .iter()
-            .flat_map(|l| l.initial.iter().copied())
-            .collect();
+        let mut net = self;
+        let x = take_initial(&mut net.layers);
         let len = x.len();
         // RK4 runs blocked across its stages where it can (`banded`), without whole-lattice
         // slopes.
         let bands = match integrator {
-            Integrator::Rk4 => Bands::plan(&self, None),
+            Integrator::Rk4 => Bands::plan(&net, None),
             _ => None,
         };
         let stages = match integrator {
             Integrator::Euler => 1,
             Integrator::Rk4 if bands.is_some() => 0,
-            Integrator::Rk4 => 4,
+            // The running sum of the slopes and the slope of the stage ([`Continuous::rk4_stages`]).
+            Integrator::Rk4 => 2,
             Integrator::Dopri5 => 7,
         };
         Ok(Continuous {
-            net: self,
+            net,
             x,
             k: (0..stages).map(|_| vec![T::zero(); len]).collect(),
             tmp: if integrator == Integrator::Euler {
@@ -65,14 +85,11 @@ impl<T: Real, D: Dimension> Network<T, D> {
 
     /// A discrete-time simulator (DT-CNN).
     pub fn discrete(self) -> Discrete<T, D> {
-        let x: Vec<T> = self
-            .layers
-            .iter()
-            .flat_map(|l| l.initial.iter().copied())
-            .collect();
+        let mut net = self;
+        let x = take_initial(&mut net.layers);
         let next = x.clone();
         Discrete {
-            net: self,
+            net,
             x,
             next,
             steps: 0,
@@ -185,6 +202,12 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
         self.net.layer_view(&self.x, layer)
     }
 
+    /// The states of every layer, shaped `[layers, lattice…]` as [`Stepper::view`] shows
+    /// them, taking the simulator: the array is its own state buffer, with no copy.
+    pub fn into_states(self) -> ndarray::ArrayD<T> {
+        shaped_states(&self.net, self.x)
+    }
+
     /// The output `y = f(x)` of one layer.
     pub fn output(&self, layer: usize) -> Option<Array<T, D>> {
         let f = self.net.layers.get(layer)?.output;
@@ -279,7 +302,7 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
     /// The same simulator with the stage-by-stage RK4 step (the banded step's twin).
     pub(crate) fn unbanded(mut self) -> Self {
         if self.bands.take().is_some() {
-            self.k = (0..4).map(|_| vec![T::zero(); self.x.len()]).collect();
+            self.k = (0..2).map(|_| vec![T::zero(); self.x.len()]).collect();
         }
         self
     }
@@ -299,10 +322,29 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
 
 /// A stage's update `tr = x + h·k` of the row whose first position is `first`, for
 /// [`Network::evaluate_then`].
-fn stage_row<T: Real>(x: &[T], h: T) -> impl Fn(usize, &[T], &mut [T]) -> f64 + Sync + Send + '_ {
+fn stage_row<T: Real>(
+    x: &[T],
+    h: T,
+) -> impl Fn(usize, &mut [T], &mut [T]) -> f64 + Sync + Send + '_ {
     #[inline(always)]
     move |first, k, tr| {
         Rk4::stage_input(tr, &x[first..], k, h);
+        0.0
+    }
+}
+
+/// [`stage_row`], then the running sum of the slopes one stage on: the row of `k` becomes
+/// `sum + 2·k` ([`Rk4::accumulate`]).
+fn summing_stage_row<'a, T: Real>(
+    x: &'a [T],
+    sum: &'a [T],
+    h: T,
+    rk4: Rk4<T>,
+) -> impl Fn(usize, &mut [T], &mut [T]) -> f64 + Sync + Send + 'a {
+    #[inline(always)]
+    move |first, k, tr| {
+        Rk4::stage_input(tr, &x[first..], k, h);
+        rk4.accumulate(k, &sum[first..]);
         0.0
     }
 }
@@ -381,34 +423,39 @@ impl<T: Real, D: Dimension> Stepper for Continuous<T, D> {
 impl<T: Real, D: Dimension> Continuous<T, D> {
     /// The RK4 step stage by stage over the whole lattice (where the banded step does not
     /// run); returns the largest change of a cell.
+    ///
+    /// It keeps two lattices of slopes, not four: the running sum `k1 + 2k2 + 2k3` is formed
+    /// in the passes that evaluate k2 and k3, in the order [`Rk4::combine`] adds them, so the
+    /// new state is the four-slope update's bit for bit.
     fn rk4_stages(&mut self) -> f64 {
         let t = self.time();
         let t_half = t + 0.5 * self.dt_f64;
         let t_end = t + self.dt_f64;
         let rk4 = Rk4::new(self.dt);
-        let (k1, rest) = self.k.split_at_mut(1);
-        let (k2, rest) = rest.split_at_mut(1);
-        let (k3, k4) = rest.split_at_mut(1);
-        let (k1, k2, k3, k4) = (&mut k1[0], &mut k2[0], &mut k3[0], &mut k4[0]);
+        let [a, b] = &mut self.k[..] else {
+            unreachable!("the stage-by-stage RK4 keeps two lattices of slopes")
+        };
         let (x, tmp, net) = (&mut self.x, &mut self.tmp, &mut self.net);
-        // Each stage's state `x + h·k` is written in the pass that evaluates k, and
-        // the final update in the pass of k4: five passes over the rows, not nine.
-        net.evaluate_then(State::Apart(x), k1, tmp, t, stage_row(x, rk4.step(0)));
-        net.evaluate_then(State::Side, k2, tmp, t_half, stage_row(x, rk4.step(1)));
-        net.evaluate_then(State::Side, k3, tmp, t_half, stage_row(x, rk4.step(2)));
-        let (k1, k2, k3) = (&*k1, &*k2, &*k3);
+        // Each stage's state `x + h·k` is written in the pass that evaluates k, and the
+        // final update in the pass of k4: five passes over the rows, not nine.
+        net.evaluate_then(State::Apart(x), a, tmp, t, stage_row(x, rk4.step(0)));
+        // k2 into `b`, then `b = k1 + 2·k2` once the stage's state is written.
+        let h = rk4.step(1);
+        net.evaluate_then(State::Side, b, tmp, t_half, summing_stage_row(x, a, h, rk4));
+        // k3 into `a`, then `a = (k1 + 2·k2) + 2·k3`.
+        let h = rk4.step(2);
+        net.evaluate_then(State::Side, a, tmp, t_half, summing_stage_row(x, b, h, rk4));
+        let sum = &*a;
         net.evaluate_then(
             State::Apart(tmp),
-            k4,
+            b,
             x,
             t_end,
             #[inline(always)]
             |first, k4, xr| {
                 update_row(xr, |o, chunk| {
                     let cells = first + o..first + o + chunk.len();
-                    let k4 = &k4[o..o + chunk.len()];
-                    let ks = [&k1[cells.clone()], &k2[cells.clone()], &k3[cells], k4];
-                    rk4.combine_into(chunk, ks);
+                    rk4.finish_into(chunk, &sum[cells], &k4[o..o + chunk.len()]);
                 })
             },
         )
@@ -462,7 +509,7 @@ impl<T: Real, D: Dimension> Continuous<T, D> {
                         t,
                         #[inline(always)]
                         |first, fresh, tr| {
-                            stage_input(tr, first, x, done, c, Some((fresh, c[i + 1])));
+                            stage_input(tr, first, x, done, c, Some((&*fresh, c[i + 1])));
                             0.0
                         },
                     );
@@ -613,6 +660,12 @@ impl<T: Real, D: Dimension> Discrete<T, D> {
     /// The state of one layer, or `None` if there is no such layer.
     pub fn state(&self, layer: usize) -> Option<ArrayView<'_, T, D>> {
         self.net.layer_view(&self.x, layer)
+    }
+
+    /// The states of every layer, shaped `[layers, lattice…]` as [`Stepper::view`] shows
+    /// them, taking the simulator: the array is its own state buffer, with no copy.
+    pub fn into_states(self) -> ndarray::ArrayD<T> {
+        shaped_states(&self.net, self.x)
     }
 
     /// The output `y = f(x)` of one layer.

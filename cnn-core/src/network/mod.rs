@@ -3,6 +3,7 @@
 //! the halos in `terms`, the integrators in `integrate`.
 
 mod banded;
+mod biases;
 mod builder;
 mod integrate;
 mod terms;
@@ -214,14 +215,15 @@ impl<T: Real, D: Dimension> Network<T, D> {
     /// `side` the same row of `side`; returns the largest value `then` returns. With
     /// [`State::Side`] the state is `side` itself, each row read before `then` writes it:
     /// an integrator's stage update or its final one, fused into the evaluation so that the
-    /// rows are not read again in a pass of their own.
+    /// rows are not read again in a pass of their own. `then` may also rewrite the row of
+    /// `dx/dt` (the stage-by-stage RK4 keeps its running sum of the slopes there).
     fn evaluate_then(
         &mut self,
         state: State<'_, T>,
         out: &mut [T],
         side: &mut [T],
         time: f64,
-        then: impl Fn(usize, &[T], &mut [T]) -> f64 + Sync + Send,
+        then: impl Fn(usize, &mut [T], &mut [T]) -> f64 + Sync + Send,
     ) -> f64 {
         match state {
             State::Apart(x) => self.fill(x, time),

@@ -49,6 +49,24 @@ impl<T: Real> Rk4<T> {
         x + self.sixth * (k1 + self.two * k2 + self.two * k3 + k4)
     }
 
+    /// The running sum of the slopes one stage on: `sum + 2·k` into `k`, cell by cell, where
+    /// `sum` is k1 or k1 + 2k2, the first terms of [`Rk4::combine`]'s sum in its order.
+    #[inline(always)]
+    pub(super) fn accumulate(self, k: &mut [T], sum: &[T]) {
+        for (k, &s) in k.iter_mut().zip(sum) {
+            *k = s + self.two * *k;
+        }
+    }
+
+    /// [`Rk4::combine`] over `chunk`, which holds x and takes the new states, from the
+    /// running sum `k1 + 2k2 + 2k3` ([`Rk4::accumulate`]) and `k4`: the same value.
+    #[inline(always)]
+    pub(super) fn finish_into(self, chunk: &mut [T], sum: &[T], k4: &[T]) {
+        for ((x, &s), &d) in chunk.iter_mut().zip(sum).zip(k4) {
+            *x = *x + self.sixth * (s + d);
+        }
+    }
+
     /// [`Rk4::combine`] over `chunk`, which holds x and takes the new states.
     #[inline(always)]
     pub(super) fn combine_into(self, chunk: &mut [T], [k1, k2, k3, k4]: [&[T]; 4]) {

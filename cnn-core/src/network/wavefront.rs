@@ -19,6 +19,7 @@
 //! while it is in cache; an output is written only where it changed; and whether a cell can
 //! sleep is decided in the same sweep, from the targets its stages saw.
 
+use super::biases::Biases;
 use super::{Integrator, Network};
 use crate::boundary::Boundary;
 use crate::cell::{Real, real};
@@ -85,6 +86,8 @@ fn unsupported(reason: &'static str) -> CoreError {
 #[derive(Debug, Clone)]
 pub struct Wavefront<T, D> {
     net: Network<T, D>,
+    /// The layer's bias, taken from the network (a table of its values where it has few).
+    bias: Biases<T>,
     /// The state as of step `since` for sleeping cells; an awake cell's is its slot's in
     /// `xs`, written back when it falls asleep.
     x: Vec<T>,
@@ -199,6 +202,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
         let mut net = self;
         // The initial states become the integrator's: the network keeps no copy of them.
         let x = std::mem::take(&mut net.layers[0].initial);
+        let bias = Biases::new(std::mem::take(&mut net.layers[0].bias));
         let n = x.len();
         net.fill(&x, 0.0);
         let mut wave = Wavefront {
@@ -218,6 +222,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
             column: Vec::new(),
             values: Vec::new(),
             net,
+            bias,
             x,
             // Every cell asleep since the start, until the scan below wakes it.
             since: vec![0; n],
@@ -253,7 +258,7 @@ impl<T: Real, D: Dimension> Network<T, D> {
                 wave.awake.push(cell as u32);
                 wave.pads.push(pad as u32);
                 wave.xs.push(x);
-                wave.bs.push(wave.net.layers[0].bias[cell]);
+                wave.bs.push(wave.bias.get(cell));
             }
         }
         wave.sorted = wave.awake.len();
@@ -273,11 +278,9 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
     fn target_at(&self, cell: usize, pad: usize) -> T {
         let data = &self.net.halos[0].data;
         let p = pad as isize;
-        self.taps
-            .iter()
-            .fold(self.net.layers[0].bias[cell], |s, &(tap, w)| {
-                s + w * data[(p + tap) as usize]
-            })
+        self.taps.iter().fold(self.bias.get(cell), |s, &(tap, w)| {
+            s + w * data[(p + tap) as usize]
+        })
     }
 
     /// [`Wavefront::target_at`] for the awake cell in slot `slot`, from its own bias.
@@ -342,7 +345,7 @@ impl<T: Real, D: Dimension> Wavefront<T, D> {
         self.awake.push(cell as u32);
         self.pads.push(pad as u32);
         self.xs.push(x);
-        self.bs.push(self.net.layers[0].bias[cell]);
+        self.bs.push(self.bias.get(cell));
     }
 
     /// One step of the awake cells (in lattice order); returns the largest `|Δx| / dt` among
