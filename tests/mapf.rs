@@ -155,8 +155,7 @@ fn replay(csv: &str, free: &[bool], cols: usize, pairs: &[(Cell, Cell)]) -> (usi
 /// refinement, every sum of costs is at most the peer's.
 #[test]
 fn every_benchmark_instance_is_solved_validly_and_no_worse_than_plain_pibt() {
-    let dir = std::env::temp_dir().join(format!("cnn-mapf-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = cnn_testkit::Scratch::new("mapf-test");
     let instances = [
         (
             "random-32-32-10",
@@ -216,7 +215,6 @@ fn every_benchmark_instance_is_solved_validly_and_no_worse_than_plain_pibt() {
             }
         }
     }
-    std::fs::remove_dir_all(&dir).unwrap();
     eprintln!("plain PIBT did not finish within 2000 ticks on: {peer_failed:?}");
 }
 
@@ -225,8 +223,7 @@ fn every_benchmark_instance_is_solved_validly_and_no_worse_than_plain_pibt() {
 /// values are refused.
 #[test]
 fn a_time_limit_refines_the_plan() {
-    let dir = std::env::temp_dir().join(format!("cnn-mapf-anytime-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = cnn_testkit::Scratch::new("mapf-anytime");
     let (map_path, scen_path) = (
         data("random-32-32-10.map"),
         data("random-32-32-10-random-1.scen"),
@@ -285,7 +282,6 @@ fn a_time_limit_refines_the_plan() {
             .unwrap();
         refused(&out, bad);
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// A refinement that the memory limit cuts short is said, with the way out: the run is
@@ -299,7 +295,8 @@ fn a_refinement_cut_short_by_the_memory_limit_says_so() {
     );
     let (free, _, cols) = read_map(&map_path);
     let pairs = read_scen(&scen_path, 200);
-    let csv = std::env::temp_dir().join(format!("cnn-mapf-cut-{}.csv", std::process::id()));
+    let dir = cnn_testkit::Scratch::new("mapf-cut");
+    let csv = dir.join("cut.csv");
     let out = example("mapf")
         .args([&map_path, &scen_path, "--agents", "200", "--csv"])
         .arg(&csv)
@@ -308,7 +305,6 @@ fn a_refinement_cut_short_by_the_memory_limit_says_so() {
         .unwrap();
     assert!(out.status.success(), "{}", text(&out.stderr));
     let (makespan, soc, _) = replay(&std::fs::read_to_string(&csv).unwrap(), &free, cols, &pairs);
-    std::fs::remove_file(&csv).unwrap();
     let stdout = text(&out.stdout);
     let lines: Vec<&str> = stdout.lines().collect();
     let said = lines[lines.len() - 2];
@@ -436,8 +432,7 @@ fn help_and_bad_arguments() {
 
 #[test]
 fn the_paper_rule_and_an_animation() {
-    let dir = std::env::temp_dir().join(format!("cnn-mapf-gif-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = cnn_testkit::Scratch::new("mapf-gif");
     let gif = dir.join("run.gif");
     let out = example("mapf")
         .args([
@@ -462,5 +457,4 @@ fn the_paper_rule_and_an_animation() {
     );
     let bytes = std::fs::read(&gif).unwrap();
     assert!(bytes.starts_with(b"GIF89a") && bytes.len() > 1000);
-    std::fs::remove_dir_all(&dir).unwrap();
 }

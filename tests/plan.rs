@@ -29,8 +29,7 @@ fn help_goes_to_stdout() {
 
 #[test]
 fn a_run_ends_with_its_summary_line_and_writes_every_tick() {
-    let dir = std::env::temp_dir().join(format!("cnn-plan-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = cnn_testkit::Scratch::new("plan-test");
     let csv = dir.join("run.csv");
     let out = example("plan")
         .args([
@@ -63,7 +62,6 @@ fn a_run_ends_with_its_summary_line_and_writes_every_tick() {
     let lines = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(lines.lines().next(), Some("tick,robot,row,col"));
     assert_eq!(lines.lines().count(), 1 + 20 * (ticks + 1));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// Exit code 0 when every robot reached its aim, 1 when some did not, with what became of them

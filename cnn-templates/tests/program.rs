@@ -108,12 +108,10 @@ fn the_outcome_writes_a_thresholded_png() {
     let out = dilation(2)
         .run(image.view(), None, &RunOptions::default())
         .unwrap();
-    let dir = std::env::temp_dir().join(format!("cnn-program-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = cnn_testkit::Scratch::new("program");
     let path = dir.join("dilated.png");
     out.write_png(&path, PixelMode::Threshold).unwrap();
     let back = read_png(&path).unwrap();
-    std::fs::remove_dir_all(&dir).unwrap();
     assert_eq!(back, dilate(&image, 2));
 }
 

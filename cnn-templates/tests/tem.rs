@@ -195,8 +195,7 @@ fn file_defects_are_invalid_and_name_themselves() {
 /// failed; the name a file gives itself (`%TemLibName:`) is its programs' name.
 #[test]
 fn files_are_read_by_path_and_named_by_their_lib_name() {
-    let dir = std::env::temp_dir().join(format!("cnn-tem-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = cnn_testkit::Scratch::new("tem-test");
     let good = dir.join("good.tem");
     std::fs::write(
         &good,
@@ -222,5 +221,4 @@ fn files_are_read_by_path_and_named_by_their_lib_name() {
         .to_string();
     assert!(text.starts_with(&missing.display().to_string()), "{text}");
     assert_eq!(text.matches("missing.tem").count(), 1, "{text}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
