@@ -2,6 +2,7 @@
 
 use crate::cell::Real;
 use std::collections::HashMap;
+use std::collections::hash_map::Entry;
 
 /// The bias `B ⊛ u + z` of every cell of a layer, for the sparse integrators, which read it
 /// a cell at a time.
@@ -35,16 +36,14 @@ impl<T: Real> Biases<T> {
             let i = match last {
                 Some((k, i)) if k == key => i,
                 _ => {
-                    let next = values.len();
-                    let i = match seen.get(&key) {
-                        Some(&i) => i,
-                        None => {
-                            let Ok(i) = u16::try_from(next) else {
+                    let i = match seen.entry(key) {
+                        Entry::Occupied(known) => *known.get(),
+                        Entry::Vacant(new) => {
+                            let Ok(i) = u16::try_from(values.len()) else {
                                 return Biases::Each(bias);
                             };
-                            seen.insert(key, i);
                             values.push(b);
-                            i
+                            *new.insert(i)
                         }
                     };
                     last = Some((key, i));

@@ -25,9 +25,7 @@ fn take_initial<T: Real>(layers: &mut [Layer<T>]) -> Vec<T> {
 
 /// The states `x` of every layer of `net`, shaped `[layers, lattice…]`.
 fn shaped_states<T: Real, D: Dimension>(net: &Network<T, D>, x: Vec<T>) -> ndarray::ArrayD<T> {
-    let mut shape = vec![net.layers.len()];
-    shape.extend_from_slice(net.dim.slice());
-    ndarray::ArrayD::from_shape_vec(shape, x)
+    ndarray::ArrayD::from_shape_vec(net.layers_shape(), x)
         .unwrap_or_else(|_| unreachable!("one value a cell of each layer"))
 }
 
@@ -341,9 +339,10 @@ fn summing_stage_row<'a, T: Real>(
     h: T,
     rk4: Rk4<T>,
 ) -> impl Fn(usize, &mut [T], &mut [T]) -> f64 + Sync + Send + 'a {
+    let stage = stage_row(x, h);
     #[inline(always)]
     move |first, k, tr| {
-        Rk4::stage_input(tr, &x[first..], k, h);
+        stage(first, k, tr);
         rk4.accumulate(k, &sum[first..]);
         0.0
     }

@@ -359,11 +359,16 @@ impl<T: Real, D: Dimension> Network<T, D> {
         self.dim.slice()
     }
 
-    /// All layers of `x`, shaped `[layers, lattice…]`.
-    fn all_layers<'a>(&self, x: &'a [T]) -> ndarray::ArrayViewD<'a, T> {
+    /// The shape of every layer's states together, `[layers, lattice…]`.
+    fn layers_shape(&self) -> Vec<usize> {
         let mut shape = vec![self.layers.len()];
         shape.extend_from_slice(self.dim.slice());
-        crate::grid::view_of(shape, x)
+        shape
+    }
+
+    /// All layers of `x`, shaped `[layers, lattice…]`.
+    fn all_layers<'a>(&self, x: &'a [T]) -> ndarray::ArrayViewD<'a, T> {
+        crate::grid::view_of(self.layers_shape(), x)
     }
 
     fn layer_view<'a>(&self, x: &'a [T], layer: usize) -> Option<ArrayView<'a, T, D>> {
